@@ -1,0 +1,49 @@
+"""Shared helpers of the benchmark scripts: where results go and how they say how they were made."""
+
+from __future__ import annotations
+
+import csv
+import datetime
+import os
+import platform
+import sys
+from pathlib import Path
+from typing import Dict, List, Sequence
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def machine() -> str:
+    import torch
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, torch {torch.__version__}"
+
+
+def provenance() -> str:
+    command = "python " + " ".join([os.path.relpath(sys.argv[0])] + sys.argv[1:])
+    today = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
+    return f"Command: `{command}`  \nMachine: {machine()}  \nDate: {today}"
+
+
+def write_results(name: str, title: str, rows: List[Dict], columns: Sequence[str], notes: str = "") -> Path:
+    """Write ``results/<name>.csv`` and ``results/<name>.md`` (a table plus provenance and notes)."""
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    with open(RESULTS / f"{name}.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(columns))
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({c: row.get(c, "") for c in columns})
+    lines = [f"# {title}", "", provenance(), "", "| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    for row in rows:
+        lines.append("| " + " | ".join(str(row.get(c, "")) for c in columns) + " |")
+    if notes:
+        lines += ["", notes.strip()]
+    path = RESULTS / f"{name}.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
