@@ -1,0 +1,439 @@
+"""Soft Actor-Critic for discrete actions in SB3's off-policy framework."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, Dict, List, Optional, Tuple, Type, TypeVar, Union
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.utils import FloatSchedule, get_parameters_by_name, polyak_update
+from torch.nn import functional as F
+
+from sb3_ecpp.discrete_sac.buffers import MaskableReplayBuffer
+from sb3_ecpp.discrete_sac.policies import CnnPolicy, DiscreteSACPolicy, MlpPolicy, MultiInputPolicy
+
+SelfDiscreteSAC = TypeVar("SelfDiscreteSAC", bound="DiscreteSAC")
+
+#: Hyperparameters of the paper's Table 1 (Wu et al., RACS '25).
+PAPER_HYPERPARAMETERS: Dict[str, Any] = dict(
+    learning_rate=3e-4,
+    critic_learning_rate=3e-3,
+    ent_coef_learning_rate=1e-3,
+    gamma=0.98,
+    buffer_size=50_000,
+    batch_size=64,
+    tau=0.005,
+)
+
+
+def soft_state_value(probs: th.Tensor, log_probs: th.Tensor, q_values: th.Tensor, ent_coef: th.Tensor) -> th.Tensor:
+    """
+    Exact soft value ``V(s) = sum_a pi(a|s) * (Q(s, a) - alpha * log pi(a|s))``.
+
+    :param probs: (batch, n_actions)
+    :param log_probs: (batch, n_actions), 0 where an action is masked
+    :param q_values: (batch, n_actions)
+    :param ent_coef: the temperature alpha (scalar tensor)
+    :return: (batch, 1)
+    """
+    return (probs * (q_values - ent_coef * log_probs)).sum(dim=1, keepdim=True)
+
+
+def soft_td_target(
+    rewards: th.Tensor, dones: th.Tensor, discounts: Union[th.Tensor, float], next_value: th.Tensor
+) -> th.Tensor:
+    """Soft (n-step) TD target ``y = r + (1 - done) * gamma^n * V(s')``, all (batch, 1)."""
+    return rewards + (1 - dones) * discounts * next_value
+
+
+def entropy(probs: th.Tensor, log_probs: th.Tensor) -> th.Tensor:
+    """Entropy of each row, (batch, 1); masked actions (probability 0, log-probability 0) add nothing."""
+    return -(probs * log_probs).sum(dim=1, keepdim=True)
+
+
+class DiscreteSAC(OffPolicyAlgorithm):
+    """
+    Soft Actor-Critic for discrete action spaces (DiscreteSAC).
+
+    Paper: Christodoulou, *Soft Actor-Critic for Discrete Action Settings* (2019), https://arxiv.org/abs/1910.07207
+    on top of Haarnoja et al., *Soft Actor-Critic Algorithms and Applications* (2018), https://arxiv.org/abs/1812.05905
+
+    The actor is a categorical distribution, the ``n_critics`` critics output one Q-value per action, and the
+    soft target, the actor loss and the temperature loss use the exact expectation over actions rather than
+    a sampled action. With ``use_masking=True`` the env's ``action_masks()`` restrict the policy, its
+    entropy, the entropy target and the soft target to the valid actions.
+
+    :param policy: The policy model to use (MlpPolicy, CnnPolicy, MultiInputPolicy, ...)
+    :param env: The environment to learn from (if registered in Gym, can be str)
+    :param learning_rate: learning rate of the actor, a constant or a function of the remaining progress
+        (from 1 to 0)
+    :param critic_learning_rate: learning rate of the critics (constant or schedule); default: ``learning_rate``
+    :param ent_coef_learning_rate: learning rate of the temperature (constant or schedule); default: ``learning_rate``
+    :param buffer_size: size of the replay buffer
+    :param learning_starts: how many steps of the model to collect transitions for before learning starts
+    :param batch_size: Minibatch size for each gradient update
+    :param tau: the soft update coefficient ("Polyak update", between 0 and 1)
+    :param gamma: the discount factor
+    :param train_freq: Update the model every ``train_freq`` steps. Alternatively pass a tuple of frequency and
+        unit like ``(5, "step")`` or ``(2, "episode")``.
+    :param gradient_steps: How many gradient steps to do after each rollout (-1: as many as env steps)
+    :param n_steps: When n_steps > 1, uses n-step returns (with SB3's ``NStepReplayBuffer``, or ours with masks)
+    :param replay_buffer_class: Replay buffer class to use (default: chosen from the observation space,
+        ``n_steps`` and ``use_masking``)
+    :param replay_buffer_kwargs: Keyword arguments to pass to the replay buffer on creation
+    :param optimize_memory_usage: Enable a memory efficient variant of the replay buffer
+        at a cost of more complexity (not with masks or n-step returns)
+    :param ent_coef: Entropy regularization coefficient (the temperature alpha). ``"auto"`` learns it,
+        ``"auto_0.1"`` learns it starting from 0.1, a float fixes it.
+    :param target_update_interval: update the target networks every ``target_update_interval`` gradient steps
+        (counted across calls to ``train()``)
+    :param target_entropy: target entropy when learning ``ent_coef``; ``"auto"`` is
+        ``target_entropy_ratio * log(n valid actions)``
+    :param target_entropy_ratio: fraction of the maximum entropy used by ``target_entropy="auto"``
+    :param use_masking: read ``action_masks()`` from the env and restrict everything to the valid actions
+    :param max_grad_norm: clip the gradient norm of every network to this value (None: no clipping)
+    :param stats_window_size: Window size for the rollout logging, specifying the number of episodes to average
+        the reported success rate, mean episode length, and mean reward over
+    :param tensorboard_log: the log location for tensorboard (if None, no logging)
+    :param policy_kwargs: additional arguments to be passed to the policy on creation (``net_arch``,
+        ``n_critics``, ``share_features_extractor``, ``features_extractor_class``, ...)
+    :param verbose: Verbosity level: 0 for no output, 1 for info messages, 2 for debug messages
+    :param seed: Seed for the pseudo random generators
+    :param device: Device (cpu, cuda, ...) on which the code should be run.
+        Setting it to auto, the code will be run on the GPU if possible.
+    :param _init_setup_model: Whether or not to build the network at the creation of the instance
+    """
+
+    policy_aliases: ClassVar[Dict[str, Type[BasePolicy]]] = {
+        "MlpPolicy": MlpPolicy,
+        "CnnPolicy": CnnPolicy,
+        "MultiInputPolicy": MultiInputPolicy,
+    }
+    policy: DiscreteSACPolicy
+    action_space: spaces.Discrete
+
+    def __init__(
+        self,
+        policy: Union[str, Type[DiscreteSACPolicy]],
+        env: Union[GymEnv, str],
+        learning_rate: Union[float, Schedule] = 3e-4,
+        critic_learning_rate: Optional[Union[float, Schedule]] = None,
+        ent_coef_learning_rate: Optional[Union[float, Schedule]] = None,
+        buffer_size: int = 50_000,
+        learning_starts: int = 100,
+        batch_size: int = 64,
+        tau: float = 0.005,
+        gamma: float = 0.98,
+        train_freq: Union[int, Tuple[int, str]] = 1,
+        gradient_steps: int = 1,
+        n_steps: int = 1,
+        replay_buffer_class: Optional[Type[ReplayBuffer]] = None,
+        replay_buffer_kwargs: Optional[Dict[str, Any]] = None,
+        optimize_memory_usage: bool = False,
+        ent_coef: Union[str, float] = "auto",
+        target_update_interval: int = 1,
+        target_entropy: Union[str, float] = "auto",
+        target_entropy_ratio: float = 0.5,
+        use_masking: bool = False,
+        max_grad_norm: Optional[float] = None,
+        stats_window_size: int = 100,
+        tensorboard_log: Optional[str] = None,
+        policy_kwargs: Optional[Dict[str, Any]] = None,
+        verbose: int = 0,
+        seed: Optional[int] = None,
+        device: Union[th.device, str] = "auto",
+        _init_setup_model: bool = True,
+    ):
+        super().__init__(
+            policy,
+            env,
+            learning_rate,
+            buffer_size,
+            learning_starts,
+            batch_size,
+            tau,
+            gamma,
+            train_freq,
+            gradient_steps,
+            action_noise=None,
+            replay_buffer_class=replay_buffer_class,
+            replay_buffer_kwargs=replay_buffer_kwargs,
+            optimize_memory_usage=optimize_memory_usage,
+            n_steps=n_steps,
+            policy_kwargs=policy_kwargs,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            verbose=verbose,
+            device=device,
+            seed=seed,
+            sde_support=False,
+            supported_action_spaces=(spaces.Discrete,),
+            support_multi_env=True,
+        )
+        if not 0.0 < target_entropy_ratio <= 1.0:
+            raise ValueError(f"target_entropy_ratio must lie in (0, 1], got {target_entropy_ratio}")
+        self.critic_learning_rate = learning_rate if critic_learning_rate is None else critic_learning_rate
+        self.ent_coef_learning_rate = learning_rate if ent_coef_learning_rate is None else ent_coef_learning_rate
+        self.ent_coef = ent_coef
+        self.target_entropy = target_entropy
+        self.target_entropy_ratio = target_entropy_ratio
+        self.target_update_interval = target_update_interval
+        self.use_masking = use_masking
+        self.max_grad_norm = max_grad_norm
+        self.log_ent_coef: Optional[th.Tensor] = None
+        self.ent_coef_optimizer: Optional[th.optim.Adam] = None
+        self._last_action_masks: Optional[np.ndarray] = None
+        if _init_setup_model:
+            self._setup_model()
+
+    def _setup_model(self) -> None:
+        if self.use_masking and self.replay_buffer_class is None:
+            self.replay_buffer_class = MaskableReplayBuffer
+            self.replay_buffer_kwargs = {"n_steps": self.n_steps, "gamma": self.gamma, **self.replay_buffer_kwargs}
+        super()._setup_model()
+        self._create_aliases()
+        self.critic_lr_schedule = FloatSchedule(self.critic_learning_rate)
+        self.ent_coef_lr_schedule = FloatSchedule(self.ent_coef_learning_rate)
+        self.critic.optimizer.param_groups[0]["lr"] = self.critic_lr_schedule(1)
+        # Running mean and running var of batch norm layers are copied, not averaged
+        self.batch_norm_stats = get_parameters_by_name(self.critic, ["running_"])
+        self.batch_norm_stats_target = get_parameters_by_name(self.critic_target, ["running_"])
+        self._n_target_updates_due = 0
+
+        n_actions = int(self.action_space.n)
+        # "auto": computed per state from the number of valid actions (all of them without masks)
+        self._fixed_target_entropy = None if self.target_entropy == "auto" else float(self.target_entropy)
+        self._max_target_entropy = float(self.target_entropy_ratio * np.log(n_actions))
+        if isinstance(self.ent_coef, str) and self.ent_coef.startswith("auto"):
+            init_value = 1.0
+            if "_" in self.ent_coef:
+                init_value = float(self.ent_coef.split("_")[1])
+                if init_value <= 0.0:
+                    raise ValueError(f"the initial value of ent_coef must be greater than 0, got {init_value}")
+            self.log_ent_coef = th.log(th.ones(1, device=self.device) * init_value).requires_grad_(True)
+            self.ent_coef_optimizer = th.optim.Adam([self.log_ent_coef], lr=self.ent_coef_lr_schedule(1))
+        else:
+            # A fixed temperature, kept as a tensor (saved, never optimised)
+            self.ent_coef_tensor = th.tensor(float(self.ent_coef), device=self.device)
+
+    def _create_aliases(self) -> None:
+        self.actor = self.policy.actor
+        self.critic = self.policy.critic
+        self.critic_target = self.policy.critic_target
+
+    # ------------------------------------------------------------------ learning rates
+    def _update_learning_rate(self, optimizers: Any) -> None:
+        """Set each optimizer's learning rate from its own schedule at the current progress."""
+        progress = self._current_progress_remaining
+        pairs = [(self.actor.optimizer, self.lr_schedule), (self.critic.optimizer, self.critic_lr_schedule)]
+        if self.ent_coef_optimizer is not None:
+            pairs.append((self.ent_coef_optimizer, self.ent_coef_lr_schedule))
+        for optimizer, schedule in pairs:
+            for group in optimizer.param_groups:
+                group["lr"] = schedule(progress)
+        self.logger.record("train/learning_rate", self.lr_schedule(progress))
+        self.logger.record("train/critic_learning_rate", self.critic_lr_schedule(progress))
+
+    def _target_entropy(self, action_masks: Optional[th.Tensor], batch_size: int) -> th.Tensor:
+        """(batch, 1) entropy targets: a fixed value, or the ratio of the log of the number of valid actions."""
+        if self._fixed_target_entropy is not None:
+            return th.full((batch_size, 1), self._fixed_target_entropy, device=self.device)
+        if action_masks is None:
+            return th.full((batch_size, 1), self._max_target_entropy, device=self.device)
+        n_valid = action_masks.sum(dim=1, keepdim=True).clamp(min=1).float()
+        return self.target_entropy_ratio * th.log(n_valid)
+
+    def _clip(self, parameters: Any) -> None:
+        if self.max_grad_norm is not None:
+            th.nn.utils.clip_grad_norm_(parameters, self.max_grad_norm)
+
+    # ------------------------------------------------------------------ the update
+    def train(self, gradient_steps: int, batch_size: int = 64) -> None:
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(None)
+        actor_losses, critic_losses, ent_coef_losses, ent_coefs, entropies = [], [], [], [], []
+
+        for _ in range(gradient_steps):
+            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            masks = getattr(replay_data, "action_masks", None)
+            next_masks = getattr(replay_data, "next_action_masks", None)
+            discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
+
+            probs, log_probs = self.actor.action_probs(replay_data.observations, masks)
+            policy_entropy = entropy(probs, log_probs)
+
+            # Temperature: the exact expectation E_a[-log pi(a|s)] is the entropy of the state
+            if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
+                ent_coef = th.exp(self.log_ent_coef.detach())
+                target = self._target_entropy(masks, batch_size)
+                ent_coef_loss = (self.log_ent_coef * (policy_entropy - target).detach()).mean()
+                ent_coef_losses.append(ent_coef_loss.item())
+                self.ent_coef_optimizer.zero_grad()
+                ent_coef_loss.backward()
+                self.ent_coef_optimizer.step()
+            else:
+                ent_coef = self.ent_coef_tensor
+            ent_coefs.append(ent_coef.item())
+            entropies.append(policy_entropy.mean().item())
+
+            with th.no_grad():
+                # Soft target with the exact expectation over the next actions and clipped double-Q
+                next_probs, next_log_probs = self.actor.action_probs(replay_data.next_observations, next_masks)
+                next_q = th.min(th.stack(self.critic_target(replay_data.next_observations)), dim=0).values
+                next_value = soft_state_value(next_probs, next_log_probs, next_q, ent_coef)
+                target_q = soft_td_target(replay_data.rewards, replay_data.dones, discounts, next_value)
+
+            # Q(s, a) of the action taken, for every critic
+            actions = replay_data.actions.long().reshape(-1, 1)
+            current_q = [q.gather(1, actions) for q in self.critic(replay_data.observations)]
+            critic_loss = 0.5 * sum(F.mse_loss(q, target_q) for q in current_q)
+            assert isinstance(critic_loss, th.Tensor)
+            critic_losses.append(critic_loss.item())
+            self.critic.optimizer.zero_grad()
+            critic_loss.backward()
+            self._clip(self.critic.parameters())
+            self.critic.optimizer.step()
+
+            # Actor: E_a~pi [alpha * log pi(a|s) - Q(s, a)], with Q detached
+            with th.no_grad():
+                q_values = th.min(th.stack(self.critic(replay_data.observations)), dim=0).values
+            actor_loss = (probs * (ent_coef * log_probs - q_values)).sum(dim=1).mean()
+            actor_losses.append(actor_loss.item())
+            self.actor.optimizer.zero_grad()
+            actor_loss.backward()
+            self._clip(self.actor.parameters())
+            self.actor.optimizer.step()
+
+            self._n_target_updates_due += 1
+            if self._n_target_updates_due % self.target_update_interval == 0:
+                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
+
+        self._n_updates += gradient_steps
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/ent_coef", float(np.mean(ent_coefs)))
+        self.logger.record("train/actor_loss", float(np.mean(actor_losses)))
+        self.logger.record("train/critic_loss", float(np.mean(critic_losses)))
+        self.logger.record("train/entropy", float(np.mean(entropies)))
+        if ent_coef_losses:
+            self.logger.record("train/ent_coef_loss", float(np.mean(ent_coef_losses)))
+
+    # ------------------------------------------------------------------ action masks during collection
+    def _env_action_masks(self) -> np.ndarray:
+        assert self.env is not None
+        try:
+            masks = self.env.env_method("action_masks")
+        except AttributeError as error:
+            raise ValueError(
+                "use_masking=True needs an env with an action_masks() method (e.g. EnergyCoverageEnv)"
+            ) from error
+        return np.stack(masks).astype(bool).reshape(self.env.num_envs, int(self.action_space.n))
+
+    def _sample_action(
+        self, learning_starts: int, action_noise: Optional[ActionNoise] = None, n_envs: int = 1
+    ) -> Tuple[np.ndarray, np.ndarray]:
+        if not self.use_masking:
+            return super()._sample_action(learning_starts, action_noise, n_envs)
+        if self._last_action_masks is None:
+            self._last_action_masks = self._env_action_masks()
+        masks = self._last_action_masks
+        if self.num_timesteps < learning_starts:
+            # Warm-up: uniform over the valid actions
+            actions = np.array([self.action_space.np_random.choice(np.flatnonzero(m)) for m in masks])
+        else:
+            actions, _ = self.predict(self._last_obs, deterministic=False, action_masks=masks)  # type: ignore[arg-type]
+        return actions, actions
+
+    def _store_transition(self, replay_buffer, buffer_action, new_obs, reward, dones, infos) -> None:  # type: ignore[override]
+        if self.use_masking:
+            new_masks = self._env_action_masks()
+            # After an auto-reset the env reports the masks of the new episode's first state; the true next
+            # state of a finished episode is only bootstrapped after a truncation, where every action is allowed.
+            next_masks = new_masks.copy()
+            next_masks[np.asarray(dones, dtype=bool)] = True
+            assert self._last_action_masks is not None
+            replay_buffer.set_masks(self._last_action_masks, next_masks)  # type: ignore[attr-defined]
+            self._last_action_masks = new_masks
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
+
+    def _setup_learn(self, *args: Any, **kwargs: Any) -> Tuple[int, BaseCallback]:
+        result = super()._setup_learn(*args, **kwargs)
+        self._last_action_masks = None  # the env may have been reset
+        return result
+
+    def predict(
+        self,
+        observation: Union[np.ndarray, Dict[str, np.ndarray]],
+        state: Optional[Tuple[np.ndarray, ...]] = None,
+        episode_start: Optional[np.ndarray] = None,
+        deterministic: bool = False,
+        action_masks: Optional[np.ndarray] = None,
+    ) -> Tuple[np.ndarray, Optional[Tuple[np.ndarray, ...]]]:
+        """
+        Get the policy action from an observation (and optional hidden state).
+
+        :param observation: the input observation
+        :param state: unused, the policy has no recurrent state
+        :param episode_start: unused
+        :param deterministic: Whether or not to return deterministic actions (the most probable one).
+        :param action_masks: optional boolean masks, True where an action is allowed
+        :return: the model's action and the next state (used in recurrent policies)
+        """
+        return self.policy.predict(observation, state, episode_start, deterministic, action_masks)
+
+    def learn(
+        self: SelfDiscreteSAC,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str = "DiscreteSAC",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+        use_masking: Optional[bool] = None,
+    ) -> SelfDiscreteSAC:
+        """
+        Return a trained model.
+
+        :param total_timesteps: The total number of samples (env steps) to train on
+        :param callback: callback(s) called at every step with state of the algorithm.
+        :param log_interval: log every ``log_interval`` episodes
+        :param tb_log_name: the name of the run for TensorBoard logging
+        :param reset_num_timesteps: whether or not to reset the current timestep number (used in logging)
+        :param progress_bar: Display a progress bar using tqdm and rich.
+        :param use_masking: switch action masking on or off for this and later calls (default: as constructed);
+            switching it on needs a replay buffer that stores masks (construct with ``use_masking=True``)
+        :return: the trained model
+        """
+        if use_masking is not None and use_masking != self.use_masking:
+            if use_masking and not isinstance(self.replay_buffer, MaskableReplayBuffer):
+                raise ValueError("learn(use_masking=True) needs a model constructed with use_masking=True, "
+                                 "whose replay buffer stores the action masks")
+            self.use_masking = use_masking
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+
+    # ------------------------------------------------------------------ persistence
+    def _excluded_save_params(self) -> List[str]:
+        return super()._excluded_save_params() + ["actor", "critic", "critic_target", "_last_action_masks"]
+
+    def _get_torch_save_params(self) -> Tuple[List[str], List[str]]:
+        state_dicts = ["policy", "actor.optimizer", "critic.optimizer"]
+        if self.ent_coef_optimizer is not None:
+            saved_pytorch_variables = ["log_ent_coef"]
+            state_dicts.append("ent_coef_optimizer")
+        else:
+            saved_pytorch_variables = ["ent_coef_tensor"]
+        return state_dicts, saved_pytorch_variables

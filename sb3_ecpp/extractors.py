@@ -1,0 +1,132 @@
+"""The paper's features extractor: conv 5x5 -> multi-head self-attention -> conv 5x5 -> max-pool -> LSTM."""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import gymnasium as gym
+import torch as th
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+
+ATTENTION_MODES = ("full", "pooled")
+
+
+class SpatialSelfAttention(nn.Module):
+    """
+    Multi-head self-attention over the cells of a feature map, with a learned positional encoding
+    (so a cell knows where it is) and a residual connection.
+
+    :param channels: Feature channels (the embedding size of a cell)
+    :param n_cells: Number of cells (height * width)
+    :param n_heads: Attention heads
+    """
+
+    def __init__(self, channels: int, n_cells: int, n_heads: int):
+        super().__init__()
+        if channels % n_heads != 0:
+            raise ValueError(f"conv_channels={channels} must be divisible by n_heads={n_heads}")
+        self.position = nn.Parameter(th.zeros(1, n_cells, channels))
+        nn.init.normal_(self.position, std=0.02)
+        self.attention = nn.MultiheadAttention(channels, n_heads, batch_first=True)
+        self.norm = nn.LayerNorm(channels)
+
+    def forward(self, features: th.Tensor) -> th.Tensor:
+        batch, channels, height, width = features.shape
+        cells = features.flatten(2).transpose(1, 2)  # (batch, cells, channels)
+        query = self.norm(cells + self.position)
+        attended, _ = self.attention(query, query, query, need_weights=False)
+        return (cells + attended).transpose(1, 2).reshape(batch, channels, height, width)
+
+
+class CoverageAttentionLSTMExtractor(BaseFeaturesExtractor):
+    """
+    The features extractor of Wu et al. (RACS '25, section 4.1) for channels-first grid observations.
+
+    Each of the last ``history`` frames goes through conv ``kernel_size`` (C -> ``conv_channels``, stride 1,
+    size kept) -> ReLU -> multi-head self-attention over the cells (``n_heads`` heads, learned positional
+    encoding, residual) -> conv ``kernel_size`` (``conv_channels`` -> ``conv_channels``) -> ReLU -> 2x2
+    max-pool -> flatten; an LSTM with ``lstm_hidden`` units then runs over the frames, oldest first, and its
+    last output is the features (``features_dim = lstm_hidden``). With ``history=1`` the LSTM sees one step.
+
+    ``attention="pooled"`` is the faster variant for CPUs: the 2x2 max-pool moves before the attention,
+    which then runs over a quarter of the cells (49 instead of 225 on 15x15, about 20x fewer attention
+    scores); the flattened size is the same.
+
+    Weights keep PyTorch's default initialisation (as SB3's own extractors do), except the positional
+    encoding, drawn from a zero-mean normal (std 0.02) -- the paper's "zero-mean normal" initialisation
+    is stated for the whole network without a scale, so we do not guess one.
+
+    :param observation_space: ``Box`` of shape (history * frame_channels, H, W)
+    :param history: Number of stacked frames (by ``FrameHistory`` or ``VecFrameStack``); inferred from
+        ``frame_channels`` when only that is given
+    :param frame_channels: Channels of one frame (4 in ``"paper"`` mode, 5 in ``"energy"`` mode);
+        default: all channels divided by ``history``
+    :param conv_channels: Output channels of both convolutions (paper: 16)
+    :param kernel_size: Convolution kernel size (paper: 5)
+    :param n_heads: Attention heads (paper: 4)
+    :param lstm_hidden: LSTM hidden units, also the features dimension (paper: 128)
+    :param attention: ``"full"`` (paper, every cell) or ``"pooled"`` (faster)
+    """
+
+    def __init__(
+        self,
+        observation_space: gym.spaces.Box,
+        history: Optional[int] = None,
+        frame_channels: Optional[int] = None,
+        conv_channels: int = 16,
+        kernel_size: int = 5,
+        n_heads: int = 4,
+        lstm_hidden: int = 128,
+        attention: str = "full",
+    ):
+        if not isinstance(observation_space, gym.spaces.Box) or len(observation_space.shape) != 3:
+            raise ValueError(
+                f"CoverageAttentionLSTMExtractor needs a channels-first (C, H, W) Box observation, got {observation_space}"
+            )
+        if attention not in ATTENTION_MODES:
+            raise ValueError(f"attention must be one of {ATTENTION_MODES}, got {attention!r}")
+        channels, height, width = observation_space.shape
+        if history is None:
+            history = channels // frame_channels if frame_channels else 1
+        if frame_channels is None:
+            frame_channels = channels // history
+        if history < 1 or frame_channels * history != channels:
+            raise ValueError(
+                f"observation has {channels} channels, which is not history={history} frames of "
+                f"frame_channels={frame_channels} channels"
+            )
+        if height < 2 or width < 2:
+            raise ValueError(f"the grid must be at least 2x2 for the 2x2 max-pool, got {height}x{width}")
+        super().__init__(observation_space, features_dim=lstm_hidden)
+        self.history = history
+        self.frame_channels = frame_channels
+        self.attention_mode = attention
+        padding = kernel_size // 2
+        self.conv1 = nn.Sequential(nn.Conv2d(frame_channels, conv_channels, kernel_size, 1, padding), nn.ReLU())
+        self.conv2 = nn.Sequential(nn.Conv2d(conv_channels, conv_channels, kernel_size, 1, padding), nn.ReLU())
+        self.pool = nn.MaxPool2d(2)
+        pooled_cells = (height // 2) * (width // 2)
+        attended_cells = height * width if attention == "full" else pooled_cells
+        self.attention = SpatialSelfAttention(conv_channels, attended_cells, n_heads)
+        self.lstm = nn.LSTM(conv_channels * pooled_cells, lstm_hidden, batch_first=True)
+
+    def frame_features(self, frames: th.Tensor) -> th.Tensor:
+        """Spatial features of single frames: (N, frame_channels, H, W) -> (N, conv_channels * H/2 * W/2)."""
+        features = self.conv1(frames)
+        if self.attention_mode == "full":
+            features = self.pool(self.conv2(self.attention(features)))
+        else:
+            features = self.conv2(self.attention(self.pool(features)))
+        return features.flatten(1)
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        expected = self._observation_space.shape
+        if tuple(observations.shape[1:]) != tuple(expected):
+            raise ValueError(f"expected observations of shape (batch, {', '.join(map(str, expected))}), "
+                             f"got {tuple(observations.shape)}")
+        batch, _, height, width = observations.shape
+        frames = observations.reshape(batch * self.history, self.frame_channels, height, width)
+        sequence = self.frame_features(frames).reshape(batch, self.history, -1)
+        output, _ = self.lstm(sequence)
+        return output[:, -1]

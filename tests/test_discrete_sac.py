@@ -1,0 +1,288 @@
+"""DiscreteSAC: the SB3 contract (save/load, predict, determinism, callbacks, schedules) and the update math."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.envs import IdentityEnv
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.logger import configure
+
+from sb3_ecpp import DiscreteSAC
+from sb3_ecpp.discrete_sac import PAPER_HYPERPARAMETERS
+from sb3_ecpp.discrete_sac.discrete_sac import entropy, soft_state_value, soft_td_target
+from sb3_ecpp.discrete_sac.policies import masked_categorical
+
+SMALL = dict(learning_starts=50, batch_size=32, buffer_size=2_000, policy_kwargs=dict(net_arch=[32]))
+
+
+def small_model(env="CartPole-v1", **kwargs):
+    return DiscreteSAC("MlpPolicy", env, **{**SMALL, **kwargs})
+
+
+# ---------------------------------------------------------------- the math
+def test_soft_target_on_the_corrected_paper_example():
+    # The paper's step 4: r = 0.85, gamma = 0.98, a' = Up with pi = 0.2, min Q = 1.7, alpha = 0.1.
+    # The soft value is Q - alpha * log pi = 1.7 + 0.161 (the paper subtracts 0.16, a sign error).
+    probs = th.tensor([[1.0, 0.0, 0.0, 0.0]])  # the single-sample view of the example
+    log_probs = th.tensor([[math.log(0.2), 0.0, 0.0, 0.0]])
+    q = th.min(th.tensor([[1.7, 0.0, 0.0, 0.0]]), th.tensor([[1.8, 0.0, 0.0, 0.0]]))
+    value = soft_state_value(probs, log_probs, q, th.tensor(0.1))
+    target = soft_td_target(th.tensor([[0.85]]), th.tensor([[0.0]]), 0.98, value)
+    assert value.item() == pytest.approx(1.7 - 0.1 * math.log(0.2))
+    assert target.item() == pytest.approx(2.6737, abs=1e-3)
+    assert (th.tensor(2.1) - target).pow(2).item() == pytest.approx((2.1 - 2.6737) ** 2, abs=1e-3)
+
+
+def test_soft_value_is_the_exact_expectation():
+    probs = th.tensor([[0.15, 0.25, 0.30, 0.30]])
+    log_probs = probs.log()
+    q = th.tensor([[1.0, 2.0, -1.0, 0.5]])
+    alpha = th.tensor(0.2)
+    expected = sum(p * (qa - 0.2 * math.log(p)) for p, qa in zip([0.15, 0.25, 0.30, 0.30], [1.0, 2.0, -1.0, 0.5]))
+    assert soft_state_value(probs, log_probs, q, alpha).item() == pytest.approx(expected, rel=1e-6)
+    done = soft_td_target(th.tensor([[1.0]]), th.tensor([[1.0]]), 0.98, th.tensor([[expected]]))
+    assert done.item() == pytest.approx(1.0)
+
+
+def test_masked_entropy_and_probabilities():
+    logits = th.tensor([[0.0, 0.0, 0.0, 0.0], [1.0, 5.0, 2.0, 3.0]])
+    masks = th.tensor([[True, True, False, False], [False, True, False, False]])
+    probs, log_probs = masked_categorical(logits, masks)
+    np.testing.assert_allclose(probs[0].numpy(), [0.5, 0.5, 0.0, 0.0], atol=1e-7)
+    np.testing.assert_allclose(probs[1].numpy(), [0.0, 1.0, 0.0, 0.0], atol=1e-7)
+    assert th.isfinite(log_probs).all()
+    h = entropy(probs, log_probs)
+    assert h[0].item() == pytest.approx(math.log(2)) and h[1].item() == pytest.approx(0.0, abs=1e-6)
+    # unmasked: uniform over 4 has entropy log 4
+    p, lp = masked_categorical(th.zeros(1, 4))
+    assert entropy(p, lp).item() == pytest.approx(math.log(4))
+
+
+def test_masked_target_entropy_follows_the_valid_actions():
+    model = small_model(target_entropy_ratio=0.5)
+    masks = th.tensor([[True, True], [True, False]])
+    np.testing.assert_allclose(model._target_entropy(masks, 2).squeeze(1).numpy(), [0.5 * math.log(2), 0.0], atol=1e-7)
+    fixed = small_model(target_entropy=-0.3)
+    assert fixed._target_entropy(None, 3).flatten().tolist() == pytest.approx([-0.3] * 3)
+
+
+def test_default_target_entropy_ratio_and_paper_hyperparameters():
+    model = small_model()
+    assert model.target_entropy_ratio == 0.5
+    assert model._max_target_entropy == pytest.approx(0.5 * math.log(2))
+    paper = DiscreteSAC("MlpPolicy", "CartPole-v1", **PAPER_HYPERPARAMETERS)
+    assert paper.actor.optimizer.param_groups[0]["lr"] == pytest.approx(3e-4)
+    assert paper.critic.optimizer.param_groups[0]["lr"] == pytest.approx(3e-3)
+    assert paper.ent_coef_optimizer.param_groups[0]["lr"] == pytest.approx(1e-3)
+    assert (paper.gamma, paper.buffer_size, paper.batch_size, paper.tau) == (0.98, 50_000, 64, 0.005)
+
+
+def test_rejects_continuous_actions_and_bad_ratio():
+    with pytest.raises(AssertionError, match="only supports"):
+        DiscreteSAC("MlpPolicy", "Pendulum-v1")
+    with pytest.raises(ValueError, match="target_entropy_ratio"):
+        small_model(target_entropy_ratio=1.5)
+
+
+# ---------------------------------------------------------------- the SB3 contract
+def test_logger_keys_and_default_tb_log_name(tmp_path):
+    model = small_model(tensorboard_log=str(tmp_path))
+    model.learn(200)
+    keys = set(model.logger.name_to_value)
+    for key in ("train/actor_loss", "train/critic_loss", "train/ent_coef", "train/ent_coef_loss", "train/entropy"):
+        assert key in keys
+    assert (tmp_path / "DiscreteSAC_1").is_dir()
+
+
+def test_save_load_round_trip_and_continue(tmp_path):
+    env = make_vec_env("CartPole-v1", n_envs=2, seed=0)
+    model = small_model(env, seed=0)
+    model.learn(300)
+    obs = np.stack([env.observation_space.sample() for _ in range(16)])
+    before, _ = model.predict(obs, deterministic=True)
+    params = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    model.save(tmp_path / "model.zip")
+    del model
+    loaded = DiscreteSAC.load(tmp_path / "model.zip", env=env)
+    after, _ = loaded.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(before, after)
+    for key, value in loaded.policy.state_dict().items():
+        th.testing.assert_close(value, params[key])
+    assert loaded.policy.share_features_extractor is False
+    loaded.learn(200, reset_num_timesteps=False)
+    assert loaded.num_timesteps >= 500
+
+
+def test_predict_shapes_and_per_sample_argmax():
+    model = small_model(IdentityEnv(4))
+    single, _ = model.predict(np.array(2), deterministic=True)
+    assert np.shape(single) == ()
+    batch, _ = model.predict(np.arange(4), deterministic=True)
+    assert batch.shape == (4,)
+    with th.no_grad():
+        probs, _ = model.actor.action_probs(model.policy.obs_to_tensor(np.arange(4))[0])
+    np.testing.assert_array_equal(batch, probs.argmax(dim=1).numpy())
+    masks = np.array([[False, False, True, False]] * 4)
+    masked, _ = model.predict(np.arange(4), deterministic=False, action_masks=masks)
+    assert (masked == 2).all()
+
+
+def test_replay_buffer_save_load(tmp_path):
+    model = small_model(seed=1)
+    model.learn(150)
+    model.save_replay_buffer(tmp_path / "buffer.pkl")
+    size = model.replay_buffer.size()
+    observations = model.replay_buffer.observations.copy()
+    model.replay_buffer = None
+    model.load_replay_buffer(tmp_path / "buffer.pkl")
+    assert model.replay_buffer.size() == size
+    np.testing.assert_array_equal(model.replay_buffer.observations, observations)
+    model.learn(50, reset_num_timesteps=False)
+
+
+def test_policy_save_load(tmp_path):
+    model = small_model()
+    obs = np.stack([model.observation_space.sample() for _ in range(8)])
+    expected, _ = model.policy.predict(obs, deterministic=True)
+    model.policy.save(tmp_path / "policy.pth")
+    policy = type(model.policy).load(tmp_path / "policy.pth")
+    actual, _ = policy.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(expected, actual)
+
+
+def test_learned_ent_coef_survives_reload_and_keeps_changing(tmp_path):
+    model = small_model(seed=0)
+    start = model.log_ent_coef.item()
+    model.learn(300)
+    learned = model.log_ent_coef.item()
+    assert learned != start
+    model.save(tmp_path / "model.zip")
+    loaded = DiscreteSAC.load(tmp_path / "model.zip", env=gym.make("CartPole-v1"))
+    assert loaded.log_ent_coef.item() == pytest.approx(learned)
+    loaded.learn(200)
+    assert loaded.log_ent_coef.item() != pytest.approx(learned)
+
+
+def test_fixed_ent_coef_stays_fixed(tmp_path):
+    model = small_model(ent_coef=0.05)
+    model.learn(200)
+    assert model.ent_coef_optimizer is None and model.ent_coef_tensor.item() == pytest.approx(0.05)
+    assert model.logger.name_to_value["train/ent_coef"] == pytest.approx(0.05)
+    model.save(tmp_path / "model.zip")
+    loaded = DiscreteSAC.load(tmp_path / "model.zip", env=gym.make("CartPole-v1"))
+    loaded.learn(100)
+    assert loaded.ent_coef_tensor.item() == pytest.approx(0.05)
+
+
+def test_deterministic_with_a_seed():
+    results = []
+    for _ in range(2):
+        model = small_model(seed=3)
+        model.learn(300)
+        obs = np.stack([np.linspace(-0.1, 0.1, 4)] * 3)
+        results.append((model.predict(obs, deterministic=True)[0], model.actor.logits_net[0].weight.detach().clone()))
+    np.testing.assert_array_equal(results[0][0], results[1][0])
+    th.testing.assert_close(results[0][1], results[1][1])
+
+
+def test_target_network_polyak_update_counted_across_train_calls():
+    model = small_model(learning_starts=0, target_update_interval=3, tau=1.0, train_freq=1, gradient_steps=1)
+    model.learn(2)  # two gradient steps: no target update yet
+    critic = th.nn.utils.parameters_to_vector(model.critic.parameters())
+    target = th.nn.utils.parameters_to_vector(model.critic_target.parameters())
+    assert not th.allclose(critic, target)
+    model.learn(1, reset_num_timesteps=False)  # the third gradient step copies (tau = 1)
+    critic = th.nn.utils.parameters_to_vector(model.critic.parameters())
+    target = th.nn.utils.parameters_to_vector(model.critic_target.parameters())
+    th.testing.assert_close(critic, target)
+    # target networks are separate modules with no shared parameters
+    assert not {id(p) for p in model.critic.parameters()} & {id(p) for p in model.critic_target.parameters()}
+
+
+def test_every_optimizer_obeys_its_schedule():
+    model = small_model(
+        learning_rate=lambda progress: 1e-3 * progress,
+        critic_learning_rate=lambda progress: 2e-3 * progress,
+        ent_coef_learning_rate=lambda progress: 4e-3 * progress,
+        learning_starts=0,
+    )
+    model.learn(100)
+    progress = model._current_progress_remaining
+    assert model.actor.optimizer.param_groups[0]["lr"] == pytest.approx(1e-3 * progress)
+    assert model.critic.optimizer.param_groups[0]["lr"] == pytest.approx(2e-3 * progress)
+    assert model.ent_coef_optimizer.param_groups[0]["lr"] == pytest.approx(4e-3 * progress)
+    assert progress < 0.05
+
+
+def test_multi_env_progress_bar_n_steps_and_callbacks(tmp_path):
+    env = make_vec_env("CartPole-v1", n_envs=2, seed=0)
+    eval_callback = EvalCallback(make_vec_env("CartPole-v1", n_envs=1), eval_freq=100, n_eval_episodes=2)
+    checkpoint = CheckpointCallback(save_freq=100, save_path=str(tmp_path), name_prefix="sac")
+    model = small_model(env, n_steps=3, max_grad_norm=1.0, policy_kwargs=dict(net_arch=[32], share_features_extractor=True))
+    model.learn(400, callback=[eval_callback, checkpoint], progress_bar=True)
+    assert eval_callback.last_mean_reward > 0
+    assert list(tmp_path.glob("sac_*_steps.zip"))
+    assert model.replay_buffer.__class__.__name__ == "NStepReplayBuffer"
+
+
+# ---------------------------------------------------------------- learning
+def test_learns_identity_env():
+    env = IdentityEnv(4)
+    model = DiscreteSAC("MlpPolicy", env, seed=0, learning_starts=100, policy_kwargs=dict(net_arch=[64]), learning_rate=1e-3)
+    model.learn(2_000)
+    mean_reward, _ = evaluate_policy(model, IdentityEnv(4), n_eval_episodes=10, warn=False)
+    assert mean_reward >= 90
+
+
+class PenalisedInvalidActionEnv(gym.Env):
+    """Observation: a one-hot of the only valid action among 4; any other action costs -10."""
+
+    observation_space = spaces.Box(0, 1, (4,), np.float32)
+    action_space = spaces.Discrete(4)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self._steps = 0
+        return self._draw(), {}
+
+    def _draw(self):
+        self._valid = self.np_random.integers(2, 4, size=1)[0]  # actions 2 or 3; 0 and 1 never valid
+        self._mask = np.zeros(4, dtype=bool)
+        self._mask[[2, 3]] = True
+        obs = np.zeros(4, np.float32)
+        obs[self._valid] = 1.0
+        return obs
+
+    def action_masks(self):
+        return self._mask.copy()
+
+    def step(self, action):
+        self._steps += 1
+        self.invalid_taken = getattr(self, "invalid_taken", 0) + int(not self._mask[action])
+        reward = -10.0 if not self._mask[action] else (1.0 if action == self._valid else 0.0)
+        return self._draw(), reward, False, self._steps >= 20, {}
+
+
+def test_masked_run_never_takes_an_invalid_action():
+    env = PenalisedInvalidActionEnv()
+    model = DiscreteSAC("MlpPolicy", env, use_masking=True, seed=0, learning_starts=50, policy_kwargs=dict(net_arch=[32]))
+    model.learn(800)
+    assert env.invalid_taken == 0
+    assert model.replay_buffer.__class__.__name__ == "MaskableReplayBuffer"
+    assert model.replay_buffer.action_masks[: model.replay_buffer.size(), 0, :2].sum() == 0
+    unmasked = DiscreteSAC("MlpPolicy", PenalisedInvalidActionEnv(), seed=0, learning_starts=50,
+                           policy_kwargs=dict(net_arch=[32]))
+    unmasked.learn(200)
+    assert unmasked.env.envs[0].unwrapped.invalid_taken > 0
+
+
+def test_use_masking_needs_action_masks():
+    model = DiscreteSAC("MlpPolicy", "CartPole-v1", use_masking=True)
+    with pytest.raises(ValueError, match="action_masks"):
+        model.learn(10)
