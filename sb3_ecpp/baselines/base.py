@@ -1,0 +1,297 @@
+"""The shared machinery of the classical planners: SB3-style batched ``predict()``, observation decoding,
+per-env plans reset on episode starts, and the energy-safe retreat-and-resume rule."""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+
+import gymnasium as gym
+import numpy as np
+
+from sb3_ecpp.envs.grid import MOVES, UNREACHABLE, Cell, bfs_distances
+
+OBSTACLES, CHARGERS, ROBOT, COVERAGE, ENERGY = range(5)
+
+
+@dataclass
+class View:
+    """What a planner knows about one env at one step, decoded from the observation."""
+
+    free: np.ndarray
+    chargers: np.ndarray
+    return_distance: np.ndarray
+    position: Cell
+    covered: np.ndarray
+    energy: float
+
+    @property
+    def uncovered(self) -> np.ndarray:
+        return self.free & ~self.covered
+
+
+@dataclass
+class EnvPlan:
+    """Per-env memory of a planner: its own plan (``data``), the retreat flag, the tracked energy."""
+
+    map_key: bytes = b""
+    energy: float = 0.0
+    retreating: bool = False
+    data: Dict[str, Any] = field(default_factory=dict)
+
+
+def neighbors(free: np.ndarray, cell: Cell) -> List[Tuple[int, Cell]]:
+    """``(action, next cell)`` of every move from ``cell`` onto a free cell."""
+    n_rows, n_cols = free.shape
+    out = []
+    for action, (dr, dc) in enumerate(MOVES):
+        r, c = cell[0] + dr, cell[1] + dc
+        if 0 <= r < n_rows and 0 <= c < n_cols and free[r, c]:
+            out.append((action, (r, c)))
+    return out
+
+
+def action_between(cell: Cell, nxt: Cell) -> int:
+    """The action that moves from ``cell`` to the adjacent ``nxt``."""
+    return MOVES.index((nxt[0] - cell[0], nxt[1] - cell[1]))
+
+
+def shortest_path(free: np.ndarray, start: Cell, goal: Cell) -> List[Cell]:
+    """Cells after ``start`` up to ``goal`` on a shortest 4-connected path over free cells (empty if none)."""
+    if start == goal:
+        return []
+    dist = bfs_distances(free, [goal])
+    if dist[start] == UNREACHABLE:
+        return []
+    path, cell = [], start
+    while cell != goal:
+        cell = next(n for _, n in neighbors(free, cell) if dist[n] == dist[cell] - 1)
+        path.append(cell)
+    return path
+
+
+class Planner:
+    """
+    Base class of the classical planners, with SB3's ``predict`` on batched observations.
+
+    A planner decodes the grid, the robot's position, the coverage and the energy from each observation
+    (channels: obstacles, chargers, robot, coverage and, in ``"energy"`` mode, ``e / E_max``; with stacked
+    frames, the newest frame). In ``"paper"`` mode, where the battery is not observed, it tracks the energy
+    itself from the episode start. It keeps one plan per env, started afresh on ``episode_start``.
+
+    With ``energy_aware=True`` every proposed move goes through the shared rule: if the move would leave less
+    energy than the way back plus ``min_energy``, the robot retreats along the shortest path to the nearest
+    charger, recharges there, and resumes its plan. ``energy_aware=False`` turns the rule off: the behaviour
+    the paper attributes to its heuristic baselines.
+
+    Subclasses implement :meth:`next_action` (and optionally :meth:`start_plan` and :meth:`on_recharged`).
+
+    :param env: An env (id, ``gym.Env`` or ``VecEnv``) to read the energy parameters from; or give them below
+    :param energy_aware: apply the retreat-and-resume rule
+    :param seed: seed of the planner's random generator
+    :param max_energy: battery capacity (default: from ``env``, else 100)
+    :param energy_per_move: energy per step (default: from ``env``, else 1)
+    :param min_energy: reserve kept for the way back (default: from ``env``, else 10)
+    :param observation_mode: ``"energy"`` or ``"paper"`` (default: from ``env``, else from the channel count)
+    """
+
+    def __init__(
+        self,
+        env: Union[gym.Env, Any, None] = None,
+        energy_aware: bool = True,
+        seed: Optional[int] = None,
+        max_energy: Optional[float] = None,
+        energy_per_move: Optional[float] = None,
+        min_energy: Optional[float] = None,
+        observation_mode: Optional[str] = None,
+    ):
+        world = _unwrap(env)
+        self.observation_mode = observation_mode if observation_mode is not None else getattr(world, "observation_mode", None)
+        if self.observation_mode not in (None, "energy", "paper"):
+            raise ValueError(f"observation_mode must be 'energy' or 'paper', got {self.observation_mode!r}")
+        self.max_energy = float(max_energy if max_energy is not None else getattr(world, "max_energy", 100.0))
+        self.energy_per_move = float(
+            energy_per_move if energy_per_move is not None else getattr(world, "energy_per_move", 1.0)
+        )
+        self.min_energy = float(min_energy if min_energy is not None else getattr(world, "min_energy", 10.0))
+        if self.max_energy <= 0:
+            raise ValueError(f"max_energy must be > 0, got {self.max_energy}")
+        self.energy_aware = energy_aware
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+        self._plans: List[Optional[EnvPlan]] = []
+        self._distance_cache: Dict[bytes, np.ndarray] = {}
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(energy_aware={self.energy_aware}, seed={self.seed})"
+
+    # ------------------------------------------------------------------ SB3 interface
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Optional[Tuple[np.ndarray, ...]] = None,
+        episode_start: Optional[np.ndarray] = None,
+        deterministic: bool = True,
+        action_masks: Optional[np.ndarray] = None,
+    ) -> Tuple[np.ndarray, Optional[Tuple[np.ndarray, ...]]]:
+        """
+        The planners' actions for a batch of observations, as SB3's ``predict``.
+
+        :param observation: (n_envs, C, H, W) or a single (C, H, W) observation
+        :param state: unused (the plans live in the planner), returned unchanged
+        :param episode_start: (n_envs,) booleans; True starts a new plan for that env
+        :param deterministic: unused (randomised planners are seeded)
+        :param action_masks: accepted for API compatibility and ignored: the planners keep themselves safe
+            with their own rule (or, with ``energy_aware=False``, on purpose do not)
+        :return: actions (n_envs,) (a scalar for a single observation) and ``state``
+        """
+        obs = np.asarray(observation)
+        single = obs.ndim == 3
+        if single:
+            obs = obs[None]
+        if obs.ndim != 4:
+            raise ValueError(f"expected observations of shape (n_envs, C, H, W) or (C, H, W), got {obs.shape}")
+        n_envs = obs.shape[0]
+        if len(self._plans) != n_envs:
+            self._plans = [None] * n_envs
+        starts = np.ones(n_envs, dtype=bool) if episode_start is None else np.asarray(episode_start, dtype=bool)
+        starts = np.broadcast_to(starts, (n_envs,))
+        actions = np.array([self._act(i, obs[i], bool(starts[i])) for i in range(n_envs)], dtype=np.int64)
+        return (actions[0] if single else actions), state
+
+    def reset(self) -> None:
+        """Forget every plan (the next ``predict`` starts afresh) and reseed the generator."""
+        self._plans = []
+        self.rng = np.random.default_rng(self.seed)
+
+    # ------------------------------------------------------------------ decoding
+    def _decode(self, obs: np.ndarray, plan: EnvPlan) -> View:
+        frame = self._frame_channels(obs.shape[0])
+        obs = obs[-frame:]  # the newest frame of a stack
+        free = obs[OBSTACLES] < 0.5
+        chargers = obs[CHARGERS] > 0.5
+        position = tuple(int(v) for v in np.unravel_index(int(np.argmax(obs[ROBOT])), obs[ROBOT].shape))
+        energy = float(obs[ENERGY, 0, 0]) * self.max_energy if frame == 5 else plan.energy
+        key = np.packbits(free).tobytes() + np.packbits(chargers).tobytes()
+        distance = self._distance_cache.get(key)
+        if distance is None:
+            distance = bfs_distances(free, [tuple(c) for c in np.argwhere(chargers)])
+            self._distance_cache[key] = distance
+        plan.map_key = key
+        return View(free, chargers, distance, position, obs[COVERAGE] > 0.5, energy)  # type: ignore[arg-type]
+
+    def _frame_channels(self, channels: int) -> int:
+        if self.observation_mode is not None:
+            return 5 if self.observation_mode == "energy" else 4
+        if channels in (4, 5):
+            return channels
+        raise ValueError(
+            f"cannot tell the frame layout of a {channels}-channel observation; "
+            "pass observation_mode='energy' or 'paper' (or the env) to the planner"
+        )
+
+    def _act(self, index: int, obs: np.ndarray, episode_start: bool) -> int:
+        plan = self._plans[index]
+        if plan is None or episode_start:
+            plan = self._plans[index] = EnvPlan(energy=self.max_energy)
+            view = self._decode(obs, plan)
+            self.start_plan(plan, view)
+        else:
+            # paper mode: the step just taken spent energy; a charger refills
+            plan.energy -= self.energy_per_move
+            view = self._decode(obs, plan)
+        if view.chargers[view.position]:
+            plan.energy = view.energy = self.max_energy
+            if plan.retreating:
+                plan.retreating = False
+                self.on_recharged(plan, view)
+        action = self._safe_action(plan, view) if self.energy_aware else self.next_action(plan, view)
+        return int(action)
+
+    # ------------------------------------------------------------------ the energy-safe rule
+    def is_safe_move(self, view: View, nxt: Cell) -> bool:
+        """Whether stepping onto ``nxt`` keeps the robot able to return with the reserve."""
+        if view.chargers[nxt]:
+            return True
+        after = view.energy - self.energy_per_move
+        return after >= self.energy_per_move * view.return_distance[nxt] + self.min_energy
+
+    def retreat_action(self, view: View) -> int:
+        """A step down the return-distance field, onto an uncovered cell when there is a choice."""
+        here = view.return_distance[view.position]
+        options = [(a, n) for a, n in neighbors(view.free, view.position) if view.return_distance[n] == here - 1]
+        if not options:  # on a charger already: any free neighbour (the rule only calls this off a charger)
+            options = neighbors(view.free, view.position)
+        options.sort(key=lambda an: view.covered[an[1]])
+        return options[0][0]
+
+    def _safe_action(self, plan: EnvPlan, view: View) -> int:
+        if not plan.retreating:
+            action = self.next_action(plan, view)
+            nxt = self._target_cell(view, action)
+            if nxt == view.position or self.is_safe_move(view, nxt):
+                return action
+            plan.retreating = True
+        return self.retreat_action(view)
+
+    @staticmethod
+    def _target_cell(view: View, action: int) -> Cell:
+        dr, dc = MOVES[action]
+        r, c = view.position[0] + dr, view.position[1] + dc
+        if 0 <= r < view.free.shape[0] and 0 <= c < view.free.shape[1] and view.free[r, c]:
+            return (r, c)
+        return view.position
+
+    # ------------------------------------------------------------------ helpers for subclasses
+    def path_action(self, plan: EnvPlan, view: View, goal: Cell) -> Optional[int]:
+        """First action of a shortest path to ``goal`` (the path is cached while the robot follows it)."""
+        path: List[Cell] = plan.data.get("_path", [])
+        if plan.data.get("_goal") != goal or plan.data.get("_at") != view.position or not path:
+            path = shortest_path(view.free, view.position, goal)
+            plan.data["_goal"] = goal
+        if not path:
+            return None
+        plan.data["_path"], plan.data["_at"] = path[1:], path[0]
+        return action_between(view.position, path[0])
+
+    def nearest_uncovered(self, view: View) -> Optional[Cell]:
+        """The uncovered free cell closest by path (ties: first found by BFS)."""
+        dist = bfs_distances(view.free, [view.position])
+        candidates = np.where(view.uncovered & (dist >= 0), dist, np.iinfo(np.int64).max)
+        if not view.uncovered.any() or candidates.min() == np.iinfo(np.int64).max:
+            return None
+        return tuple(int(v) for v in np.unravel_index(int(candidates.argmin()), candidates.shape))  # type: ignore[return-value]
+
+    def finish_action(self, plan: EnvPlan, view: View) -> int:
+        """Everything covered: go back to the nearest charger (success needs the return)."""
+        return self.retreat_action(view)
+
+    # ------------------------------------------------------------------ to implement
+    def start_plan(self, plan: EnvPlan, view: View) -> None:
+        """Called at an episode start with the first view (default: nothing)."""
+
+    def on_recharged(self, plan: EnvPlan, view: View) -> None:
+        """Called when a retreat ends on a charger (default: nothing, the plan resumes)."""
+
+    def next_action(self, plan: EnvPlan, view: View) -> int:
+        """The planner's own next move."""
+        raise NotImplementedError
+
+
+def _unwrap(env: Any) -> Any:
+    if env is None:
+        return None
+    if isinstance(env, str):
+        return gym.make(env).unwrapped
+    if hasattr(env, "envs"):  # DummyVecEnv
+        return env.envs[0].unwrapped
+    if hasattr(env, "get_attr"):  # other VecEnvs
+        class _Attrs:
+            pass
+
+        attrs = _Attrs()
+        for name in ("max_energy", "energy_per_move", "min_energy", "observation_mode"):
+            setattr(attrs, name, env.get_attr(name, indices=[0])[0])
+        return attrs
+    return getattr(env, "unwrapped", env)

@@ -1,0 +1,86 @@
+"""Energy-aware greedy frontier planner: the strong classical reference."""
+
+from __future__ import annotations
+
+from typing import List, Optional
+
+import numpy as np
+
+from sb3_ecpp.baselines.base import EnvPlan, Planner, View
+from sb3_ecpp.envs.grid import UNREACHABLE, Cell, bfs_distances
+
+_FAR = np.iinfo(np.int64).max
+
+
+class GreedyPlanner(Planner):
+    """
+    Go by the shortest path to the nearest uncovered cell from which a charger can still be reached with the
+    remaining energy and the reserve; when no such cell exists, recharge. From a charger with a full battery,
+    when even then no uncovered cell is in range, hop to the charger from which the nearest uncovered cell is
+    in range (over chargers one battery apart).
+
+    A cell ``c`` is in range from position ``p`` with energy ``e`` when
+    ``e - eta * (dist(p, c) + D(c)) >= e_min``: the trip there and back to the nearest charger keeps the
+    reserve, and, by the triangle inequality, so does every cell on the shortest path to ``c``.
+
+    This is the frontier-based exploration idea (Yamauchi, *A frontier-based approach for autonomous
+    exploration*, CIRA 1997) with an energy-feasibility filter, as commonly used for energy-constrained
+    coverage. With ``energy_aware=False`` it simply goes to the nearest uncovered cell.
+    See :class:`~sb3_ecpp.baselines.base.Planner` for the parameters.
+    """
+
+    def _reachable_targets(self, view: View, distance_from_here: np.ndarray) -> np.ndarray:
+        if not self.energy_aware:
+            return view.uncovered & (distance_from_here != UNREACHABLE)
+        eta = self.energy_per_move
+        slack = view.energy - eta * (distance_from_here + view.return_distance) - self.min_energy
+        return view.uncovered & (distance_from_here != UNREACHABLE) & (slack >= 0)
+
+    def next_action(self, plan: EnvPlan, view: View) -> int:
+        if not view.uncovered.any():
+            return self.finish_action(plan, view)
+        from_here = bfs_distances(view.free, [view.position])
+        targets = self._reachable_targets(view, from_here)
+        if targets.any():
+            goal = _argmin_cell(np.where(targets, from_here, _FAR))
+            action = self.path_action(plan, view, goal)
+            if action is not None:
+                return action
+        if not view.chargers[view.position]:
+            return self.retreat_action(view)
+        hop = self._hop_charger(view)
+        action = self.path_action(plan, view, hop) if hop is not None else None
+        return action if action is not None else self.retreat_action(view)
+
+    def _hop_charger(self, view: View) -> Optional[Cell]:
+        """Next charger toward one from which an uncovered cell is in range on a full battery."""
+        chargers: List[Cell] = [tuple(c) for c in np.argwhere(view.chargers)]  # type: ignore[misc]
+        if len(chargers) < 2:
+            return None
+        hop_range = (self.max_energy - self.min_energy) / self.energy_per_move
+        full = View(view.free, view.chargers, view.return_distance, view.position, view.covered, self.max_energy)
+        best_score, best_first = None, None
+        # Breadth-first over chargers one battery apart, remembering the first hop of each route
+        first_hop = {view.position: None}
+        frontier = [view.position]
+        travelled = {view.position: 0}
+        while frontier:
+            nxt_frontier = []
+            for charger in frontier:
+                dist = bfs_distances(view.free, [charger])
+                in_range = self._reachable_targets(full, dist)
+                if in_range.any() and charger != view.position:
+                    score = travelled[charger] + int(dist[in_range].min())
+                    if best_score is None or score < best_score:
+                        best_score, best_first = score, first_hop[charger]
+                for other in chargers:
+                    if other not in first_hop and 0 < dist[other] <= hop_range:
+                        first_hop[other] = first_hop[charger] or other
+                        travelled[other] = travelled[charger] + int(dist[other])
+                        nxt_frontier.append(other)
+            frontier = nxt_frontier
+        return best_first
+
+
+def _argmin_cell(values: np.ndarray) -> Cell:
+    return tuple(int(v) for v in np.unravel_index(int(values.argmin()), values.shape))  # type: ignore[return-value]
