@@ -39,6 +39,13 @@ class GreedyPlanner(Planner):
     def next_action(self, plan: EnvPlan, view: View) -> int:
         if not view.uncovered.any():
             return self.finish_action(plan, view)
+        hop = plan.data.get("hop")
+        if hop is not None:
+            if hop != view.position:
+                action = self.path_action(plan, view, hop)
+                if action is not None:
+                    return action
+            plan.data["hop"] = None
         from_here = bfs_distances(view.free, [view.position])
         targets = self._reachable_targets(view, from_here)
         if targets.any():
@@ -48,7 +55,7 @@ class GreedyPlanner(Planner):
                 return action
         if not view.chargers[view.position]:
             return self.retreat_action(view)
-        hop = self._hop_charger(view)
+        hop = plan.data["hop"] = self._hop_charger(view)
         action = self.path_action(plan, view, hop) if hop is not None else None
         return action if action is not None else self.retreat_action(view)
 

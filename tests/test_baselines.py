@@ -1,0 +1,126 @@
+import numpy as np
+import pytest
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.evaluation import evaluate_policy
+
+import sb3_ecpp  # noqa: F401
+from sb3_ecpp.baselines import (
+    PLANNERS,
+    ACOPlanner,
+    BoustrophedonPlanner,
+    GreedyPlanner,
+    PSOPlanner,
+    RandomSafePlanner,
+    RRTPlanner,
+)
+from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
+from sb3_ecpp.evaluation import evaluate
+
+ALL = [RRTPlanner, PSOPlanner, ACOPlanner, GreedyPlanner, BoustrophedonPlanner]
+MAP_IDS = ["sb3_ecpp/EnergyCoverage-Map1-v0", "sb3_ecpp/EnergyCoverage-Map2-v0", "sb3_ecpp/EnergyCoverage-Map3-v0"]
+
+
+def generated_worlds(n=20):
+    worlds = []
+    for seed in range(n):
+        grid_map = generate_map(15, layout=["strategic", "random", "path_constrained", "sparse"][seed % 4], seed=seed)
+        # a battery between the tightest workable one and the paper's 100
+        tight = 2 * int(grid_map.return_distance.max()) + 10 + 2
+        worlds.append(dict(map=grid_map, max_energy=float(max(tight, 40 if seed % 2 else 100))))
+    return worlds
+
+
+@pytest.mark.parametrize("planner_class", ALL)
+def test_planner_through_sb3_evaluate_policy_and_ours_with_two_envs(planner_class):
+    venv = make_vec_env("sb3_ecpp/EnergyCoverage-Map1-v0", n_envs=2, seed=0)
+    planner = planner_class(venv, seed=0)
+    mean_reward, _ = evaluate_policy(planner, venv, n_eval_episodes=2, warn=False)
+    assert np.isfinite(mean_reward)
+    result = evaluate(planner_class(venv, seed=0), "sb3_ecpp/EnergyCoverage-Map1-v0", n_episodes=2, n_envs=2)
+    assert len(result.episodes) == 2
+    assert result.summary["coverage_pct"].mean > 90
+    assert result.summary["stranded"].mean == 0 and result.summary["violations"].mean == 0
+
+
+@pytest.mark.parametrize("planner_class", ALL)
+@pytest.mark.parametrize("mode", ["energy", "paper"])
+def test_energy_aware_planners_are_safe_on_the_three_maps(planner_class, mode):
+    for env_id in MAP_IDS:
+        for max_energy in (100.0, 40.0):
+            kwargs = dict(observation_mode=mode, max_energy=max_energy)
+            planner = planner_class(EnergyCoverageEnv(**kwargs), seed=1)
+            result = evaluate(planner, env_id, n_episodes=1, env_kwargs=kwargs)
+            episode = result.episodes[0]
+            assert episode["stranded"] == 0 and episode["violations"] == 0, (env_id, max_energy)
+            if planner_class is GreedyPlanner:
+                assert episode["coverage_pct"] == 100.0 and episode["success"] == 1.0
+
+
+@pytest.mark.parametrize("planner_class", ALL)
+def test_energy_aware_planners_are_safe_on_20_generated_maps(planner_class):
+    for world in generated_worlds():
+        env = EnergyCoverageEnv(**world)
+        planner = planner_class(env, seed=0)
+        result = evaluate(planner, lambda: EnergyCoverageEnv(**world), n_episodes=1)
+        episode = result.episodes[0]
+        assert episode["stranded"] == 0 and episode["violations"] == 0
+        if planner_class is GreedyPlanner:
+            assert episode["coverage_pct"] == 100.0 and episode["success"] == 1.0
+
+
+def test_greedy_in_a_tight_30x30_field_with_three_chargers():
+    grid_map = generate_map(30, n_chargers=3, seed=4)
+    max_energy = float(2 * grid_map.return_distance.max() + 10 + 4)
+    env_factory = lambda: EnergyCoverageEnv(map=grid_map, max_energy=max_energy)  # noqa: E731
+    result = evaluate(GreedyPlanner(env_factory(), seed=0), env_factory, n_episodes=1)
+    episode = result.episodes[0]
+    assert episode["coverage_pct"] == 100.0 and episode["violations"] == 0 and episode["recharges"] > 5
+
+
+def test_energy_unaware_planner_runs_out():
+    env_factory = lambda: EnergyCoverageEnv(map="map2", max_energy=40)  # noqa: E731
+    aware = evaluate(BoustrophedonPlanner(env_factory()), env_factory, n_episodes=1).episodes[0]
+    unaware = evaluate(BoustrophedonPlanner(env_factory(), energy_aware=False), env_factory, n_episodes=1).episodes[0]
+    assert aware["stranded"] == 0 and aware["violations"] == 0
+    assert unaware["violations"] > 0 or unaware["stranded"] == 1
+
+
+@pytest.mark.parametrize("planner_class", [RRTPlanner, PSOPlanner, ACOPlanner, RandomSafePlanner])
+def test_planners_are_deterministic_for_a_seed(planner_class):
+    env_factory = lambda: EnergyCoverageEnv(map="map3")  # noqa: E731
+    runs = [evaluate(planner_class(env_factory(), seed=7), env_factory, n_episodes=1).episodes[0] for _ in range(2)]
+    assert runs[0] == runs[1]
+
+
+def test_planner_predict_is_batched_like_sb3():
+    venv = make_vec_env("sb3_ecpp/EnergyCoverage-Map2-v0", n_envs=3, seed=0)
+    obs = venv.reset()
+    planner = GreedyPlanner(venv)
+    actions, state = planner.predict(obs, episode_start=np.ones(3, dtype=bool))
+    assert actions.shape == (3,) and state is None
+    single, _ = planner.predict(obs[0])
+    assert np.shape(single) == ()
+    with pytest.raises(ValueError, match="expected observations of shape"):
+        planner.predict(obs[0, 0])
+
+
+def test_planner_reads_stacked_frames_and_rejects_ambiguous_ones():
+    from sb3_ecpp.envs import FrameHistory
+
+    env = FrameHistory(EnergyCoverageEnv(map="map1"), history=4)
+    obs, _ = env.reset(seed=0)
+    planner = GreedyPlanner(env.unwrapped)
+    action, _ = planner.predict(obs)
+    assert action in range(4)
+    with pytest.raises(ValueError, match="cannot tell the frame layout"):
+        GreedyPlanner().predict(obs)
+
+
+def test_registry_and_bad_arguments():
+    assert set(PLANNERS) >= {"rrt", "pso", "aco", "greedy", "boustrophedon"}
+    with pytest.raises(ValueError, match="goal_bias"):
+        RRTPlanner(goal_bias=2.0)
+    with pytest.raises(ValueError, match="sweep"):
+        BoustrophedonPlanner(sweep="diagonal")
+    with pytest.raises(ValueError, match="max_energy must be > 0"):
+        GreedyPlanner(max_energy=0)
