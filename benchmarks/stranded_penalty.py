@@ -14,9 +14,25 @@ import time
 
 import numpy as np
 from stable_baselines3 import DQN
+from stable_baselines3.common.callbacks import BaseCallback
 
 from _common import write_results
 from sb3_ecpp.envs import EnergyCoverageEnv
+
+
+class StrandedCounter(BaseCallback):
+    """Remember, per finished training episode, whether it stranded and how long it was."""
+
+    def __init__(self):
+        super().__init__()
+        self.stranded, self.lengths = [], []
+
+    def _on_step(self) -> bool:
+        for done, info in zip(self.locals["dones"], self.locals["infos"]):
+            if done:
+                self.stranded.append(bool(info["stranded"]))
+                self.lengths.append(info["path_length"] + info["collisions"])
+        return True
 
 
 def greedy_episode(model: DQN, env: EnergyCoverageEnv, seed: int) -> dict:
@@ -42,7 +58,8 @@ def main() -> None:
             model = DQN("MlpPolicy", env, learning_rate=5e-4, buffer_size=50_000, learning_starts=1_000,
                         exploration_fraction=0.3, target_update_interval=1_000, gamma=0.98, seed=seed, verbose=0)
             start = time.time()
-            model.learn(args.timesteps)
+            metrics = StrandedCounter()
+            model.learn(args.timesteps, callback=metrics)
             result = greedy_episode(model, EnergyCoverageEnv(map="map1", stranded_penalty=penalty), seed)
             rows.append({
                 "stranded_penalty": penalty, "seed": seed, "timesteps": args.timesteps,
@@ -52,9 +69,9 @@ def main() -> None:
             })
             print(rows[-1], flush=True)
     notes = ("SB3 DQN, MlpPolicy, no masks and no shield, gamma 0.98, lr 5e-4, 30 % of the budget exploring; "
-             "one greedy episode after training. `greedy_stranded` says whether that episode ended by stranding.")
+             "one greedy episode after training. `greedy_stranded` says whether that episode ended by stranding; the last two columns describe the last 50 training episodes (exploration at its final 5 %).")
     columns = ["stranded_penalty", "seed", "timesteps", "greedy_stranded", "greedy_steps", "greedy_coverage_%",
-               "greedy_violations", "train_s"]
+               "greedy_violations", "stranded_last_50_train_episodes_%", "mean_len_last_50_train_episodes", "train_s"]
     print(write_results("stranded_penalty", "Stranded penalty vs. self-stranding (DQN, Map 1)", rows, columns, notes))
 
 
