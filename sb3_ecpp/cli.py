@@ -1,13 +1,19 @@
-"""The ``sb3-ecpp`` command line."""
+"""The ``sb3-ecpp`` command line: demo, train, evaluate, compare."""
 
 from __future__ import annotations
 
 import argparse
+import datetime
+import platform
 import sys
 from pathlib import Path
-from typing import List, Optional
+from typing import Any, Dict, List, Optional
 
 import numpy as np
+
+#: Default DiscreteSAC budget of ``compare``: about 10 minutes on a 2-core CPU with the fast extractor.
+COMPARE_TIMESTEPS = 12_000
+PLANNER_NAMES = ("rrt", "aco", "pso", "greedy", "boustrophedon")
 
 
 def _add_env_arguments(parser: argparse.ArgumentParser) -> None:
@@ -18,21 +24,47 @@ def _add_env_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--observation-mode", choices=["energy", "paper"], default="energy",
                         help="'energy' adds the battery plane to the paper's 4 planes (default: energy)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
-    parser.add_argument("--out", default="ecpp_output", help="folder for pictures and results (default: ecpp_output)")
 
 
-def _make_env(args: argparse.Namespace):
-    from sb3_ecpp.envs import EnergyCoverageEnv
+def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> None:
+    parser.add_argument("--timesteps", type=int, default=timesteps, help=f"training env steps (default: {timesteps})")
+    parser.add_argument("--extractor", choices=["fast", "paper"], default="fast",
+                        help="features extractor: 'paper' attends over every cell, 'fast' over the pooled map "
+                             "(about 5x faster on a CPU) (default: fast)")
+    parser.add_argument("--history", type=int, default=1, help="frames the extractor's LSTM sees (default: 1)")
+    parser.add_argument("--paper-settings", action="store_true",
+                        help="DiscreteSAC exactly as in the paper's Table 1 (no masks, one-step returns)")
+    parser.add_argument("--tensorboard-log", default=None, help="TensorBoard log folder (default: none)")
+    parser.add_argument("--device", default="auto", help="torch device: auto, cpu, cuda (default: auto)")
 
-    return EnergyCoverageEnv(map=args.map, max_energy=args.max_energy, min_energy=args.min_energy,
-                             observation_mode=args.observation_mode)
+
+def _env_kwargs(args: argparse.Namespace) -> Dict[str, Any]:
+    return dict(map=args.map, max_energy=args.max_energy, min_energy=args.min_energy,
+                observation_mode=args.observation_mode)
+
+
+def _map_label(args: argparse.Namespace) -> str:
+    return Path(args.map).stem if args.map not in ("random",) else "random"
+
+
+def _provenance(argv: List[str]) -> str:
+    import torch
+
+    now = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
+    return (f"Command: `sb3-ecpp {' '.join(argv)}`  \nMachine: {platform.processor() or platform.machine()}, "
+            f"Python {platform.python_version()}, torch {torch.__version__}  \nDate: {now}")
+
+
+def _tensorboard_hint(folder: Optional[str]) -> None:
+    if folder:
+        print(f"Watch training with: tensorboard --logdir {folder}")
 
 
 def demo(args: argparse.Namespace) -> int:
     """Run one episode of a random-but-safe policy, print its metrics and save a picture of its path."""
-    from sb3_ecpp.envs import plot_episode
+    from sb3_ecpp.envs import EnergyCoverageEnv, plot_episode
 
-    env = _make_env(args)
+    env = EnergyCoverageEnv(**_env_kwargs(args))
     rng = np.random.default_rng(args.seed)
     env.reset(seed=args.seed)
     total_reward, done = 0.0, False
@@ -62,28 +94,152 @@ def demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def train(args: argparse.Namespace) -> int:
+    """Train an agent on a map; save the model, its config, an evaluation and a picture of its path."""
+    from sb3_ecpp.envs import plot_episode
+    from sb3_ecpp.evaluation import evaluate
+    from sb3_ecpp.training import TrainedPolicy, greedy_rollout, train_model
+
+    out = Path(args.out)
+    _tensorboard_hint(args.tensorboard_log)
+    model, config = train_model(args.algo, _env_kwargs(args), args.timesteps, out, seed=args.seed,
+                                extractor=args.extractor, history=args.history, paper=args.paper_settings,
+                                tensorboard_log=args.tensorboard_log, device=args.device, progress_bar=True)
+    trained = TrainedPolicy(model, config)
+    factory = trained.env_factory(_env_kwargs(args))
+    world, info = greedy_rollout(model, factory, seed=args.seed)
+    plot_episode(world.grid_map, world.trajectory, str(out / "path.png"), covered=world.covered,
+                 recharge_points=world.recharge_points,
+                 title=f"{args.algo} on {world.grid_map.name}: {100 * info['coverage']:.1f}% covered")
+    result = evaluate(model, factory, n_episodes=args.eval_episodes, seed=args.seed + 1000)
+    print(f"Trained {args.algo} for {args.timesteps} steps in {config['train_seconds']:.0f} s; saved to {out}/model.zip")
+    for metric in ("coverage_pct", "violations", "stranded", "success", "path_length", "return"):
+        print(f"  {metric:16s} {result.summary[metric]}")
+    print(f"Path picture: {out / 'path.png'}")
+    return 0
+
+
+def _method(name: str, env_kwargs: Dict[str, Any], seed: int, device: str):
+    """A planner by name, or a trained model from a .zip file or a run folder; with its env factory."""
+    from sb3_ecpp.baselines import PLANNERS
+    from sb3_ecpp.envs import EnergyCoverageEnv
+    from sb3_ecpp.training import TrainedPolicy, make_env_factory
+
+    if name in PLANNERS:
+        return PLANNERS[name](EnergyCoverageEnv(**env_kwargs), seed=seed), make_env_factory(env_kwargs)
+    path = Path(name)
+    if not path.exists():
+        raise ValueError(f"--method {name!r} is neither a planner ({', '.join(PLANNERS)}) nor a model file or run folder")
+    trained = TrainedPolicy.load(path, device=device)
+    return trained.model, trained.env_factory(env_kwargs)
+
+
+def evaluate_command(args: argparse.Namespace) -> int:
+    """Evaluate a planner or a trained model on a map with the shared metrics."""
+    from sb3_ecpp.evaluation import METRICS, evaluate
+
+    method, factory = _method(args.method, _env_kwargs(args), args.seed, args.device)
+    result = evaluate(method, factory, n_episodes=args.episodes, seed=args.seed, progress_bar=True)
+    print(f"{args.method} on {_map_label(args)}, {args.episodes} episodes (mean ± std, 95 % CI half-width):")
+    for metric in METRICS:
+        stat = result.summary[metric]
+        print(f"  {metric:22s} {stat.mean:9.2f} ± {stat.std:7.2f}   (± {stat.ci95:.2f})")
+    return 0
+
+
+def compare(args: argparse.Namespace) -> int:
+    """Train DiscreteSAC on a map, evaluate it and every planner with the same code, compare with the paper."""
+    from sb3_ecpp.baselines import PLANNERS
+    from sb3_ecpp.comparison import comparison_rows, plot_comparison, write_comparison
+    from sb3_ecpp.envs import EnergyCoverageEnv
+    from sb3_ecpp.evaluation import evaluate
+    from sb3_ecpp.training import TrainedPolicy, greedy_rollout, make_env_factory, train_model
+
+    env_kwargs = _env_kwargs(args)
+    EnergyCoverageEnv(**env_kwargs)  # fail early on a bad map or argument
+    out = Path(args.out)
+    _tensorboard_hint(args.tensorboard_log)
+    print(f"Training DiscreteSAC on {_map_label(args)} for {args.timesteps} steps ...")
+    model, config = train_model("discrete_sac", env_kwargs, args.timesteps, out / "discrete_sac", seed=args.seed,
+                                extractor=args.extractor, history=args.history, paper=args.paper_settings,
+                                tensorboard_log=args.tensorboard_log, device=args.device, progress_bar=True)
+    trained = TrainedPolicy(model, config)
+    methods = {"discrete_sac": (model, trained.env_factory(env_kwargs), args.sac_episodes)}
+    for name in PLANNER_NAMES:
+        methods[name] = (PLANNERS[name](EnergyCoverageEnv(**env_kwargs), seed=args.seed), make_env_factory(env_kwargs),
+                         args.episodes)
+    results, paths = {}, {}
+    for name, (method, factory, episodes) in methods.items():
+        print(f"Evaluating {name} on {episodes} episodes ...")
+        results[name] = evaluate(method, factory, n_episodes=episodes, seed=args.seed, progress_bar=True)
+        if hasattr(method, "reset"):
+            method.reset()
+        paths[name] = greedy_rollout(method, factory, seed=args.seed)
+    rows = comparison_rows(results, _map_label(args))
+    title = f"DiscreteSAC ({args.timesteps} steps, {config['train_seconds']:.0f} s) and planners on {_map_label(args)}"
+    write_comparison(rows, out, title, _provenance(sys.argv[1:]))
+    plot_comparison(paths, rows, out / "comparison.png")
+    print()
+    print(f"{'method':14s} {'coverage %':>16s} {'violations':>14s} {'stranded':>7s} {'path':>16s}  paper (cov / viol)")
+    for row in rows:
+        print(f"{row['method']:14s} {row['coverage_pct']:>16s} {row['violations']:>14s} "
+              f"{row['stranded_mean']:7.2f} {row['path_length']:>16s}  {row['paper_coverage_violations']}")
+    print(f"\nWritten: {out / 'comparison.md'}, {out / 'comparison.csv'}, {out / 'comparison.png'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sb3-ecpp",
-        description="Energy-aware coverage path planning with Stable-Baselines3: environments, DiscreteSAC, planners.",
+        description="Energy-aware coverage path planning with Stable-Baselines3: environments, DiscreteSAC, planners. "
+                    "Without a command, runs 'compare' on Map 1.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    demo_parser = sub.add_parser("demo", help="run a random-but-safe policy on a map and draw its path",
-                                 description=demo.__doc__)
-    _add_env_arguments(demo_parser)
-    demo_parser.set_defaults(func=demo)
+
+    p = sub.add_parser("compare", help="train DiscreteSAC, evaluate it and every planner, compare with the paper",
+                       description=compare.__doc__)
+    _add_env_arguments(p)
+    _add_training_arguments(p, COMPARE_TIMESTEPS)
+    p.add_argument("--episodes", type=int, default=20, help="evaluation episodes per planner (default: 20)")
+    p.add_argument("--sac-episodes", type=int, default=5, help="evaluation episodes of DiscreteSAC (default: 5)")
+    p.add_argument("--out", default="ecpp_output/compare", help="output folder (default: ecpp_output/compare)")
+    p.set_defaults(func=compare)
+
+    p = sub.add_parser("train", help="train an agent on a map", description=train.__doc__)
+    p.add_argument("--algo", default="discrete_sac", choices=["discrete_sac", "dqn", "qrdqn", "ppo", "maskable_ppo"],
+                   help="algorithm (default: discrete_sac); dqn, qrdqn and ppo train behind a SafetyShield")
+    _add_env_arguments(p)
+    _add_training_arguments(p, 50_000)
+    p.add_argument("--eval-episodes", type=int, default=5, help="evaluation episodes after training (default: 5)")
+    p.add_argument("--out", default="ecpp_output/train", help="output folder (default: ecpp_output/train)")
+    p.set_defaults(func=train)
+
+    p = sub.add_parser("evaluate", help="evaluate a planner or a trained model", description=evaluate_command.__doc__)
+    p.add_argument("--method", default="greedy",
+                   help="rrt, pso, aco, greedy, boustrophedon, random_safe, or a model .zip / run folder (default: greedy)")
+    _add_env_arguments(p)
+    p.add_argument("--episodes", type=int, default=20, help="episodes (default: 20)")
+    p.add_argument("--device", default="auto", help="torch device for models (default: auto)")
+    p.set_defaults(func=evaluate_command)
+
+    p = sub.add_parser("demo", help="run a random-but-safe policy on a map and draw its path", description=demo.__doc__)
+    _add_env_arguments(p)
+    p.add_argument("--out", default="ecpp_output", help="folder for the picture (default: ecpp_output)")
+    p.set_defaults(func=demo)
     return parser
 
 
 def main(argv: Optional[List[str]] = None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
+        argv = ["compare"] + argv
     args = parser.parse_args(argv)
-    if args.command is None:
-        args = parser.parse_args(["demo"] + (argv if argv is not None else sys.argv[1:]))
     try:
         return args.func(args)
     except (ValueError, FileNotFoundError) as error:
         parser.exit(2, f"sb3-ecpp: error: {error}\n")
+    return 0
 
 
 if __name__ == "__main__":
