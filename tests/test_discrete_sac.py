@@ -286,3 +286,27 @@ def test_use_masking_needs_action_masks():
     model = DiscreteSAC("MlpPolicy", "CartPole-v1", use_masking=True)
     with pytest.raises(ValueError, match="action_masks"):
         model.learn(10)
+
+
+def test_maskable_buffer_n_step_returns_and_masks():
+    from sb3_ecpp.discrete_sac.buffers import MaskableReplayBuffer
+
+    obs_space = spaces.Box(-10, 10, (1,), np.float32)
+    buffer = MaskableReplayBuffer(10, obs_space, spaces.Discrete(3), device="cpu", n_steps=3, gamma=0.5)
+    rewards = [1.0, 2.0, 4.0, 8.0, 16.0]
+    dones = [False, False, True, False, False]
+    for t, (r, d) in enumerate(zip(rewards, dones)):
+        mask = np.array([[True, t % 2 == 0, True]])
+        next_mask = np.array([[True, t >= 3, True]])
+        buffer.set_masks(mask, next_mask)
+        buffer.add(np.array([[t]]), np.array([[t + 1]]), np.array([[t % 3]]), np.array([r]), np.array([d]), [{}])
+    samples = buffer._get_samples(np.array([0, 1, 2, 3, 4]))
+    # from t=0: 1 + 0.5*2 + 0.25*4, stops at the done at t=2; from t=3: 8 + 0.5*16, stops at the newest transition
+    np.testing.assert_allclose(samples.rewards.squeeze(1).numpy(), [3.0, 4.0, 4.0, 16.0, 16.0])
+    np.testing.assert_allclose(samples.discounts.squeeze(1).numpy(), [0.125, 0.25, 0.5, 0.25, 0.5])
+    np.testing.assert_array_equal(samples.dones.squeeze(1).numpy(), [1, 1, 1, 0, 0])
+    np.testing.assert_array_equal(samples.next_observations.squeeze(1).numpy(), [3, 3, 3, 5, 5])
+    np.testing.assert_array_equal(samples.action_masks[:, 1].numpy(), [True, False, True, False, True])
+    np.testing.assert_array_equal(samples.next_action_masks[:, 1].numpy(), [False, False, False, True, True])
+    with pytest.raises(RuntimeError, match="set_masks"):
+        buffer.add(np.array([[0]]), np.array([[1]]), np.array([[0]]), np.array([0.0]), np.array([False]), [{}])

@@ -197,7 +197,12 @@ class DiscreteSAC(OffPolicyAlgorithm):
         if self.use_masking and self.replay_buffer_class is None:
             self.replay_buffer_class = MaskableReplayBuffer
             self.replay_buffer_kwargs = {"n_steps": self.n_steps, "gamma": self.gamma, **self.replay_buffer_kwargs}
+        # Our buffer computes n-step returns itself; hide n_steps from SB3, which would warn and ignore it
+        n_steps = self.n_steps
+        if self.replay_buffer_class is not None and issubclass(self.replay_buffer_class, MaskableReplayBuffer):
+            self.n_steps = 1
         super()._setup_model()
+        self.n_steps = n_steps
         self._create_aliases()
         self.critic_lr_schedule = FloatSchedule(self.critic_learning_rate)
         self.ent_coef_lr_schedule = FloatSchedule(self.ent_coef_learning_rate)
