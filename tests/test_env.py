@@ -20,12 +20,12 @@ INFO_KEYS = {
 
 
 @pytest.mark.parametrize("env_id", list(ENV_IDS))
-@pytest.mark.parametrize("mode", ["paper", "energy"])
+@pytest.mark.parametrize("mode", ["paper", "energy", "frontier"])
 def test_check_env_passes(env_id, mode):
     env = gym.make(env_id, observation_mode=mode)
     gym_check_env(env.unwrapped, skip_render_check=True)
     sb3_check_env(env.unwrapped, warn=False)
-    assert env.observation_space.shape == ({"paper": 4, "energy": 5}[mode], 15, 15)
+    assert env.observation_space.shape == ({"paper": 4, "energy": 5, "frontier": 6}[mode], 15, 15)
 
 
 def test_paper_worked_example_reward_is_085():
@@ -310,3 +310,22 @@ def test_subprocesses_with_the_env_class():
         assert obs.shape == (2, 5, 15, 15)
     finally:
         vec_env.close()
+
+
+def test_frontier_plane_and_potential_shaping():
+    env = EnergyCoverageEnv(map="paper_example", max_energy=20, observation_mode="frontier",
+                            frontier_shaping=1.0, shaping_gamma=1.0)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (6, 5, 5)
+    assert obs[5, 0, 0] == 0.5 and obs[5, 0, 1] == 1.0 and obs[5, 2, 1] == 0.0  # covered, uncovered, obstacle
+    _, reward, *_ = env.step(RIGHT)  # distance to the work left stays 1: no shaping term
+    assert reward == pytest.approx(0.85)
+    env.step(RIGHT)
+    env.step(RIGHT)
+    env.step(RIGHT)  # (0, 4): row 0 done; nearest uncovered (1, 3) is 2 away (the obstacle at (1, 4))
+    obs, reward, *_ = env.step(LEFT)  # back to (0, 3), covered; (1, 3) is next to it: the distance drops 2 -> 1
+    assert reward == pytest.approx(-1.15 + 1.0)
+    assert obs[5, 0, 3] == 0.5
+    plain = EnergyCoverageEnv(map="paper_example", max_energy=20)
+    plain.reset(seed=0)
+    assert plain._frontier_distance is None  # no cost unless asked for

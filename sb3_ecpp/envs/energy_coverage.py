@@ -15,7 +15,7 @@ from sb3_ecpp.envs.grid import MOVES, GridMap, MapError
 from sb3_ecpp.envs.maps import MapLike, load_map
 from sb3_ecpp.envs import render as rendering
 
-OBSERVATION_MODES = {"paper": 4, "energy": 5}
+OBSERVATION_MODES = {"paper": 4, "energy": 5, "frontier": 6}
 ACTION_NAMES = ("up", "down", "left", "right")
 RANDOM_MAP = "random"
 
@@ -48,6 +48,10 @@ class EnergyCoverageEnv(gym.Env):
       two states with the same planes may need different actions.
     - ``observation_mode="energy"`` (default, C = 5): the same four planes plus a plane filled with
       ``energy / max_energy``.
+    - ``observation_mode="frontier"`` (C = 6): the energy planes plus, for every free cell,
+      ``1 / (1 + d)`` with ``d`` its path distance to the nearest uncovered cell (0 on obstacles and once
+      everything is covered) -- a feature computed from the coverage plane that makes "where is the work left"
+      local for a convolution.
 
     ## Starting State
 
@@ -61,7 +65,10 @@ class EnergyCoverageEnv(gym.Env):
     not safe, ``+0.5`` when it is. A state is safe when ``energy >= energy_per_move * D(p) + min_energy``,
     with ``D(p)`` the shortest-path distance to the nearest charger. Not in the paper: stranding costs
     a further ``stranded_penalty`` (otherwise ending the episode by stranding becomes a way to escape
-    the revisit penalties); ``stranded_penalty=0`` gives the paper's reward exactly.
+    the revisit penalties); ``stranded_penalty=0`` gives the paper's reward exactly. Also not in the paper and
+    off by default: ``frontier_shaping=c`` adds the potential-based term ``c * (gamma * phi(s') - phi(s))``
+    (Ng et al., 1999) with ``phi = -(path distance from the robot to the nearest uncovered cell)``, which leaves
+    the optimal policies unchanged and rewards heading for the work left.
 
     ## Episode End
 
@@ -98,6 +105,8 @@ class EnergyCoverageEnv(gym.Env):
     :param coverage_reward: ``C`` for ``(new cell, revisit)``.
     :param safety_reward: ``S`` for ``(safe, unsafe)``.
     :param stranded_penalty: Subtracted from the reward of the step that strands the robot.
+    :param frontier_shaping: Weight ``c`` of the potential-based shaping term (0: the paper's reward).
+    :param shaping_gamma: The ``gamma`` of the shaping term (use the agent's discount).
     :param require_return: Success needs the robot back on a charger after full coverage.
     :param max_steps: Truncation horizon (default: 3 x the reachable free cells of the map).
     :param observation_mode: ``"energy"`` (5 planes) or ``"paper"`` (4 planes).
@@ -126,6 +135,8 @@ class EnergyCoverageEnv(gym.Env):
         coverage_reward: Sequence[float] = (1.0, -1.0),
         safety_reward: Sequence[float] = (0.5, -3.0),
         stranded_penalty: float = 100.0,
+        frontier_shaping: float = 0.0,
+        shaping_gamma: float = 0.98,
         require_return: bool = True,
         max_steps: Optional[int] = None,
         observation_mode: str = "energy",
@@ -168,8 +179,12 @@ class EnergyCoverageEnv(gym.Env):
         self.coverage_reward = tuple(float(v) for v in coverage_reward)
         self.safety_reward = tuple(float(v) for v in safety_reward)
         self.stranded_penalty = float(stranded_penalty)
+        self.frontier_shaping = float(frontier_shaping)
+        self.shaping_gamma = float(shaping_gamma)
         self.require_return = bool(require_return)
         self.observation_mode = observation_mode
+        self._energy_plane = observation_mode in ("energy", "frontier")
+        self._frontier_plane = observation_mode == "frontier"
         self.render_mode = render_mode
         self._max_steps_arg = max_steps
         self._generator_kwargs = dict(
@@ -216,7 +231,7 @@ class EnergyCoverageEnv(gym.Env):
         self.grid_map = grid_map
         n_rows, n_cols = grid_map.shape
         self._n_cols = n_cols
-        free = grid_map.free.ravel().tolist()
+        free = self._free_flat = grid_map.free.ravel().tolist()
         self._next_cell: List[int] = []
         for idx in range(n_rows * n_cols):
             r, c = divmod(idx, n_cols)
@@ -284,8 +299,9 @@ class EnergyCoverageEnv(gym.Env):
         self._obs = self._static_obs.copy()
         self._obs[2].flat[self._base] = 1.0
         self._obs[3].flat[self._base] = 1.0
-        if self.observation_mode == "energy":
+        if self._energy_plane:
             self._obs[4].fill(1.0)
+        self._frontier_distance = self._frontier_field() if self._needs_frontier else None
         if self.render_mode == "human":
             self.render()
         return self._obs.copy(), self._info()
@@ -294,7 +310,7 @@ class EnergyCoverageEnv(gym.Env):
         action = int(action)
         if not 0 <= action < 4:
             raise ValueError(f"action must be 0 (up), 1 (down), 2 (left) or 3 (right), got {action}")
-        pos = self._pos
+        pos = self._last_pos_for_shaping = self._pos
         nxt = self._next_cell[4 * pos + action]
         eta = self.energy_per_move
         self._energy -= eta
@@ -336,12 +352,47 @@ class EnergyCoverageEnv(gym.Env):
         elif self._n_covered == self.reachable_cells and (not self.require_return or self._is_charger[pos]):
             self._success = terminated = True
         truncated = not terminated and self._steps >= self.max_steps
-        if self.observation_mode == "energy":
+        if self._energy_plane:
             obs[4].fill(self._energy / self.max_energy)
+        if self._needs_frontier:
+            before = self._frontier_distance[self._last_pos_for_shaping]
+            self._frontier_distance = self._frontier_field()
+            if self.frontier_shaping:
+                reward += self.frontier_shaping * (
+                    -self.shaping_gamma * self._frontier_distance[pos] + before
+                )
         self._episode_return += reward
         if self.render_mode == "human":
             self.render()
         return obs.copy(), reward, terminated, truncated, self._info()
+
+    @property
+    def _needs_frontier(self) -> bool:
+        return self._frontier_plane or self.frontier_shaping != 0.0
+
+    def _frontier_field(self) -> List[int]:
+        """Path distance of every cell to the nearest uncovered cell (0 where none is left); fills plane 5."""
+        covered = self._covered
+        n_cells = len(covered)
+        distance = [-1] * n_cells
+        frontier = [i for i in range(n_cells) if not covered[i] and self._free_flat[i]]
+        for i in frontier:
+            distance[i] = 0
+        next_cell = self._next_cell
+        d = 0
+        while frontier:
+            d += 1
+            grown = []
+            for cell in frontier:
+                for nxt in next_cell[4 * cell : 4 * cell + 4]:
+                    if distance[nxt] < 0:
+                        distance[nxt] = d
+                        grown.append(nxt)
+            frontier = grown
+        if self._frontier_plane:
+            plane = self._obs[5].reshape(-1)
+            plane[:] = [1.0 / (1 + x) if x >= 0 and self._free_flat[i] else 0.0 for i, x in enumerate(distance)]
+        return [max(x, 0) for x in distance]
 
     def _info(self) -> Dict[str, Any]:
         return {
