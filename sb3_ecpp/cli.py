@@ -21,8 +21,12 @@ def _add_env_arguments(parser: argparse.ArgumentParser) -> None:
                         help="built-in map (map1, map2, map3, paper_example), a map file, or 'random' (default: map1)")
     parser.add_argument("--max-energy", type=float, default=100.0, help="battery capacity E_max (default: 100)")
     parser.add_argument("--min-energy", type=float, default=10.0, help="reserve e_min kept for the way back (default: 10)")
-    parser.add_argument("--observation-mode", choices=["energy", "paper"], default="energy",
-                        help="'energy' adds the battery plane to the paper's 4 planes (default: energy)")
+    parser.add_argument("--observation-mode", choices=["energy", "paper", "frontier"], default="energy",
+                        help="'paper': the paper's 4 planes; 'energy' adds the battery plane; 'frontier' adds a plane "
+                             "of distances to the nearest uncovered cell too (default: energy)")
+    parser.add_argument("--frontier-shaping", type=float, default=0.0,
+                        help="weight of the potential-based shaping toward uncovered cells; 0 is the paper's reward "
+                             "(default: 0)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
 
 
@@ -40,7 +44,7 @@ def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> 
 
 def _env_kwargs(args: argparse.Namespace) -> Dict[str, Any]:
     return dict(map=args.map, max_energy=args.max_energy, min_energy=args.min_energy,
-                observation_mode=args.observation_mode)
+                observation_mode=args.observation_mode, frontier_shaping=args.frontier_shaping)
 
 
 def _map_label(args: argparse.Namespace) -> str:
@@ -188,6 +192,29 @@ def compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def tune(args: argparse.Namespace) -> int:
+    """Tune the reward weights psi (and optionally DiscreteSAC's settings) with Optuna; resumable by study name."""
+    import json
+
+    from sb3_ecpp.tuning import TuningConfig, run_study
+
+    config = TuningConfig(env_kwargs=_env_kwargs(args), timesteps=args.timesteps, eval_episodes=args.eval_episodes,
+                          n_evaluations=args.n_evaluations, seed=args.seed, tune_algorithm=args.tune_algorithm,
+                          max_violations=args.max_violations, algo_overrides=json.loads(args.algo_overrides))
+    study = run_study(args.study_name, args.storage, args.n_trials, config, out=args.out,
+                      multi_objective=args.multi_objective, n_jobs=args.n_jobs)
+    done = [t for t in study.trials if t.state.name == "COMPLETE"]
+    print(f"Study {study.study_name!r}: {len(study.trials)} trials ({len(done)} complete); outputs in {args.out}")
+    if args.multi_objective:
+        for trial in study.best_trials:
+            print(f"  Pareto: trial {trial.number} coverage {trial.values[0]:.1f} %, violations {trial.values[1]:.1f}"
+                  f"  {trial.params}")
+    elif done:
+        print(f"  best so far: {study.best_trial.params} -> coverage {study.best_value:.1f} %")
+    print(f"Dashboard: optuna-dashboard {args.storage or 'sqlite:///' + str(Path(args.out).resolve() / 'study.db')}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="sb3-ecpp",
@@ -221,6 +248,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=20, help="episodes (default: 20)")
     p.add_argument("--device", default="auto", help="torch device for models (default: auto)")
     p.set_defaults(func=evaluate_command)
+
+    p = sub.add_parser("tune", help="tune the reward weights with Optuna", description=tune.__doc__)
+    _add_env_arguments(p)
+    p.add_argument("--study-name", default="ecpp-psi", help="study name; an existing study is resumed (default: ecpp-psi)")
+    p.add_argument("--storage", default=None,
+                   help="sqlite:///file.db, postgresql://..., or a journal file path ending in .log "
+                        "(default: OUT/study.db)")
+    p.add_argument("--n-trials", type=int, default=20, help="trials to run in this process (default: 20)")
+    p.add_argument("--n-jobs", type=int, default=1, help="parallel trials in this process (default: 1)")
+    p.add_argument("--timesteps", type=int, default=20_000, help="training steps per trial (default: 20000)")
+    p.add_argument("--eval-episodes", type=int, default=3, help="evaluation episodes (default: 3)")
+    p.add_argument("--n-evaluations", type=int, default=4, help="evaluations per trial, for pruning (default: 4)")
+    p.add_argument("--tune-algorithm", action="store_true",
+                   help="also tune learning rates, gamma, tau and the target-entropy ratio")
+    p.add_argument("--multi-objective", action="store_true",
+                   help="maximise coverage and minimise violations; report the Pareto front")
+    p.add_argument("--max-violations", type=float, default=0.0,
+                   help="constraint: mean violations per episode allowed (default: 0)")
+    p.add_argument("--algo-overrides", default="{}", help="JSON of fixed DiscreteSAC settings (default: {})")
+    p.add_argument("--out", default="ecpp_output/tune", help="output folder (default: ecpp_output/tune)")
+    p.set_defaults(func=tune)
 
     p = sub.add_parser("demo", help="run a random-but-safe policy on a map and draw its path", description=demo.__doc__)
     _add_env_arguments(p)

@@ -100,6 +100,7 @@ def train_model(
     progress_bar: bool = False,
     overrides: Optional[Dict[str, Any]] = None,
     verbose: int = 0,
+    extra_callbacks: Optional[List[Any]] = None,
 ) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
     """
     Train ``algo`` on one env with the recipe's settings; save ``model.zip`` and ``config.yaml`` in ``out``.
@@ -116,7 +117,7 @@ def train_model(
     model = ALGORITHMS[algo](policy, env, seed=seed, tensorboard_log=tensorboard_log, device=device, verbose=verbose,
                              **settings)
     start = time.time()
-    model.learn(timesteps, callback=CoverageMetricsCallback(), progress_bar=progress_bar,
+    model.learn(timesteps, callback=[CoverageMetricsCallback(), *(extra_callbacks or [])], progress_bar=progress_bar,
                 tb_log_name=algo if algo != "discrete_sac" else "DiscreteSAC")
     config = dict(algo=algo, env_kwargs=_plain(env_kwargs), timesteps=timesteps, seed=seed, extractor=extractor,
                   history=history, paper=paper, shield=shield, train_seconds=round(time.time() - start, 1),

@@ -1,0 +1,235 @@
+"""Writes the notebooks from the cell sources below (run: python notebooks/_build.py). Outputs stay empty in git."""
+
+from pathlib import Path
+
+import nbformat
+from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
+
+HERE = Path(__file__).resolve().parent
+
+
+def notebook(cells):
+    nb = new_notebook()
+    for kind, source in cells:
+        if kind == "md":
+            nb.cells.append(new_markdown_cell(source.strip()))
+        else:
+            cell = new_code_cell(source.strip())
+            if kind == "params":
+                cell.metadata["tags"] = ["parameters"]
+            nb.cells.append(cell)
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    return nb
+
+
+QUICKSTART = [
+    ("md", """
+# sb3-ecpp quick start
+
+The energy-aware coverage world: the three maps, an episode stepped by hand, the greedy planner and a
+random-but-safe policy, and a short DiscreteSAC run with a picture of the path it takes."""),
+    ("params", """
+TOTAL_TIMESTEPS = 3_000  # DiscreteSAC training steps; raise for a policy worth looking at
+SEED = 0"""),
+    ("code", """
+%matplotlib inline
+import gymnasium as gym
+import matplotlib.pyplot as plt
+import numpy as np
+
+import sb3_ecpp
+from sb3_ecpp import DiscreteSAC
+from sb3_ecpp.baselines import GreedyPlanner, RandomSafePlanner
+from sb3_ecpp.envs import builtin_map
+from sb3_ecpp.envs.render import draw_episode
+from sb3_ecpp.evaluation import evaluate"""),
+    ("md", "## The three maps\n\nObstacles are black, chargers green, the base (where the robot starts) dark green."),
+    ("code", """
+fig, axes = plt.subplots(1, 3, figsize=(12, 4))
+for ax, name in zip(axes, ["map1", "map2", "map3"]):
+    grid_map = builtin_map(name)
+    draw_episode(ax, grid_map, title=f"{name}: {grid_map.n_free} free cells, {grid_map.chargers.sum()} chargers")
+plt.show()"""),
+    ("md", "## An episode by hand\n\nActions: 0 up, 1 down, 2 left, 3 right. `action_masks()` says which moves are safe."),
+    ("code", """
+env = gym.make("sb3_ecpp/EnergyCoverage-Map1-v0", render_mode="ansi")
+obs, info = env.reset(seed=SEED)
+for action in [3, 3, 1, 1]:
+    obs, reward, terminated, truncated, info = env.step(action)
+    print(f"action {action}: reward {reward:+.2f}, energy {info['energy']:g}, covered {info['cells_covered']}")
+print(env.render())
+print("safe moves now:", env.unwrapped.action_masks())"""),
+    ("md", "## Two reference policies, evaluated with the same code"),
+    ("code", """
+for name, method in [("greedy", GreedyPlanner()), ("random safe", RandomSafePlanner(seed=SEED))]:
+    result = evaluate(method, "sb3_ecpp/EnergyCoverage-Map1-v0", n_episodes=3, seed=SEED)
+    s = result.summary
+    print(f"{name:12s} coverage {s['coverage_pct']} %, violations {s['violations']}, path {s['path_length']}")"""),
+    ("md", "## DiscreteSAC, briefly\n\nWith action masks the robot never runs out of energy, even untrained."),
+    ("code", """
+env = gym.make("sb3_ecpp/EnergyCoverage-Map1-v0")
+model = DiscreteSAC("CnnPolicy", env, use_masking=True, learning_starts=500, seed=SEED,
+                    policy_kwargs=dict(features_extractor_kwargs=dict(attention="pooled")))
+model.learn(TOTAL_TIMESTEPS, progress_bar=True)
+result = evaluate(model, "sb3_ecpp/EnergyCoverage-Map1-v0", n_episodes=1, seed=SEED)
+print(result.summary["coverage_pct"], "% covered,", result.summary["violations"], "violations")"""),
+    ("code", """
+world = env.unwrapped
+obs, _ = env.reset(seed=SEED)
+done = False
+while not done:
+    action, _ = model.predict(obs, deterministic=True, action_masks=world.action_masks())
+    obs, _, terminated, truncated, info = env.step(int(action))
+    done = terminated or truncated
+fig, ax = plt.subplots(figsize=(5, 5))
+draw_episode(ax, world.grid_map, world.trajectory, world.covered, world.recharge_points,
+             title=f"DiscreteSAC after {TOTAL_TIMESTEPS} steps: {100 * info['coverage']:.0f}% covered")
+plt.show()"""),
+]
+
+COMPARE = [
+    ("md", """
+# Comparing methods
+
+Every planner and a trained model go through the same `evaluate()`: the comparison table, bar plots of
+coverage and violations, and the paths side by side."""),
+    ("params", """
+TOTAL_TIMESTEPS = 3_000  # DiscreteSAC training steps
+EPISODES = 5             # evaluation episodes per planner
+MAP = "map1"
+SEED = 0"""),
+    ("code", """
+%matplotlib inline
+import gymnasium as gym
+import matplotlib.pyplot as plt
+import pandas as pd
+
+import sb3_ecpp
+from sb3_ecpp import DiscreteSAC
+from sb3_ecpp.baselines import PLANNERS
+from sb3_ecpp.comparison import comparison_rows
+from sb3_ecpp.envs import EnergyCoverageEnv
+from sb3_ecpp.envs.render import draw_episode
+from sb3_ecpp.evaluation import evaluate
+from sb3_ecpp.training import greedy_rollout"""),
+    ("code", """
+env_id = f"sb3_ecpp/EnergyCoverage-{MAP.capitalize()}-v0"
+model = DiscreteSAC("CnnPolicy", gym.make(env_id), use_masking=True, learning_starts=500, seed=SEED,
+                    policy_kwargs=dict(features_extractor_kwargs=dict(attention="pooled")))
+model.learn(TOTAL_TIMESTEPS)
+methods = {"discrete_sac": model}
+methods.update({name: PLANNERS[name](seed=SEED) for name in ["rrt", "aco", "pso", "greedy", "boustrophedon"]})
+results = {name: evaluate(method, env_id, n_episodes=EPISODES, seed=SEED) for name, method in methods.items()}"""),
+    ("code", """
+rows = comparison_rows(results, MAP)
+table = pd.DataFrame(rows).set_index("method")
+table[["coverage_pct", "violations", "stranded", "path_length", "path_ratio", "recharges", "paper_coverage_violations"]]"""),
+    ("code", """
+fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4))
+left.bar(table.index, table["coverage_pct_mean"], yerr=table["coverage_pct_ci95"].fillna(0), color="tab:green")
+left.set_ylabel("coverage %")
+right.bar(table.index, table["violations_mean"], color="tab:red")
+right.set_ylabel("violations per episode")
+plt.show()"""),
+    ("code", """
+fig, axes = plt.subplots(1, len(methods), figsize=(3 * len(methods), 3.4))
+for ax, (name, method) in zip(axes, methods.items()):
+    world, info = greedy_rollout(method, lambda: EnergyCoverageEnv(map=MAP), seed=SEED)
+    draw_episode(ax, world.grid_map, world.trajectory, world.covered, world.recharge_points,
+                 title=f"{name}: {100 * info['coverage']:.0f}%")
+    ax.set_xticks([]); ax.set_yticks([])
+plt.show()"""),
+]
+
+CURVES = [
+    ("md", """
+# Training curves (the paper's Figures 3 and 4)
+
+Reward and coverage against training episodes, read from a TensorBoard run. Point `RUN` at any folder that
+`sb3-ecpp train --tensorboard-log ...` wrote; by default the notebook trains a short run itself."""),
+    ("params", """
+RUN = None               # a TensorBoard run folder; None trains a short run into runs/notebook
+TOTAL_TIMESTEPS = 3_000
+SEED = 0"""),
+    ("code", """
+%matplotlib inline
+import glob
+import os
+
+import matplotlib.pyplot as plt
+import numpy as np
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+from sb3_ecpp.training import train_model"""),
+    ("code", """
+if RUN is None:
+    train_model("discrete_sac", {"map": "map1", "max_steps": 200}, TOTAL_TIMESTEPS, seed=SEED,
+                tensorboard_log="runs/notebook", overrides={"learning_starts": 500})
+    RUN = sorted(glob.glob("runs/notebook/DiscreteSAC_*"), key=os.path.getmtime)[-1]
+events = EventAccumulator(RUN)
+events.Reload()
+print("scalars:", sorted(events.Tags()["scalars"]))"""),
+    ("code", """
+def series(tag):
+    points = events.Scalars(tag)
+    return np.array([p.step for p in points]), np.array([p.value for p in points])
+
+fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4))
+steps, reward = series("rollout/ep_rew_mean")
+left.plot(steps, reward)
+left.set(xlabel="training steps", ylabel="mean episode reward", title="reward (paper Fig. 3)")
+steps, coverage = series("rollout/coverage")
+right.plot(steps, 100 * coverage, color="tab:green")
+right.set(xlabel="training steps", ylabel="coverage %", title="coverage (paper Fig. 4)")
+plt.show()"""),
+]
+
+TUNE = [
+    ("md", """
+# Tuning the reward weights with Optuna
+
+A small study over the weights (psi1, psi2, psi3) with the embedded SQLite storage, its plots, and how to point
+the same study at PostgreSQL so that several machines share it."""),
+    ("params", """
+N_TRIALS = 3
+TIMESTEPS = 600          # training steps per trial
+STORAGE = "sqlite:///runs/tune_notebook.db"
+SEED = 0"""),
+    ("code", """
+%matplotlib inline
+import os
+
+import matplotlib.pyplot as plt
+import optuna
+
+from sb3_ecpp.tuning import TuningConfig, run_study
+
+os.makedirs("runs", exist_ok=True)
+config = TuningConfig(env_kwargs={"map": "map1", "max_steps": 150}, timesteps=TIMESTEPS, eval_episodes=1,
+                      n_evaluations=2, seed=SEED)
+study = run_study("notebook-psi", STORAGE, N_TRIALS, config, out="runs/tune_notebook")
+study.trials_dataframe()[["number", "value", "state", "params_psi1", "params_psi2", "params_psi3"]]"""),
+    ("code", """
+optuna.visualization.matplotlib.plot_optimization_history(study)
+plt.show()"""),
+    ("md", """
+## Several workers, one study
+
+Every `sb3-ecpp tune` worker that names the same study and storage joins it; with PostgreSQL the workers may run
+on different machines:
+
+```bash
+sb3-ecpp tune --study-name psi --storage postgresql://user:password@db-host/optuna --n-trials 50   # on each machine
+optuna-dashboard postgresql://user:password@db-host/optuna                                       # to watch
+```"""),
+]
+
+
+def main() -> None:
+    for name, cells in [("01_quickstart", QUICKSTART), ("02_compare_methods", COMPARE),
+                        ("03_tune_weights", TUNE), ("04_training_curves", CURVES)]:
+        nbformat.write(notebook(cells), HERE / f"{name}.ipynb")
+
+
+if __name__ == "__main__":
+    main()

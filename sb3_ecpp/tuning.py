@@ -1,0 +1,228 @@
+"""Optuna tuning of the reward weights psi (and optionally DiscreteSAC's settings).
+
+Each trial trains DiscreteSAC with sampled weights and scores it on held-out evaluation seeds with
+:func:`sb3_ecpp.evaluation.evaluate`. The objective is coverage; violations are a constraint (Optuna's
+``constraints_func``: feasible when the mean violations per episode are at most ``max_violations``), or,
+with ``multi_objective=True``, a second objective to minimise (the study then has a Pareto front).
+Intermediate evaluations feed a median pruner; a trial whose losses go NaN is pruned.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Union
+
+import numpy as np
+import optuna
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sb3_ecpp.evaluation import evaluate
+from sb3_ecpp.training import make_env_factory, train_model
+
+CONSTRAINT_KEY = "constraint"
+
+
+@dataclass
+class TuningConfig:
+    """
+    What a trial trains and how it is scored.
+
+    :param env_kwargs: env arguments (the map, the battery, ...); ``reward_weights`` is what the study samples
+    :param timesteps: training steps per trial
+    :param eval_episodes: evaluation episodes at each evaluation
+    :param n_evaluations: evaluations during training (for pruning); the last one is the score
+    :param seed: training seed; evaluation uses ``seed + 1000`` onward (held out)
+    :param tune_algorithm: also sample learning rates, gamma, tau and the target-entropy ratio
+    :param max_violations: feasibility bound on mean violations per episode
+    :param algo_overrides: fixed DiscreteSAC settings on top of the recipe
+    """
+
+    env_kwargs: Dict[str, Any] = field(default_factory=lambda: {"map": "map1"})
+    timesteps: int = 20_000
+    eval_episodes: int = 3
+    n_evaluations: int = 4
+    seed: int = 0
+    tune_algorithm: bool = False
+    max_violations: float = 0.0
+    algo_overrides: Dict[str, Any] = field(default_factory=dict)
+
+
+def sample_parameters(trial: optuna.Trial, tune_algorithm: bool) -> Dict[str, Any]:
+    params: Dict[str, Any] = {
+        "psi1": trial.suggest_float("psi1", 0.3, 1.5),
+        "psi2": trial.suggest_float("psi2", 0.1, 1.0),
+        "psi3": trial.suggest_float("psi3", 0.1, 1.5),
+    }
+    if tune_algorithm:
+        params.update(
+            learning_rate=trial.suggest_float("learning_rate", 1e-4, 3e-3, log=True),
+            critic_learning_rate=trial.suggest_float("critic_learning_rate", 1e-4, 1e-2, log=True),
+            gamma=trial.suggest_categorical("gamma", [0.95, 0.98, 0.99]),
+            tau=trial.suggest_float("tau", 0.001, 0.05, log=True),
+            target_entropy_ratio=trial.suggest_float("target_entropy_ratio", 0.1, 0.9),
+        )
+    return params
+
+
+class TrialEvalCallback(BaseCallback):
+    """Evaluate every ``eval_freq`` steps, report the coverage to the trial and stop when it should be pruned."""
+
+    def __init__(self, trial: optuna.Trial, eval_freq: int, evaluate_fn, multi_objective: bool):
+        super().__init__()
+        self.trial = trial
+        self.eval_freq = eval_freq
+        self.evaluate_fn = evaluate_fn
+        self.multi_objective = multi_objective
+        self.n_reports = 0
+        self.is_pruned = False
+        self.diverged = False
+
+    def _on_step(self) -> bool:
+        losses = [v for k, v in self.model.logger.name_to_value.items() if k.endswith("_loss")]
+        if any(not math.isfinite(v) for v in losses):
+            self.diverged = True
+            return False
+        if self.n_calls % self.eval_freq == 0:
+            coverage, _ = self.evaluate_fn(self.model)
+            self.n_reports += 1
+            if not self.multi_objective:  # Optuna prunes single-objective studies only
+                self.trial.report(coverage, self.n_reports)
+                if self.trial.should_prune():
+                    self.is_pruned = True
+                    return False
+        return True
+
+
+def objective(trial: optuna.Trial, config: TuningConfig, multi_objective: bool = False):
+    params = sample_parameters(trial, config.tune_algorithm)
+    env_kwargs = {**config.env_kwargs, "reward_weights": (params["psi1"], params["psi2"], params["psi3"])}
+    algo = {k: v for k, v in params.items() if not k.startswith("psi")}
+    eval_factory = make_env_factory(env_kwargs)
+
+    def score(model) -> tuple:
+        result = evaluate(model, eval_factory, n_episodes=config.eval_episodes, seed=config.seed + 1000)
+        return result.summary["coverage_pct"].mean, result.summary["violations"].mean
+
+    eval_freq = max(1, config.timesteps // max(config.n_evaluations, 1))
+    callback = TrialEvalCallback(trial, eval_freq, score, multi_objective)
+    overrides = {**config.algo_overrides, **algo}
+    try:
+        model, _ = train_model("discrete_sac", env_kwargs, config.timesteps, seed=config.seed,
+                               overrides=overrides, extra_callbacks=[callback])
+    except (RuntimeError, ValueError) as error:
+        # a diverged network shows up as NaN probabilities inside torch before any loss is logged
+        if "nan" in str(error).lower() or "inf" in str(error).lower():
+            raise optuna.TrialPruned(f"training diverged: {error}") from error
+        raise
+    if callback.diverged:
+        raise optuna.TrialPruned("training diverged (a loss became NaN)")
+    if callback.is_pruned:
+        raise optuna.TrialPruned()
+    coverage, violations = score(model)
+    if not (math.isfinite(coverage) and math.isfinite(violations)):
+        raise optuna.TrialPruned("the evaluation returned NaN")
+    trial.set_user_attr(CONSTRAINT_KEY, [violations - config.max_violations])
+    trial.set_user_attr("violations", violations)
+    return (coverage, violations) if multi_objective else coverage
+
+
+def constraints(trial: optuna.trial.FrozenTrial) -> Sequence[float]:
+    return trial.user_attrs.get(CONSTRAINT_KEY, [1.0])
+
+
+def storage_for(storage: Optional[str], out: Path) -> Union[str, optuna.storages.BaseStorage]:
+    """``None``: a SQLite file in ``out``; a ``*.log`` / ``*.journal`` path: a journal file; else an RDB URL."""
+    if storage is None:
+        out.mkdir(parents=True, exist_ok=True)
+        return f"sqlite:///{(out / 'study.db').resolve()}"
+    if storage.endswith((".log", ".journal")) and "://" not in storage:
+        from optuna.storages.journal import JournalFileBackend
+
+        return optuna.storages.JournalStorage(JournalFileBackend(storage))
+    return storage
+
+
+def run_study(
+    study_name: str,
+    storage: Optional[str],
+    n_trials: int,
+    config: TuningConfig,
+    out: Union[str, Path] = "ecpp_output/tune",
+    multi_objective: bool = False,
+    n_jobs: int = 1,
+    write_outputs: bool = True,
+) -> optuna.Study:
+    """
+    Create or resume (by name) a study, run ``n_trials`` more trials, and write its outputs to ``out``.
+
+    :return: the study
+    """
+    out = Path(out)
+    sampler_kwargs = dict(seed=config.seed, constraints_func=None if multi_objective else constraints)
+    sampler = optuna.samplers.TPESampler(**sampler_kwargs, multivariate=False)
+    study = optuna.create_study(
+        study_name=study_name,
+        storage=storage_for(storage, out),
+        load_if_exists=True,
+        sampler=sampler,
+        pruner=optuna.pruners.MedianPruner(n_startup_trials=2, n_warmup_steps=1),
+        directions=["maximize", "minimize"] if multi_objective else ["maximize"],
+    )
+    study.optimize(lambda t: objective(t, config, multi_objective), n_trials=n_trials, n_jobs=n_jobs,
+                   catch=(ValueError,))
+    if write_outputs:
+        write_study_outputs(study, out, multi_objective)
+    return study
+
+
+def best_trials(study: optuna.Study, multi_objective: bool) -> List[optuna.trial.FrozenTrial]:
+    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    if not complete:
+        return []
+    if multi_objective:
+        return study.best_trials
+    feasible = [t for t in complete if constraints(t)[0] <= 0]
+    return [max(feasible or complete, key=lambda t: t.value)]
+
+
+def write_study_outputs(study: optuna.Study, out: Path, multi_objective: bool) -> None:
+    """``trials.csv``, ``best_params.yml`` (a Zoo snippet) and PNG plots."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    study.trials_dataframe().to_csv(out / "trials.csv", index=False)
+    best = best_trials(study, multi_objective)
+    if best:
+        params = dict(best[0].params)
+        weights = [params.pop(k) for k in ("psi1", "psi2", "psi3")]
+        snippet = {
+            "sb3_ecpp/EnergyCoverage-Map1-v0": {
+                "env_kwargs": f"dict(reward_weights=({weights[0]:.3f}, {weights[1]:.3f}, {weights[2]:.3f}))",
+                **{k: v for k, v in params.items()},
+            }
+        }
+        (out / "best_params.yml").write_text(
+            f"# best trial {best[0].number} of study {study.study_name!r}: values {best[0].values}\n"
+            + yaml.safe_dump(snippet, sort_keys=False)
+        )
+    plots = {"optimization_history": optuna.visualization.matplotlib.plot_optimization_history}
+    if multi_objective:
+        plots = {"pareto_front": optuna.visualization.matplotlib.plot_pareto_front}
+    elif len([t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]) >= 2:
+        plots["param_importances"] = optuna.visualization.matplotlib.plot_param_importances
+    for name, plot in plots.items():
+        try:
+            plot(study)
+            plt.gcf().set_size_inches(7, 4.5)
+            plt.tight_layout()
+            plt.savefig(out / f"{name}.png", dpi=100)
+        except (ValueError, RuntimeError) as error:  # e.g. importances with too few distinct values
+            (out / f"{name}.txt").write_text(f"plot not drawn: {error}\n")
+        finally:
+            plt.close("all")

@@ -1,0 +1,90 @@
+"""Optuna tuning: outputs, resuming, shared storage, pruning of NaN trials, the Pareto front."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import optuna
+import pytest
+
+from sb3_ecpp.cli import main
+from sb3_ecpp.tuning import TuningConfig, run_study
+
+TINY = dict(env_kwargs={"map": "map1", "max_steps": 80}, timesteps=200, eval_episodes=1, n_evaluations=2,
+            algo_overrides={"learning_starts": 100, "batch_size": 16, "policy_kwargs": {
+                "features_extractor_kwargs": {"attention": "pooled"}, "net_arch": [32]}})
+
+
+def tiny_cli(out, *extra):
+    overrides = '{"learning_starts": 100, "batch_size": 16, "policy_kwargs": {"features_extractor_kwargs": {"attention": "pooled"}, "net_arch": [32]}}'
+    return ["tune", "--timesteps", "200", "--eval-episodes", "1", "--n-evaluations", "2", "--algo-overrides",
+            overrides, "--out", str(out), *extra]
+
+
+def test_three_trial_study_writes_its_outputs(tmp_path):
+    study = run_study("three", None, 3, TuningConfig(**TINY), out=tmp_path)
+    assert len(study.trials) == 3
+    states = [t.state for t in study.trials]
+    assert optuna.trial.TrialState.FAIL not in states  # the median pruner may stop the third one
+    assert states[:2] == [optuna.trial.TrialState.COMPLETE] * 2
+    for name in ("study.db", "trials.csv", "best_params.yml", "optimization_history.png"):
+        assert (tmp_path / name).exists(), name
+    assert "reward_weights" in (tmp_path / "best_params.yml").read_text()
+    assert len((tmp_path / "trials.csv").read_text().splitlines()) == 4
+
+
+def test_study_resumes_from_sqlite_after_a_kill(tmp_path):
+    command = [sys.executable, "-m", "sb3_ecpp.cli", *tiny_cli(tmp_path, "--study-name", "resume", "--n-trials", "50")]
+    worker = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    deadline = time.time() + 240
+    complete = 0
+    while time.time() < deadline and complete < 2:
+        time.sleep(2)
+        try:
+            trials = optuna.load_study(study_name="resume", storage=storage).trials
+            complete = sum(t.state == optuna.trial.TrialState.COMPLETE for t in trials)
+        except KeyError:
+            continue
+    worker.send_signal(signal.SIGKILL)
+    worker.wait()
+    assert complete >= 2, "the worker did not finish two trials in time"
+    before = optuna.load_study(study_name="resume", storage=storage)
+    kept = sum(t.state == optuna.trial.TrialState.COMPLETE for t in before.trials)
+    assert main(tiny_cli(tmp_path, "--study-name", "resume", "--n-trials", "1")) == 0
+    after = optuna.load_study(study_name="resume", storage=storage)
+    assert sum(t.state == optuna.trial.TrialState.COMPLETE for t in after.trials) == kept + 1
+
+
+def test_two_workers_share_a_journal_study(tmp_path):
+    journal = str(tmp_path / "study.log")
+    command = [sys.executable, "-m", "sb3_ecpp.cli",
+               *tiny_cli(tmp_path, "--study-name", "shared", "--storage", journal, "--n-trials", "2")]
+    workers = [subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for _ in range(2)]
+    for worker in workers:
+        _, err = worker.communicate(timeout=400)
+        assert worker.returncode == 0, err[-2000:]
+    from optuna.storages.journal import JournalFileBackend
+
+    study = optuna.load_study(study_name="shared", storage=optuna.storages.JournalStorage(JournalFileBackend(journal)))
+    assert len(study.trials) == 4
+    assert len({t.number for t in study.trials}) == 4
+
+
+def test_a_diverging_trial_is_pruned(tmp_path):
+    # a huge learning rate on every network makes the losses overflow
+    config = TuningConfig(**{**TINY, "algo_overrides": {**TINY["algo_overrides"], "learning_rate": 1e12,
+                                                       "critic_learning_rate": 1e12}})
+    config.env_kwargs = {**config.env_kwargs, "stranded_penalty": 1e30}
+    study = run_study("nan", None, 1, config, out=tmp_path)
+    assert study.trials[0].state == optuna.trial.TrialState.PRUNED
+
+
+def test_multi_objective_study_reports_a_pareto_set(tmp_path, capsys):
+    assert main(tiny_cli(tmp_path, "--study-name", "pareto", "--n-trials", "2", "--multi-objective")) == 0
+    assert "Pareto: trial" in capsys.readouterr().out
+    study = optuna.load_study(study_name="pareto", storage=f"sqlite:///{tmp_path / 'study.db'}")
+    assert len(study.directions) == 2 and len(study.best_trials) >= 1
+    assert (tmp_path / "pareto_front.png").exists()
