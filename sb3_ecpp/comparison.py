@@ -51,9 +51,6 @@ def write_comparison(rows: List[Dict[str, Any]], out: Path, title: str, provenan
 
 def plot_comparison(paths: Dict[str, Any], rows: List[Dict[str, Any]], filename: Path) -> None:
     """Paths side by side (one greedy episode per method) above a bar chart of coverage and violations."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
     n = len(paths)

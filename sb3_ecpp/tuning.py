@@ -190,9 +190,6 @@ def best_trials(study: optuna.Study, multi_objective: bool) -> List[optuna.trial
 
 def write_study_outputs(study: optuna.Study, out: Path, multi_objective: bool) -> None:
     """``trials.csv``, ``best_params.yml`` (a Zoo snippet) and PNG plots."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
     out.mkdir(parents=True, exist_ok=True)

@@ -131,10 +131,6 @@ def plot_episode(
     title: Optional[str] = None,
 ) -> Any:
     """Draw a map with an episode's path into a new figure, saved to ``filename`` (PNG) if given."""
-    import matplotlib
-
-    if filename is not None:
-        matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
     figure, axes = plt.subplots(figsize=(5, 5))
@@ -148,9 +144,6 @@ def plot_episode(
 
 def plot_maps(grid_maps: Sequence[GridMap], filename: str, titles: Optional[Sequence[str]] = None) -> None:
     """Draw several maps side by side into one PNG."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
     figure, axes = plt.subplots(1, len(grid_maps), figsize=(4 * len(grid_maps), 4.2))
