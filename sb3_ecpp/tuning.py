@@ -10,6 +10,7 @@ Intermediate evaluations feed a median pruner; a trial whose losses go NaN is pr
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Union
@@ -145,6 +146,19 @@ def storage_for(storage: Optional[str], out: Path) -> Union[str, optuna.storages
     return storage
 
 
+def _create_or_load(**kwargs: Any) -> optuna.Study:
+    """``optuna.create_study(load_if_exists=True)``, retried: workers started together on a fresh database race
+    to create its tables and the study, and the loser sees an integrity error."""
+    for attempt in range(5):
+        try:
+            return optuna.create_study(**kwargs)
+        except Exception as error:  # noqa: BLE001 - SQLAlchemy's errors depend on the database driver
+            if attempt == 4 or "integrity" not in type(error).__name__.lower() and "exists" not in str(error).lower():
+                raise
+            time.sleep(0.5 + attempt)
+    raise AssertionError("unreachable")
+
+
 def run_study(
     study_name: str,
     storage: Optional[str],
@@ -163,7 +177,7 @@ def run_study(
     out = Path(out)
     sampler_kwargs = dict(seed=config.seed, constraints_func=None if multi_objective else constraints)
     sampler = optuna.samplers.TPESampler(**sampler_kwargs, multivariate=False)
-    study = optuna.create_study(
+    study = _create_or_load(
         study_name=study_name,
         storage=storage_for(storage, out),
         load_if_exists=True,

@@ -88,3 +88,31 @@ def test_multi_objective_study_reports_a_pareto_set(tmp_path, capsys):
     study = optuna.load_study(study_name="pareto", storage=f"sqlite:///{tmp_path / 'study.db'}")
     assert len(study.directions) == 2 and len(study.best_trials) >= 1
     assert (tmp_path / "pareto_front.png").exists()
+
+
+def _postgres_url():
+    url = os.environ.get("ECPP_TEST_POSTGRES_URL")
+    if not url:
+        pytest.skip("no PostgreSQL server: set ECPP_TEST_POSTGRES_URL (.ci/run starts one with .ci/postgres.sh)")
+    try:
+        import sqlalchemy
+
+        with sqlalchemy.create_engine(url).connect():
+            pass
+    except Exception as error:  # noqa: BLE001 - any failure to connect means: no server to test against
+        pytest.skip(f"PostgreSQL at {url} is not reachable: {error}")
+    return url
+
+
+def test_two_workers_share_a_postgresql_study(tmp_path):
+    url = _postgres_url()
+    name = f"shared-pg-{os.getpid()}-{int(time.time())}"
+    command = [sys.executable, "-m", "sb3_ecpp.cli",
+               *tiny_cli(tmp_path, "--study-name", name, "--storage", url, "--n-trials", "2")]
+    workers = [subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for _ in range(2)]
+    for worker in workers:
+        _, err = worker.communicate(timeout=400)
+        assert worker.returncode == 0, err[-2000:]
+    study = optuna.load_study(study_name=name, storage=url)
+    assert len(study.trials) == 4 and len({t.number for t in study.trials}) == 4
+    optuna.delete_study(study_name=name, storage=url)
