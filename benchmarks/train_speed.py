@@ -124,11 +124,35 @@ def profile(model: DiscreteSAC, steps: int = 5) -> str:
     return prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=12)
 
 
-def memory_child(attention: str) -> None:
-    """Collect 50 000 transitions (with sparse updates) and print the peak RSS in MB."""
-    model = make_model(attention, 1, buffer_size=50_000, train_freq=5_000, gradient_steps=5)
+def memory_child(spec: str) -> None:
+    """Collect 50 000 transitions (with sparse updates) and print the peak RSS in MB; spec: attention[+fp16]."""
+    attention, _, compressed = spec.partition("+")
+    model = make_model(attention, 1, buffer_size=50_000, train_freq=5_000, gradient_steps=5,
+                       replay_buffer_kwargs={"compress_observations": bool(compressed)})
     model.learn(50_000)
     print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+
+
+def peak_rss_mb(spec: str, threads: int) -> float:
+    out = subprocess.run([sys.executable, __file__, "--memory-child", spec, "--threads", str(threads)],
+                         capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def memory_table(threads: int) -> None:
+    rows = []
+    for spec in ("full", "full+fp16", "pooled", "pooled+fp16"):
+        attention, _, compressed = spec.partition("+")
+        peak = peak_rss_mb(spec, threads)
+        rows.append({"extractor": attention, "buffer_observations": "float16" if compressed else "float32",
+                     "peak_rss_MB": f"{peak:.0f}"})
+        print(rows[-1], flush=True)
+    notes = ("A process that collects 50 000 transitions of Map 1 (5 planes of 15x15 per observation) into a "
+             "50 000-transition MaskableReplayBuffer, with 5 gradient steps every 5 000 steps; peak resident set "
+             "size from getrusage. Target: under 1 GB. float16 storage: "
+             "`replay_buffer_kwargs=dict(compress_observations=True)`.")
+    print(write_results("train_memory", "Peak memory of a 50 000-transition DiscreteSAC run", rows,
+                        ["extractor", "buffer_observations", "peak_rss_MB"], notes))
 
 
 def main() -> None:
@@ -136,10 +160,15 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=30, help="gradient steps per timing (default 30)")
     parser.add_argument("--threads", type=int, default=2, help="torch threads (default 2, the cores here)")
     parser.add_argument("--memory-child", default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--memory-only", action="store_true",
+                        help="only the peak-memory runs (plain and float16 buffer), to results/train_memory.md")
     args = parser.parse_args()
     th.set_num_threads(args.threads)
     if args.memory_child:
         memory_child(args.memory_child)
+        return
+    if args.memory_only:
+        memory_table(args.threads)
         return
     rows = []
     profiles = {}
@@ -161,9 +190,7 @@ def main() -> None:
             print(row, flush=True)
             rows.append(row)
     for attention in ("full", "pooled"):
-        out = subprocess.run([sys.executable, __file__, "--memory-child", attention, "--threads", str(args.threads)],
-                             capture_output=True, text=True, check=True)
-        peak = float(out.stdout.strip().splitlines()[-1])
+        peak = peak_rss_mb(attention, args.threads)
         for row in rows:
             if row["history"] == 1 and attention in row["extractor"]:
                 row["peak_rss_50k_run_MB"] = f"{peak:.0f}"

@@ -310,3 +310,27 @@ def test_maskable_buffer_n_step_returns_and_masks():
     np.testing.assert_array_equal(samples.next_action_masks[:, 1].numpy(), [False, False, False, True, True])
     with pytest.raises(RuntimeError, match="set_masks"):
         buffer.add(np.array([[0]]), np.array([[1]]), np.array([[0]]), np.array([0.0]), np.array([False]), [{}])
+
+
+def test_compressed_observations_halve_the_buffer_and_sample_float32():
+    from sb3_ecpp.discrete_sac.buffers import MaskableReplayBuffer
+    from sb3_ecpp.envs import EnergyCoverageEnv
+
+    env = EnergyCoverageEnv(map="map1")
+    plain = MaskableReplayBuffer(100, env.observation_space, env.action_space, device="cpu")
+    small = MaskableReplayBuffer(100, env.observation_space, env.action_space, device="cpu", compress_observations=True)
+    assert small.observations.nbytes * 2 == plain.observations.nbytes
+    obs, _ = env.reset(seed=0)
+    for _ in range(5):
+        next_obs, reward, *_ = env.step(3)
+        for buffer in (plain, small):
+            buffer.set_masks(np.ones((1, 4), bool), np.ones((1, 4), bool))
+            buffer.add(obs[None], next_obs[None], np.array([[3]]), np.array([reward]), np.array([False]), [{}])
+        obs = next_obs
+    a, b = plain._get_samples(np.arange(5)), small._get_samples(np.arange(5))
+    assert b.observations.dtype == th.float32
+    th.testing.assert_close(a.observations, b.observations, atol=1e-3, rtol=0)
+    model = DiscreteSAC("MlpPolicy", env, use_masking=True, learning_starts=20, buffer_size=200, seed=0,
+                        replay_buffer_kwargs={"compress_observations": True}, policy_kwargs=dict(net_arch=[16]))
+    model.learn(60)
+    assert model.replay_buffer.observations.dtype == np.float16

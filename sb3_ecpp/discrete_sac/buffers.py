@@ -39,6 +39,8 @@ class MaskableReplayBuffer(ReplayBuffer):
     :param handle_timeout_termination: Treat truncation as non-terminal (bootstrap from the next state)
     :param n_steps: Steps of reward summed into each return (1: one-step TD)
     :param gamma: Discount used for the n-step returns
+    :param compress_observations: store float32 observations as float16 (half the memory; exact for 0/1 planes,
+        about 3 significant digits for the energy plane); samples come back as float32
     """
 
     def __init__(
@@ -52,6 +54,7 @@ class MaskableReplayBuffer(ReplayBuffer):
         handle_timeout_termination: bool = True,
         n_steps: int = 1,
         gamma: float = 0.99,
+        compress_observations: bool = False,
     ):
         if optimize_memory_usage:
             raise NotImplementedError("MaskableReplayBuffer does not support optimize_memory_usage=True")
@@ -60,6 +63,10 @@ class MaskableReplayBuffer(ReplayBuffer):
         super().__init__(buffer_size, observation_space, action_space, device, n_envs, False, handle_timeout_termination)
         self.n_steps = n_steps
         self.gamma = gamma
+        self.compress_observations = compress_observations
+        if compress_observations and self.observations.dtype == np.float32:
+            self.observations = self.observations.astype(np.float16)
+            self.next_observations = self.next_observations.astype(np.float16)
         n_actions = int(action_space.n)
         self.action_masks = np.ones((self.buffer_size, self.n_envs, n_actions), dtype=bool)
         self.next_action_masks = np.ones((self.buffer_size, self.n_envs, n_actions), dtype=bool)
@@ -75,6 +82,10 @@ class MaskableReplayBuffer(ReplayBuffer):
         self.action_masks[self.pos], self.next_action_masks[self.pos] = self._pending_masks
         self._pending_masks = None
         super().add(obs, next_obs, action, reward, done, infos)
+
+    @staticmethod
+    def _float(array: np.ndarray) -> np.ndarray:
+        return array.astype(np.float32) if array.dtype == np.float16 else array
 
     def _get_samples(self, batch_inds: np.ndarray, env: Optional[VecNormalize] = None) -> MaskableReplayBufferSamples:
         env_inds = np.random.randint(0, self.n_envs, size=len(batch_inds))
@@ -92,9 +103,11 @@ class MaskableReplayBuffer(ReplayBuffer):
         dones = self.dones[last_inds, env_inds] * (1 - self.timeouts[last_inds, env_inds])
         discounts = self.gamma ** (last + 1).astype(np.float32)
         return MaskableReplayBufferSamples(
-            observations=self.to_torch(self._normalize_obs(self.observations[batch_inds, env_inds], env)),
+            observations=self.to_torch(self._normalize_obs(self._float(self.observations[batch_inds, env_inds]), env)),
             actions=self.to_torch(self.actions[batch_inds, env_inds]),
-            next_observations=self.to_torch(self._normalize_obs(self.next_observations[last_inds, env_inds], env)),
+            next_observations=self.to_torch(
+                self._normalize_obs(self._float(self.next_observations[last_inds, env_inds]), env)
+            ),
             dones=self.to_torch(dones.reshape(-1, 1)),
             rewards=self.to_torch(returns.astype(np.float32)),
             discounts=self.to_torch(discounts.reshape(-1, 1)),
