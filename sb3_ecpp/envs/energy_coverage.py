@@ -185,6 +185,7 @@ class EnergyCoverageEnv(gym.Env):
         self.observation_mode = observation_mode
         self._energy_plane = observation_mode in ("energy", "frontier")
         self._frontier_plane = observation_mode == "frontier"
+        self._needs_frontier = self._frontier_plane or self.frontier_shaping != 0.0
         self.render_mode = render_mode
         self._max_steps_arg = max_steps
         self._generator_kwargs = dict(
@@ -310,7 +311,7 @@ class EnergyCoverageEnv(gym.Env):
         action = int(action)
         if not 0 <= action < 4:
             raise ValueError(f"action must be 0 (up), 1 (down), 2 (left) or 3 (right), got {action}")
-        pos = self._last_pos_for_shaping = self._pos
+        pos = previous = self._pos
         nxt = self._next_cell[4 * pos + action]
         eta = self.energy_per_move
         self._energy -= eta
@@ -355,7 +356,7 @@ class EnergyCoverageEnv(gym.Env):
         if self._energy_plane:
             obs[4].fill(self._energy / self.max_energy)
         if self._needs_frontier:
-            before = self._frontier_distance[self._last_pos_for_shaping]
+            before = self._frontier_distance[previous]
             self._frontier_distance = self._frontier_field()
             if self.frontier_shaping:
                 reward += self.frontier_shaping * (
@@ -365,10 +366,6 @@ class EnergyCoverageEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return obs.copy(), reward, terminated, truncated, self._info()
-
-    @property
-    def _needs_frontier(self) -> bool:
-        return self._frontier_plane or self.frontier_shaping != 0.0
 
     def _frontier_field(self) -> List[int]:
         """Path distance of every cell to the nearest uncovered cell (0 where none is left); fills plane 5."""
