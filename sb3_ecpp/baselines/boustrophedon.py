@@ -6,11 +6,12 @@ from typing import List
 
 import numpy as np
 
-from sb3_ecpp.baselines.base import EnvPlan, Planner, View
+from sb3_ecpp.baselines.base import View
+from sb3_ecpp.baselines.tours import OrderPlanner
 from sb3_ecpp.envs.grid import Cell
 
 
-class BoustrophedonPlanner(Planner):
+class BoustrophedonPlanner(OrderPlanner):
     """
     Sweep the field row by row, left to right then right to left (the ox-turning pattern field robots
     drive), taking the shortest way around obstacles to the next uncovered cell of the sweep order. The
@@ -43,17 +44,6 @@ class BoustrophedonPlanner(Planner):
                 order += [(r, c) for r in rows if free[r, c]]
         return order
 
-    def start_plan(self, plan: EnvPlan, view: View) -> None:
-        plan.data["order"] = self.sweep_order(view.free)
-        plan.data["next"] = 0
-
-    def next_action(self, plan: EnvPlan, view: View) -> int:
-        order: List[Cell] = plan.data["order"]
-        index = plan.data["next"]
-        while index < len(order) and view.covered[order[index]]:
-            index += 1
-        plan.data["next"] = index
-        if index == len(order):
-            return self.finish_action(plan, view)
-        action = self.path_action(plan, view, order[index])
-        return action if action is not None else self.retreat_action(view)
+    def plan_order(self, view: View, cells: List[Cell]) -> List[Cell]:
+        todo = set(cells)
+        return [cell for cell in self.sweep_order(view.free) if cell in todo]
