@@ -174,13 +174,16 @@ def series(tag):
     points = events.Scalars(tag)
     return np.array([p.step for p in points]), np.array([p.value for p in points])
 
+# x-axis in episodes, as in the paper: rollout/episodes maps each logged step to the episodes finished by then
+episode_steps, episodes = series("rollout/episodes")
+to_episodes = lambda steps: np.interp(steps, episode_steps, episodes)
 fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4))
 steps, reward = series("rollout/ep_rew_mean")
-left.plot(steps, reward)
-left.set(xlabel="training steps", ylabel="mean episode reward", title="reward (paper Fig. 3)")
+left.plot(to_episodes(steps), reward)
+left.set(xlabel="training episodes", ylabel="mean episode reward", title="reward (paper Fig. 3)")
 steps, coverage = series("rollout/coverage")
-right.plot(steps, 100 * coverage, color="tab:green")
-right.set(xlabel="training steps", ylabel="coverage %", title="coverage (paper Fig. 4)")
+right.plot(to_episodes(steps), 100 * coverage, color="tab:green")
+right.set(xlabel="training episodes", ylabel="coverage %", title="coverage (paper Fig. 4)")
 plt.show()"""),
 ]
 

@@ -78,7 +78,8 @@ class CoverageMetricsCallback(BaseCallback):
     """
     Record the coverage metrics of finished training episodes under ``rollout/`` (``rollout/coverage``,
     ``rollout/violations``, ``rollout/stranded``, ``rollout/success``, ...), averaged over the episodes
-    since the last log dump, beside SB3's ``rollout/ep_rew_mean``.
+    since the last log dump, beside SB3's ``rollout/ep_rew_mean``, and ``rollout/episodes``, the number of
+    finished training episodes (for curves against episodes).
 
     :param verbose: verbosity
     """
@@ -96,4 +97,6 @@ class CoverageMetricsCallback(BaseCallback):
                 energy = info["energy_used"]
                 if energy > 0:
                     self.logger.record_mean("rollout/energy_efficiency_pct", 100.0 * info["cells_covered"] / energy)
+                # SB3 keeps time/episodes out of TensorBoard; curves against episodes need the count there
+                self.logger.record("rollout/episodes", self.episodes)
         return True

@@ -18,7 +18,7 @@ def test_tensorboard_scalars_of_a_short_run(tmp_path):
     events = event_accumulator.EventAccumulator(str(runs[0]))
     events.Reload()
     scalars = set(events.Tags()["scalars"])
-    for tag in ("rollout/coverage", "rollout/violations", "rollout/energy_efficiency_pct", "rollout/ep_rew_mean",
+    for tag in ("rollout/coverage", "rollout/violations", "rollout/energy_efficiency_pct", "rollout/ep_rew_mean", "rollout/episodes",
                 "train/critic_loss", "train/actor_loss", "train/ent_coef"):
         assert tag in scalars, tag
     coverage = [event.value for event in events.Scalars("rollout/coverage")]
