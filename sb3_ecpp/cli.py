@@ -11,7 +11,8 @@ from typing import Any, Dict, List, Optional
 
 import numpy as np
 
-#: Default DiscreteSAC budget of ``compare``: about 10 minutes on a 2-core CPU with the fast extractor.
+#: Default DiscreteSAC budget of ``compare``: about 12 minutes of training on a 2-core CPU with the fast extractor
+#: (16 env steps/s with one update each, benchmarks/results/train_speed.md).
 COMPARE_TIMESTEPS = 12_000
 PLANNER_NAMES = ("rrt", "aco", "pso", "greedy", "boustrophedon")
 
