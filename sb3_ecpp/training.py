@@ -74,7 +74,9 @@ def hyperparameters(algo: str, extractor: str = "fast", history: int = 1, paper:
             **PAPER_HYPERPARAMETERS,
         )
         if not paper:
-            settings.update(use_masking=True, learning_starts=1_000, n_steps=3, target_entropy_ratio=0.5)
+            # float16 observations in the buffer: a 50 000-transition run stays well under 1 GB
+            settings.update(use_masking=True, learning_starts=1_000, n_steps=3, target_entropy_ratio=0.5,
+                            replay_buffer_kwargs=dict(compress_observations=True))
         return settings
     cnn = dict(features_extractor_class=CoverageAttentionLSTMExtractor, features_extractor_kwargs=extractor_kwargs,
                normalize_images=False)
