@@ -6,9 +6,9 @@ from typing import List, Tuple
 
 import numpy as np
 
-from sb3_ecpp.baselines.base import View
+from sb3_ecpp.baselines.base import View, nearest_target
 from sb3_ecpp.baselines.tours import OrderPlanner
-from sb3_ecpp.envs.grid import MOVES, Cell, bfs_distances
+from sb3_ecpp.envs.grid import MOVES, Cell
 
 
 class ACOPlanner(OrderPlanner):
@@ -87,10 +87,8 @@ class ACOPlanner(OrderPlanner):
                 move, nxt, _ = options[int(self.rng.choice(len(options), p=weights / weights.sum()))]
                 moves.append((cell[0] * n_cols + cell[1], move))
             else:  # dead end: jump to the nearest uncovered cell
-                dist = bfs_distances(free, [cell])
-                masked = np.where(uncovered & (dist >= 0), dist, np.iinfo(np.int64).max)
-                nxt = tuple(int(v) for v in np.unravel_index(int(masked.argmin()), masked.shape))
-                if not uncovered[nxt]:
+                nxt = nearest_target(free, cell, uncovered)
+                if nxt is None:
                     break  # the rest is unreachable
             uncovered[nxt] = False
             remaining -= 1

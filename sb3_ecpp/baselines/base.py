@@ -10,7 +10,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import gymnasium as gym
 import numpy as np
 
-from sb3_ecpp.envs.grid import MOVES, UNREACHABLE, Cell, bfs_distances
+from sb3_ecpp.envs.grid import MOVES, UNREACHABLE, Cell, bfs_distances, descend
 
 OBSTACLES, CHARGERS, ROBOT, COVERAGE, ENERGY = range(5)
 
@@ -59,16 +59,21 @@ def action_between(cell: Cell, nxt: Cell) -> int:
 
 def shortest_path(free: np.ndarray, start: Cell, goal: Cell) -> List[Cell]:
     """Cells after ``start`` up to ``goal`` on a shortest 4-connected path over free cells (empty if none)."""
-    if start == goal:
-        return []
-    dist = bfs_distances(free, [goal])
-    if dist[start] == UNREACHABLE:
-        return []
-    path, cell = [], start
-    while cell != goal:
-        cell = next(n for _, n in neighbors(free, cell) if dist[n] == dist[cell] - 1)
-        path.append(cell)
-    return path
+    return descend(free, bfs_distances(free, [goal]), start)
+
+
+def argmin_cell(values: np.ndarray) -> Cell:
+    """The ``(row, col)`` of the smallest value (the first one on ties)."""
+    return tuple(int(v) for v in np.unravel_index(int(values.argmin()), values.shape))  # type: ignore[return-value]
+
+
+def nearest_target(free: np.ndarray, start: Cell, targets: np.ndarray) -> Optional[Cell]:
+    """The ``targets`` cell closest to ``start`` by path, or None when none is reachable."""
+    dist = bfs_distances(free, [start])
+    reachable = targets & (dist != UNREACHABLE)
+    if not reachable.any():
+        return None
+    return argmin_cell(np.where(reachable, dist, np.iinfo(np.int64).max))
 
 
 class Planner:
@@ -256,12 +261,8 @@ class Planner:
         return action_between(view.position, path[0])
 
     def nearest_uncovered(self, view: View) -> Optional[Cell]:
-        """The uncovered free cell closest by path (ties: first found by BFS)."""
-        dist = bfs_distances(view.free, [view.position])
-        candidates = np.where(view.uncovered & (dist >= 0), dist, np.iinfo(np.int64).max)
-        if not view.uncovered.any() or candidates.min() == np.iinfo(np.int64).max:
-            return None
-        return tuple(int(v) for v in np.unravel_index(int(candidates.argmin()), candidates.shape))  # type: ignore[return-value]
+        """The uncovered free cell closest by path (ties: first in row-major order)."""
+        return nearest_target(view.free, view.position, view.uncovered)
 
     def finish_action(self, plan: EnvPlan, view: View) -> int:
         """Everything covered: go back to the nearest charger (success needs the return)."""

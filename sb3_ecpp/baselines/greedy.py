@@ -6,7 +6,7 @@ from typing import List, Optional
 
 import numpy as np
 
-from sb3_ecpp.baselines.base import EnvPlan, Planner, View
+from sb3_ecpp.baselines.base import EnvPlan, Planner, View, argmin_cell
 from sb3_ecpp.envs.grid import UNREACHABLE, Cell, bfs_distances
 
 _FAR = np.iinfo(np.int64).max
@@ -49,7 +49,7 @@ class GreedyPlanner(Planner):
         from_here = bfs_distances(view.free, [view.position])
         targets = self._reachable_targets(view, from_here)
         if targets.any():
-            goal = _argmin_cell(np.where(targets, from_here, _FAR))
+            goal = argmin_cell(np.where(targets, from_here, _FAR))
             action = self.path_action(plan, view, goal)
             if action is not None:
                 return action
@@ -88,6 +88,3 @@ class GreedyPlanner(Planner):
             frontier = nxt_frontier
         return best_first
 
-
-def _argmin_cell(values: np.ndarray) -> Cell:
-    return tuple(int(v) for v in np.unravel_index(int(values.argmin()), values.shape))  # type: ignore[return-value]

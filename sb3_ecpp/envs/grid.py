@@ -68,6 +68,28 @@ def bfs_distances(free: np.ndarray, sources: Iterable[Cell]) -> np.ndarray:
     return np.asarray(dist, dtype=np.int64).reshape(n_rows, n_cols)
 
 
+def descend(free: np.ndarray, distance: np.ndarray, start: Cell) -> List[Cell]:
+    """
+    Walk down a distance field (from :func:`bfs_distances`) to one of its sources.
+
+    :return: The cells after ``start`` up to and including the source reached, taking the first move in
+        ``MOVES`` order at each step (empty if ``start`` is a source or cannot reach one).
+    """
+    n_rows, n_cols = free.shape
+    path: List[Cell] = []
+    cell = start
+    if distance[cell] <= 0:
+        return path
+    while distance[cell] > 0:
+        for dr, dc in MOVES:
+            r, c = cell[0] + dr, cell[1] + dc
+            if 0 <= r < n_rows and 0 <= c < n_cols and free[r, c] and distance[r, c] == distance[cell] - 1:
+                cell = (r, c)
+                break
+        path.append(cell)
+    return path
+
+
 @dataclass(frozen=True, eq=False)
 class GridMap:
     """
@@ -175,18 +197,7 @@ class GridMap:
             or no goal is reachable).
         """
         dist = self.return_distance if goals is None else bfs_distances(self.free, goals)
-        if dist[start] <= 0:
-            return []
-        path: List[Cell] = []
-        cell = start
-        while dist[cell] > 0:
-            for dr, dc in MOVES:
-                nxt = (cell[0] + dr, cell[1] + dc)
-                if self.is_free(nxt) and dist[nxt] == dist[cell] - 1:
-                    cell = nxt
-                    break
-            path.append(cell)
-        return path
+        return descend(self.free, dist, start)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, GridMap):
