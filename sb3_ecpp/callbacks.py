@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import os
 from typing import Any, Dict, Optional, Union
 
@@ -23,7 +24,8 @@ class CoverageEvalCallback(EvalCallback):
     metric under ``eval/`` (``eval/coverage_pct``, ``eval/violations``, ``eval/stranded``,
     ``eval/success_rate``, ``eval/energy_efficiency_pct``, ...), besides SB3's ``eval/mean_reward`` and
     ``eval/mean_ep_length``. Action masks are passed when the model's ``predict`` takes them. The best model
-    (by mean coverage, then mean reward) is saved to ``best_model_save_path``.
+    (by mean coverage, then mean reward) is saved to ``best_model_save_path``, and its weights are kept in
+    ``best_parameters`` (for ``model.set_parameters``) with the step it was reached at in ``best_timestep``.
 
     Takes the same arguments as ``EvalCallback``.
     """
@@ -33,6 +35,8 @@ class CoverageEvalCallback(EvalCallback):
         self.best_score = (-np.inf, -np.inf)
         self.last_summary: Optional[Dict[str, Any]] = None
         self.evaluations_coverage: list = []
+        self.best_parameters: Optional[Dict[str, Any]] = None
+        self.best_timestep: Optional[int] = None
 
     def _on_step(self) -> bool:
         if not (self.eval_freq > 0 and self.n_calls % self.eval_freq == 0):
@@ -65,6 +69,8 @@ class CoverageEvalCallback(EvalCallback):
         if score > self.best_score:
             self.best_score = score
             self.best_mean_reward = float(mean_reward)
+            self.best_timestep = self.num_timesteps
+            self.best_parameters = copy.deepcopy(self.model.get_parameters())
             if self.best_model_save_path is not None:
                 self.model.save(os.path.join(self.best_model_save_path, "best_model"))
             if self.callback_on_new_best is not None:

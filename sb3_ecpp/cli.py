@@ -13,7 +13,7 @@ import numpy as np
 
 #: Default DiscreteSAC budget of ``compare``: about 12 minutes of training on a 2-core CPU with the fast extractor
 #: (16 env steps/s with one update each, benchmarks/results/train_speed.md).
-COMPARE_TIMESTEPS = 12_000
+COMPARE_TIMESTEPS = 30_000
 PLANNER_NAMES = ("rrt", "aco", "pso", "greedy", "boustrophedon")
 
 
@@ -22,9 +22,10 @@ def _add_env_arguments(parser: argparse.ArgumentParser) -> None:
                         help="built-in map (map1, map2, map3, paper_example), a map file, or 'random' (default: map1)")
     parser.add_argument("--max-energy", type=float, default=100.0, help="battery capacity E_max (default: 100)")
     parser.add_argument("--min-energy", type=float, default=10.0, help="reserve e_min kept for the way back (default: 10)")
-    parser.add_argument("--observation-mode", choices=["energy", "paper", "frontier"], default="energy",
+    parser.add_argument("--observation-mode", choices=["energy", "paper", "frontier"], default=None,
                         help="'paper': the paper's 4 planes; 'energy' adds the battery plane; 'frontier' adds a plane "
-                             "of distances to the nearest uncovered cell too (default: energy)")
+                             "of distances to the nearest uncovered cell too (default: the view's choice -- frontier "
+                             "for the egocentric view, energy otherwise)")
     parser.add_argument("--frontier-shaping", type=float, default=0.0,
                         help="weight of the potential-based shaping toward uncovered cells; 0 is the paper's reward "
                              "(default: 0)")
@@ -33,19 +34,38 @@ def _add_env_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> None:
     parser.add_argument("--timesteps", type=int, default=timesteps, help=f"training env steps (default: {timesteps})")
-    parser.add_argument("--extractor", choices=["fast", "paper"], default="fast",
-                        help="features extractor: 'paper' attends over every cell, 'fast' over the pooled map "
-                             "(about 5x faster on a CPU) (default: fast)")
+    parser.add_argument("--view", choices=["egocentric", "global"], default="egocentric",
+                        help="what the policy sees: 'egocentric' a 9x9 window centred on the robot, 'global' the "
+                             "whole field as in the paper (default: egocentric)")
+    parser.add_argument("--extractor", choices=["mlp", "fast", "paper"], default="mlp",
+                        help="features extractor: 'paper' (conv + attention over every cell + conv + LSTM), 'fast' "
+                             "(attention over the pooled map, about 5x faster on a CPU) or 'mlp' (none) "
+                             "(default: mlp)")
+    parser.add_argument("--eval-freq", type=int, default=2_000,
+                        help="steps between checkpoint evaluations; the best checkpoint is kept (0: the final "
+                             "weights) (default: 2000)")
+    parser.add_argument("--deterministic", action="store_true",
+                        help="evaluate DiscreteSAC with its most likely action instead of sampling its policy")
     parser.add_argument("--history", type=int, default=1, help="frames the extractor's LSTM sees (default: 1)")
     parser.add_argument("--paper-settings", action="store_true",
-                        help="DiscreteSAC exactly as in the paper's Table 1 (no masks, one-step returns)")
+                        help="DiscreteSAC exactly as in the paper's Table 1 (no masks, one-step returns); with "
+                             "--view global --extractor paper --observation-mode paper it is the paper's system")
     parser.add_argument("--tensorboard-log", default=None, help="TensorBoard log folder (default: none)")
     parser.add_argument("--device", default="auto", help="torch device: auto, cpu, cuda (default: auto)")
 
 
 def _env_kwargs(args: argparse.Namespace) -> Dict[str, Any]:
-    return dict(map=args.map, max_energy=args.max_energy, min_energy=args.min_energy,
-                observation_mode=args.observation_mode, frontier_shaping=args.frontier_shaping)
+    """The env settings given on the command line (an unset observation mode is left to the training view)."""
+    kwargs = dict(map=args.map, max_energy=args.max_energy, min_energy=args.min_energy,
+                  observation_mode=args.observation_mode, frontier_shaping=args.frontier_shaping)
+    return {k: v for k, v in kwargs.items() if v is not None}
+
+
+def _training_kwargs(args: argparse.Namespace) -> Dict[str, Any]:
+    return dict(seed=args.seed, extractor=args.extractor, history=args.history, paper=args.paper_settings,
+                view=args.view, eval_freq=args.eval_freq, deterministic_eval=True if args.deterministic else None,
+                tensorboard_log=args.tensorboard_log, device=args.device,
+                progress_bar=True)
 
 
 def _map_label(args: argparse.Namespace) -> str:
@@ -107,16 +127,15 @@ def train(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     _tensorboard_hint(args.tensorboard_log)
-    model, config = train_model(args.algo, _env_kwargs(args), args.timesteps, out, seed=args.seed,
-                                extractor=args.extractor, history=args.history, paper=args.paper_settings,
-                                tensorboard_log=args.tensorboard_log, device=args.device, progress_bar=True)
+    model, config = train_model(args.algo, _env_kwargs(args), args.timesteps, out, **_training_kwargs(args))
     trained = TrainedPolicy(model, config)
     factory = trained.env_factory(_env_kwargs(args))
-    world, info = greedy_rollout(model, factory, seed=args.seed)
+    world, info = greedy_rollout(model, factory, seed=args.seed, deterministic=trained.deterministic)
     plot_episode(world.grid_map, world.trajectory, str(out / "path.png"), covered=world.covered,
                  recharge_points=world.recharge_points,
                  title=f"{args.algo} on {world.grid_map.name}: {100 * info['coverage']:.1f}% covered")
-    result = evaluate(model, factory, n_episodes=args.eval_episodes, seed=args.seed + 1000)
+    result = evaluate(model, factory, n_episodes=args.eval_episodes, seed=args.seed + 1000,
+                      deterministic=trained.deterministic)
     print(f"Trained {args.algo} for {args.timesteps} steps in {config['train_seconds']:.0f} s; saved to {out}/model.zip")
     for metric in ("coverage_pct", "violations", "stranded", "success", "path_length", "return"):
         print(f"  {metric:16s} {result.summary[metric]}")
@@ -125,26 +144,28 @@ def train(args: argparse.Namespace) -> int:
 
 
 def _method(name: str, env_kwargs: Dict[str, Any], seed: int, device: str):
-    """A planner by name, or a trained model from a .zip file or a run folder; with its env factory."""
+    """A planner by name, or a trained model from a .zip file or a run folder; with its env factory and whether
+    it is evaluated with greedy actions."""
     from sb3_ecpp.baselines import PLANNERS
     from sb3_ecpp.envs import EnergyCoverageEnv
     from sb3_ecpp.training import TrainedPolicy, make_env_factory
 
     if name in PLANNERS:
-        return PLANNERS[name](EnergyCoverageEnv(**env_kwargs), seed=seed), make_env_factory(env_kwargs)
+        return PLANNERS[name](EnergyCoverageEnv(**env_kwargs), seed=seed), make_env_factory(env_kwargs), True
     path = Path(name)
     if not path.exists():
         raise ValueError(f"--method {name!r} is neither a planner ({', '.join(PLANNERS)}) nor a model file or run folder")
     trained = TrainedPolicy.load(path, device=device)
-    return trained.model, trained.env_factory(env_kwargs)
+    return trained.model, trained.env_factory(env_kwargs), trained.deterministic
 
 
 def evaluate_command(args: argparse.Namespace) -> int:
     """Evaluate a planner or a trained model on a map with the shared metrics."""
     from sb3_ecpp.evaluation import METRICS, evaluate
 
-    method, factory = _method(args.method, _env_kwargs(args), args.seed, args.device)
-    result = evaluate(method, factory, n_episodes=args.episodes, seed=args.seed, progress_bar=True)
+    method, factory, deterministic = _method(args.method, _env_kwargs(args), args.seed, args.device)
+    result = evaluate(method, factory, n_episodes=args.episodes, seed=args.seed, progress_bar=True,
+                      deterministic=deterministic)
     print(f"{args.method} on {_map_label(args)}, {args.episodes} episodes (mean ± std, 95 % CI half-width):")
     for metric in METRICS:
         stat = result.summary[metric]
@@ -165,21 +186,21 @@ def compare(args: argparse.Namespace) -> int:
     out = Path(args.out)
     _tensorboard_hint(args.tensorboard_log)
     print(f"Training DiscreteSAC on {_map_label(args)} for {args.timesteps} steps ...")
-    model, config = train_model("discrete_sac", env_kwargs, args.timesteps, out / "discrete_sac", seed=args.seed,
-                                extractor=args.extractor, history=args.history, paper=args.paper_settings,
-                                tensorboard_log=args.tensorboard_log, device=args.device, progress_bar=True)
+    model, config = train_model("discrete_sac", env_kwargs, args.timesteps, out / "discrete_sac",
+                                **_training_kwargs(args))
     trained = TrainedPolicy(model, config)
-    methods = {"discrete_sac": (model, trained.env_factory(env_kwargs), args.sac_episodes)}
+    methods = {"discrete_sac": (model, trained.env_factory(env_kwargs), args.sac_episodes, trained.deterministic)}
     for name in PLANNER_NAMES:
         methods[name] = (PLANNERS[name](EnergyCoverageEnv(**env_kwargs), seed=args.seed), make_env_factory(env_kwargs),
-                         args.episodes)
+                         args.episodes, True)
     results, paths = {}, {}
-    for name, (method, factory, episodes) in methods.items():
+    for name, (method, factory, episodes, deterministic) in methods.items():
         print(f"Evaluating {name} on {episodes} episodes ...")
-        results[name] = evaluate(method, factory, n_episodes=episodes, seed=args.seed, progress_bar=True)
+        results[name] = evaluate(method, factory, n_episodes=episodes, seed=args.seed, progress_bar=True,
+                                 deterministic=deterministic)
         if hasattr(method, "reset"):
             method.reset()
-        paths[name] = greedy_rollout(method, factory, seed=args.seed)
+        paths[name] = greedy_rollout(method, factory, seed=args.seed, deterministic=deterministic)
     rows = comparison_rows(results, _map_label(args))
     title = f"DiscreteSAC ({args.timesteps} steps, {config['train_seconds']:.0f} s) and planners on {_map_label(args)}"
     write_comparison(rows, out, title, _provenance(sys.argv[1:]))

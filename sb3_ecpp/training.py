@@ -16,9 +16,9 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import Monitor
 
-from sb3_ecpp.callbacks import CoverageMetricsCallback
+from sb3_ecpp.callbacks import CoverageEvalCallback, CoverageMetricsCallback
 from sb3_ecpp.discrete_sac import PAPER_HYPERPARAMETERS, DiscreteSAC
-from sb3_ecpp.envs import EnergyCoverageEnv, FrameHistory, SafetyShield
+from sb3_ecpp.envs import EgocentricView, EnergyCoverageEnv, FrameHistory, SafetyShield
 from sb3_ecpp.evaluation import takes_action_masks
 from sb3_ecpp.extractors import CoverageAttentionLSTMExtractor
 
@@ -31,6 +31,16 @@ ALGORITHMS = {
 }
 #: Algorithms that read the env's action masks themselves; the others run behind a SafetyShield.
 MASK_AWARE = {"discrete_sac", "maskable_ppo"}
+#: What the policy sees: the whole field (the paper) or a window centred on the robot (EgocentricView).
+VIEWS = ("global", "egocentric")
+#: Features extractors: the paper's (full attention), its pooled variant, or a plain MLP (egocentric view only).
+EXTRACTORS = ("paper", "fast", "mlp")
+#: Half-width of the egocentric window (9 x 9 cells).
+EGOCENTRIC_RADIUS = 4
+#: Env settings each view trains with unless the user sets them: the egocentric window reads the frontier plane.
+VIEW_ENV_DEFAULTS: Dict[str, Dict[str, Any]] = {"global": {}, "egocentric": {"observation_mode": "frontier"}}
+#: Settings that must be the same at evaluation as at training (the observation the policy reads).
+OBSERVATION_KEYS = ("observation_mode",)
 
 
 def map_kwargs(map_spec: str) -> Dict[str, Any]:
@@ -38,13 +48,18 @@ def map_kwargs(map_spec: str) -> Dict[str, Any]:
     return {"map": map_spec}
 
 
-def make_env_factory(env_kwargs: Dict[str, Any], history: int = 1, shield: bool = False):
+def make_env_factory(env_kwargs: Dict[str, Any], history: int = 1, shield: bool = False, view: str = "global",
+                     radius: int = EGOCENTRIC_RADIUS):
     """A picklable-enough factory for one training or evaluation env."""
+    if view not in VIEWS:
+        raise ValueError(f"view must be one of {', '.join(VIEWS)}, got {view!r}")
 
     def factory() -> gym.Env:
         env: gym.Env = EnergyCoverageEnv(**env_kwargs)
         if shield:
             env = SafetyShield(env)
+        if view == "egocentric":
+            env = EgocentricView(env, radius)
         env = Monitor(env, info_keywords=("coverage", "violations", "stranded"))
         if history > 1:
             env = FrameHistory(env, history)
@@ -53,39 +68,62 @@ def make_env_factory(env_kwargs: Dict[str, Any], history: int = 1, shield: bool 
     return factory
 
 
-def hyperparameters(algo: str, extractor: str = "fast", history: int = 1, paper: bool = False) -> Dict[str, Any]:
+def hyperparameters(algo: str, extractor: str = "fast", history: int = 1, paper: bool = False,
+                    view: str = "global") -> Dict[str, Any]:
     """
     The recipe's settings of ``algo`` (constructor keyword arguments, ``policy`` included).
 
     :param algo: one of :data:`ALGORITHMS`
-    :param extractor: ``"paper"`` (full attention) or ``"fast"`` (pooled attention)
+    :param extractor: ``"paper"`` (full attention), ``"fast"`` (pooled attention) or ``"mlp"`` (no extractor)
     :param history: frames the extractor's LSTM sees
     :param paper: DiscreteSAC exactly with the paper's Table 1 settings (no masks, no n-step returns)
+    :param view: ``"global"`` (the whole field) or ``"egocentric"`` (a window centred on the robot)
     """
     if algo not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {algo!r}; choose one of {', '.join(ALGORITHMS)}")
-    if extractor not in ("paper", "fast"):
-        raise ValueError(f"extractor must be 'paper' or 'fast', got {extractor!r}")
+    if extractor not in EXTRACTORS:
+        raise ValueError(f"extractor must be one of {', '.join(EXTRACTORS)}, got {extractor!r}")
+    if view not in VIEWS:
+        raise ValueError(f"view must be one of {', '.join(VIEWS)}, got {view!r}")
+    if extractor == "mlp" and history > 1:
+        raise ValueError("history > 1 needs the extractor's LSTM; use extractor='paper' or 'fast'")
     extractor_kwargs = dict(attention="full" if extractor == "paper" else "pooled", history=history)
+    if view == "egocentric":
+        # The 9 x 9 window is small: a 3 x 3 kernel sees the neighbours, and attention over 81 cells is cheap.
+        extractor_kwargs.update(kernel_size=3)
+    mlp = extractor == "mlp"
     if algo == "discrete_sac":
         settings: Dict[str, Any] = dict(
-            policy="CnnPolicy",
-            policy_kwargs=dict(features_extractor_kwargs=extractor_kwargs, net_arch=[128]),
+            policy="MlpPolicy" if mlp else "CnnPolicy",
+            policy_kwargs=dict(net_arch=[256, 256]) if mlp else dict(features_extractor_kwargs=extractor_kwargs,
+                                                                     net_arch=[128]),
             **PAPER_HYPERPARAMETERS,
         )
         if not paper:
             # float16 observations in the buffer: a 50 000-transition run stays well under 1 GB
             settings.update(use_masking=True, learning_starts=1_000, n_steps=3, target_entropy_ratio=0.5,
                             replay_buffer_kwargs=dict(compress_observations=True))
+        if view == "egocentric" and not paper:
+            # Measured on Map 1 (benchmarks/results/recipe_ablation.md): a shorter horizon, a slower critic and a
+            # lower entropy target make the policy sharper; the paper's critic rate 3e-3 made it swing.
+            settings.update(gamma=0.9, critic_learning_rate=3e-4, target_entropy_ratio=0.1)
         return settings
     cnn = dict(features_extractor_class=CoverageAttentionLSTMExtractor, features_extractor_kwargs=extractor_kwargs,
                normalize_images=False)
+    policy, policy_kwargs = ("MlpPolicy", {}) if mlp else ("CnnPolicy", cnn)
     if algo in ("dqn", "qrdqn"):
-        return dict(policy="CnnPolicy", policy_kwargs={**cnn, "net_arch": [128]}, learning_rate=3e-4, gamma=0.98,
-                    buffer_size=50_000, batch_size=64, learning_starts=1_000, exploration_fraction=0.3,
-                    target_update_interval=1_000)
-    return dict(policy="CnnPolicy", policy_kwargs=cnn, learning_rate=3e-4, gamma=0.95, n_steps=512, batch_size=64,
+        return dict(policy=policy, policy_kwargs={**policy_kwargs, "net_arch": [256, 256] if mlp else [128]},
+                    learning_rate=3e-4, gamma=0.98, buffer_size=50_000, batch_size=64, learning_starts=1_000,
+                    exploration_fraction=0.3, target_update_interval=1_000)
+    return dict(policy=policy, policy_kwargs=policy_kwargs, learning_rate=3e-4, gamma=0.95, n_steps=512, batch_size=64,
                 n_epochs=4, ent_coef=0.01)
+
+
+def recipe_env_kwargs(env_kwargs: Dict[str, Any], view: str) -> Dict[str, Any]:
+    """The env settings a run uses: the view's defaults (:data:`VIEW_ENV_DEFAULTS`), then the user's."""
+    if view not in VIEWS:
+        raise ValueError(f"view must be one of {', '.join(VIEWS)}, got {view!r}")
+    return {**VIEW_ENV_DEFAULTS[view], **{k: v for k, v in env_kwargs.items() if v is not None}}
 
 
 def train_model(
@@ -103,30 +141,65 @@ def train_model(
     overrides: Optional[Dict[str, Any]] = None,
     verbose: int = 0,
     extra_callbacks: Optional[List[Any]] = None,
+    view: str = "global",
+    eval_freq: int = 0,
+    eval_episodes: int = 3,
+    deterministic_eval: Optional[bool] = None,
 ) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
     """
     Train ``algo`` on one env with the recipe's settings; save ``model.zip`` and ``config.yaml`` in ``out``.
 
     Algorithms that cannot read action masks (DQN, QR-DQN, PPO) train behind a :class:`SafetyShield`.
+    With ``eval_freq > 0`` the policy is evaluated every ``eval_freq`` steps on a separate env
+    (:class:`CoverageEvalCallback`, under ``eval/`` in TensorBoard) and the best checkpoint (coverage, then
+    return) is the one returned and saved -- the final weights are saved as ``last_model.zip`` beside it.
 
+    :param view: ``"global"`` or ``"egocentric"`` (see :data:`VIEWS`)
+    :param eval_freq: steps between checkpoint evaluations (0: keep the final weights)
+    :param eval_episodes: episodes per checkpoint evaluation
+    :param deterministic_eval: evaluate with the greedy action (False: sample the policy). Default: sample
+        DiscreteSAC's policy (its greedy action can cycle between covered cells where the sampled one moves on,
+        benchmarks/results/recipe_ablation.md), greedy actions for the other algorithms.
     :return: the model and its configuration (what ``config.yaml`` holds)
     """
-    settings = hyperparameters(algo, extractor, history, paper)
+    env_kwargs = recipe_env_kwargs(env_kwargs, view)
+    if deterministic_eval is None:
+        deterministic_eval = algo != "discrete_sac"
+    settings = hyperparameters(algo, extractor, history, paper, view)
     settings.update(overrides or {})
     shield = algo not in MASK_AWARE and not paper
-    env = make_vec_env(make_env_factory(env_kwargs, history, shield), n_envs=1, seed=seed)
+    factory = make_env_factory(env_kwargs, history, shield, view)
+    env = make_vec_env(factory, n_envs=1, seed=seed)
     policy = settings.pop("policy")
     model = ALGORITHMS[algo](policy, env, seed=seed, tensorboard_log=tensorboard_log, device=device, verbose=verbose,
                              **settings)
+    callbacks: List[Any] = [CoverageMetricsCallback(), *(extra_callbacks or [])]
+    checkpoints = None
+    if eval_freq > 0:
+        eval_env = make_vec_env(factory, n_envs=1, seed=seed + 10_000)
+        checkpoints = CoverageEvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=eval_freq,
+                                           deterministic=deterministic_eval, verbose=0)
+        callbacks.append(checkpoints)
     start = time.time()
-    model.learn(timesteps, callback=[CoverageMetricsCallback(), *(extra_callbacks or [])], progress_bar=progress_bar,
+    model.learn(timesteps, callback=callbacks, progress_bar=progress_bar,
                 tb_log_name=algo if algo != "discrete_sac" else "DiscreteSAC")
+    train_seconds = round(time.time() - start, 1)
+    last_model = model
+    if checkpoints is not None and checkpoints.best_parameters is not None:
+        model.set_parameters(checkpoints.best_parameters, exact_match=True)
     config = dict(algo=algo, env_kwargs=_plain(env_kwargs), timesteps=timesteps, seed=seed, extractor=extractor,
-                  history=history, paper=paper, shield=shield, train_seconds=round(time.time() - start, 1),
-                  hyperparameters=_plain({"policy": policy, **settings}))
+                  history=history, paper=paper, shield=shield, view=view, train_seconds=train_seconds,
+                  deterministic_eval=deterministic_eval, hyperparameters=_plain({"policy": policy, **settings}))
+    if checkpoints is not None:
+        config["checkpoint"] = dict(eval_freq=eval_freq, eval_episodes=eval_episodes,
+                                    best_step=checkpoints.best_timestep,
+                                    best_coverage_pct=float(checkpoints.best_score[0]),
+                                    best_return=float(checkpoints.best_score[1]))
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         model.save(out / "model.zip")
+        if checkpoints is not None:
+            last_model.save(out / "last_model.zip")
         (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     return model, config
 
@@ -150,12 +223,23 @@ class TrainedPolicy:
         algo = ALGORITHMS[config.get("algo", "discrete_sac")]
         return cls(algo.load(model_file, device=device), config)
 
+    @property
+    def deterministic(self) -> bool:
+        """Whether the policy is evaluated with its greedy action (the run's ``deterministic_eval``)."""
+        return bool(self.config.get("deterministic_eval", True))
+
     def env_factory(self, env_kwargs: Dict[str, Any]):
-        return make_env_factory(env_kwargs, self.config.get("history", 1), self.config.get("shield", False))
+        """Envs on ``env_kwargs`` (any map) wrapped and observed as at training."""
+        trained_with = self.config.get("env_kwargs", {})
+        kwargs = {**env_kwargs, **{k: trained_with[k] for k in OBSERVATION_KEYS if k in trained_with}}
+        kwargs = recipe_env_kwargs(kwargs, self.config.get("view", "global"))
+        return make_env_factory(kwargs, self.config.get("history", 1), self.config.get("shield", False),
+                                self.config.get("view", "global"))
 
 
-def greedy_rollout(model: Any, env_factory, seed: int = 0) -> Tuple[EnergyCoverageEnv, Dict[str, Any]]:
-    """Run one deterministic episode; return the unwrapped env (its trajectory) and the last info."""
+def greedy_rollout(model: Any, env_factory, seed: int = 0,
+                   deterministic: bool = True) -> Tuple[EnergyCoverageEnv, Dict[str, Any]]:
+    """Run one episode (greedy actions unless ``deterministic=False``); return the unwrapped env and the last info."""
     env = env_factory()
     obs, _ = env.reset(seed=seed)
     world: EnergyCoverageEnv = env.unwrapped  # type: ignore[assignment]
@@ -165,9 +249,9 @@ def greedy_rollout(model: Any, env_factory, seed: int = 0) -> Tuple[EnergyCovera
     while not done:
         kwargs = {"action_masks": world.action_masks()} if takes_masks else {}
         try:
-            action, _ = model.predict(obs, deterministic=True, episode_start=np.array([start]), **kwargs)
+            action, _ = model.predict(obs, deterministic=deterministic, episode_start=np.array([start]), **kwargs)
         except TypeError:
-            action, _ = model.predict(obs, deterministic=True, **kwargs)
+            action, _ = model.predict(obs, deterministic=deterministic, **kwargs)
         start = False
         obs, _, terminated, truncated, info = env.step(int(np.asarray(action).reshape(-1)[0]))
         done = terminated or truncated

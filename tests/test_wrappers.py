@@ -5,7 +5,8 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecFrameStack
 
 import sb3_ecpp  # noqa: F401
-from sb3_ecpp.envs import EnergyCoverageEnv, FrameHistory, SafetyShield, builtin_map, plot_episode, plot_maps
+from sb3_ecpp.envs import (EgocentricView, EnergyCoverageEnv, FrameHistory, SafetyShield, builtin_map, plot_episode,
+                           plot_maps)
 
 RIGHT, LEFT = 3, 2
 
@@ -82,3 +83,68 @@ def test_episode_and_map_pictures(tmp_path):
     maps = tmp_path / "maps.png"
     plot_maps([builtin_map(n) for n in ("map1", "map2", "map3")], str(maps))
     assert maps.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_egocentric_view_centres_the_robot_and_pads_with_obstacles():
+    env = EgocentricView(EnergyCoverageEnv(map="map1"), radius=3)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (4, 7, 7)  # obstacles, chargers, coverage, energy: the position plane is dropped
+    assert env.observation_space.contains(obs)
+    row, col = env.unwrapped.position
+    world = env.unwrapped.grid_map
+    for dr in range(-3, 4):
+        for dc in range(-3, 4):
+            r, c = row + dr, col + dc
+            inside = 0 <= r < world.shape[0] and 0 <= c < world.shape[1]
+            expected = world.obstacles[r, c] if inside else 1.0
+            assert obs[0, 3 + dr, 3 + dc] == expected
+    assert obs[2, 3, 3] == 1.0  # the base cell under the robot is covered
+    np.testing.assert_allclose(obs[3], 1.0)  # a full battery everywhere in the energy plane
+
+
+def test_egocentric_view_moves_with_the_robot():
+    env = EgocentricView(EnergyCoverageEnv(map="map1"), radius=2)
+    env.reset(seed=0)
+    mask = env.unwrapped.action_masks()
+    action = int(np.flatnonzero(mask)[0])
+    obs, *_ = env.step(action)
+    row, col = env.unwrapped.position
+    np.testing.assert_array_equal(obs[1], _window(env.unwrapped.grid_map.chargers, row, col, 2))
+    assert obs[3, 0, 0] == pytest.approx(env.unwrapped.energy / env.unwrapped.max_energy)
+
+
+def test_egocentric_frontier_plane_points_at_uncovered_cells():
+    env = EgocentricView(EnergyCoverageEnv(map="map1", observation_mode="frontier"), radius=4)
+    obs, _ = env.reset(seed=0)
+    frontier = obs[4]
+    assert frontier[4, 4] == 0.0  # the robot's own cell is the reference
+    assert frontier.min() >= -1.0 and frontier.max() <= 1.0
+    # The base is covered, so every uncovered neighbour is one step closer to the work left than the robot.
+    for action, (dr, dc) in enumerate([(-1, 0), (1, 0), (0, -1), (0, 1)]):
+        if env.unwrapped.action_masks()[action]:
+            assert frontier[4 + dr, 4 + dc] == pytest.approx(0.25)
+
+
+def test_moving_up_the_egocentric_frontier_covers_the_map():
+    env = EgocentricView(EnergyCoverageEnv(map="map1", observation_mode="frontier"), radius=4)
+    obs, _ = env.reset(seed=0)
+    neighbours = [(3, 4), (5, 4), (4, 3), (4, 5)]
+    done, info = False, {}
+    while not done:
+        mask = env.unwrapped.action_masks()
+        action = int(np.argmax([obs[4][cell] if mask[a] else -np.inf for a, cell in enumerate(neighbours)]))
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+    assert info["success"] and info["violations"] == 0
+
+
+def test_egocentric_view_rejects_bad_arguments():
+    with pytest.raises(ValueError, match="radius"):
+        EgocentricView(EnergyCoverageEnv(map="map1"), radius=0)
+    with pytest.raises(ValueError, match="planes"):
+        EgocentricView(gym.make("CartPole-v1"))
+
+
+def _window(plane, row, col, radius):
+    padded = np.pad(plane.astype(np.float32), radius)
+    return padded[row : row + 2 * radius + 1, col : col + 2 * radius + 1]

@@ -7,7 +7,7 @@ from sb3_ecpp.envs.generate import LAYOUTS, generate_map
 from sb3_ecpp.envs.grid import MOVES, GridMap, MapError, bfs_distances
 from sb3_ecpp.envs.maps import BUILTIN_MAPS, builtin_map, format_map, load_map, parse_map, read_map, write_map
 from sb3_ecpp.envs.render import plot_episode, plot_maps
-from sb3_ecpp.envs.wrappers import FrameHistory, SafetyShield
+from sb3_ecpp.envs.wrappers import EgocentricView, FrameHistory, SafetyShield
 
 ENTRY_POINT = "sb3_ecpp.envs.energy_coverage:EnergyCoverageEnv"
 
@@ -34,6 +34,7 @@ __all__ = [
     "LAYOUTS",
     "MOVES",
     "OBSERVATION_MODES",
+    "EgocentricView",
     "EnergyCoverageEnv",
     "FrameHistory",
     "GridMap",

@@ -49,9 +49,9 @@ class EnergyCoverageEnv(gym.Env):
     - ``observation_mode="energy"`` (default, C = 5): the same four planes plus a plane filled with
       ``energy / max_energy``.
     - ``observation_mode="frontier"`` (C = 6): the energy planes plus, for every free cell,
-      ``1 / (1 + d)`` with ``d`` its path distance to the nearest uncovered cell (0 on obstacles and once
-      everything is covered) -- a feature computed from the coverage plane that makes "where is the work left"
-      local for a convolution.
+      ``1 / (1 + d)`` with ``d`` its path distance to the nearest uncovered cell (0 on obstacles; once
+      everything is covered, and ``require_return`` holds, to the nearest charger) -- a feature computed from
+      the coverage plane that makes "where is the work left" local for a convolution.
 
     ## Starting State
 
@@ -67,7 +67,7 @@ class EnergyCoverageEnv(gym.Env):
     a further ``stranded_penalty`` (otherwise ending the episode by stranding becomes a way to escape
     the revisit penalties); ``stranded_penalty=0`` gives the paper's reward exactly. Also not in the paper and
     off by default: ``frontier_shaping=c`` adds the potential-based term ``c * (gamma * phi(s') - phi(s))``
-    (Ng et al., 1999) with ``phi = -(path distance from the robot to the nearest uncovered cell)``, which leaves
+    (Ng et al., 1999) with ``phi = -(path distance from the robot to the nearest uncovered cell, then to a charger)``, which leaves
     the optimal policies unchanged and rewards heading for the work left.
 
     ## Episode End
@@ -368,11 +368,14 @@ class EnergyCoverageEnv(gym.Env):
         return obs.copy(), reward, terminated, truncated, self._info()
 
     def _frontier_field(self) -> List[int]:
-        """Path distance of every cell to the nearest uncovered cell (0 where none is left); fills plane 5."""
+        """Path distance of every cell to the nearest uncovered cell (then to a charger); fills plane 5."""
         covered = self._covered
         n_cells = len(covered)
         distance = [-1] * n_cells
         frontier = [i for i in range(n_cells) if not covered[i] and self._free_flat[i]]
+        if not frontier and self.require_return:
+            # Once every cell is covered the work left is the way home: the field then leads to the chargers.
+            frontier = [i for i in range(n_cells) if self._is_charger[i]]
         for i in frontier:
             distance[i] = 0
         next_cell = self._next_cell

@@ -1,0 +1,153 @@
+"""The paper's Table 3 on this machine: RRT, ACO, PSO and DiscreteSAC on Maps 1-3, plus Greedy, Boustrophedon,
+MaskablePPO and DQN, with the paper's numbers in the same table.
+
+RL methods train with the command line's recipe (egocentric 9x9 view of the frontier planes, MLP, action masks;
+DQN behind the safety shield) for ``--timesteps`` steps per seed, keep their best checkpoint by a 3-episode
+evaluation every 2 000 steps, and are then evaluated on 20 episodes. Their mean ± std and 95 % CI are over seeds
+(each seed's 20-episode mean); the planners' over 20 seeded runs. A tight-energy regime (E_max 40) runs beside
+the paper's E_max 100.
+
+Also written, for paper_curves.py and paper_compute.py: ``paper_comparison_runs.csv`` (one row per training run:
+time, peak memory, predict latency, chosen checkpoint) and ``paper_curves_data.csv`` (every training episode).
+
+Usage: python benchmarks/paper_comparison.py [--seeds 5] [--timesteps 15000] [--workers 2] [--maps map1 map2 map3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+
+import numpy as np
+
+from _common import RESULTS, write_results
+from _rl import run_all, seed_means
+from sb3_ecpp.baselines import PLANNERS
+from sb3_ecpp.envs import EnergyCoverageEnv
+from sb3_ecpp.evaluation import evaluate, summarize
+from sb3_ecpp.paper import paper_cell
+
+PLANNER_ORDER = ("rrt", "aco", "pso", "greedy", "boustrophedon")
+RECIPE = dict(view="egocentric", extractor="mlp", eval_freq=2_000, eval_episodes=3)
+
+
+def planner_episodes(name: str, env_kwargs: dict, runs: int) -> list:
+    episodes = []
+    for seed in range(runs):
+        planner = PLANNERS[name](EnergyCoverageEnv(**env_kwargs), seed=seed)
+        episodes += evaluate(planner, lambda: EnergyCoverageEnv(**env_kwargs), n_episodes=1, seed=seed).episodes
+    return episodes
+
+
+def fmt(values, digits=1) -> str:
+    stat = summarize(values)
+    return f"{stat.mean:.{digits}f} ± {stat.std:.{digits}f}"
+
+
+def ci(values, digits=1) -> str:
+    return f"± {summarize(values).ci95:.{digits}f}"
+
+
+def row_for(method, map_name, max_energy, per_run_episodes, greedy_path, train_minutes="") -> dict:
+    """A table row; ``per_run_episodes`` holds one list of episodes per run (seed)."""
+    everything = [e for episodes in per_run_episodes for e in episodes]
+    coverage = seed_means(per_run_episodes, "coverage_pct")
+    violations = seed_means(per_run_episodes, "violations")
+    path = seed_means(per_run_episodes, "path_length")
+    return {
+        "E_max": f"{max_energy:g}", "map": map_name, "method": method, "runs": len(per_run_episodes),
+        "episodes": len(everything), "coverage_pct": fmt(coverage), "coverage_ci95": ci(coverage),
+        "violations": fmt(violations), "stranded_pct": f"{100 * np.mean([e['stranded'] for e in everything]):.0f}",
+        "success_pct": f"{100 * np.mean([e['success'] for e in everything]):.0f}", "path_length": fmt(path, 0),
+        "path_vs_greedy": f"{np.mean(path) / greedy_path:.2f}", "train_min": train_minutes,
+        "paper_cov_viol": paper_cell(map_name, method) if max_energy == 100 else "",
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"])
+    parser.add_argument("--seeds", type=int, default=5, help="DiscreteSAC training seeds per map (default 5)")
+    parser.add_argument("--timesteps", type=int, default=15_000, help="DiscreteSAC steps per run (default 15000)")
+    parser.add_argument("--other-seeds", type=int, default=2, help="MaskablePPO and DQN seeds per map (default 2)")
+    parser.add_argument("--other-timesteps", type=int, default=30_000, help="MaskablePPO/DQN steps (default 30000)")
+    parser.add_argument("--tight-energy", type=float, default=40.0, help="E_max of the tight regime (0: skip)")
+    parser.add_argument("--tight-seeds", type=int, default=2, help="DiscreteSAC seeds in the tight regime (default 2)")
+    parser.add_argument("--planner-runs", type=int, default=20, help="seeded runs per planner (default 20)")
+    parser.add_argument("--eval-episodes", type=int, default=20, help="evaluation episodes per RL run (default 20)")
+    parser.add_argument("--workers", type=int, default=2, help="training processes at once (default 2)")
+    args = parser.parse_args()
+
+    energies = [100.0] + ([args.tight_energy] if args.tight_energy > 0 else [])
+    jobs = []
+    for max_energy in energies:
+        for map_name in args.maps:
+            env_kwargs = dict(map=map_name, max_energy=max_energy)
+            evaluations = [(map_name, env_kwargs, args.eval_episodes)]
+            sac_seeds = args.seeds if max_energy == 100 else args.tight_seeds
+            for seed in range(sac_seeds):
+                jobs.append(dict(algo="discrete_sac", method="discrete_sac", map=map_name, E_max=max_energy,
+                                 seed=seed, env_kwargs=env_kwargs, timesteps=args.timesteps, train_kwargs=RECIPE,
+                                 evaluations=evaluations))
+            if max_energy == 100:
+                for algo in ("maskable_ppo", "dqn"):
+                    for seed in range(args.other_seeds):
+                        jobs.append(dict(algo=algo, method=algo, map=map_name, E_max=max_energy, seed=seed,
+                                         env_kwargs=env_kwargs, timesteps=args.other_timesteps, evaluations=evaluations,
+                                         train_kwargs=dict(RECIPE, eval_freq=5_000)))
+    runs = run_all(jobs, args.workers)
+
+    rows, run_rows, curve_rows = [], [], []
+    for max_energy in energies:
+        for map_name in args.maps:
+            env_kwargs = dict(map=map_name, max_energy=max_energy)
+            planner_rows = {name: planner_episodes(name, env_kwargs, args.planner_runs) for name in PLANNER_ORDER}
+            greedy_path = float(np.mean([e["path_length"] for e in planner_rows["greedy"]]))
+            for method in ("discrete_sac", "maskable_ppo", "dqn"):
+                mine = [r for r in runs if r["method"] == method and r["map"] == map_name and r["E_max"] == max_energy]
+                if mine:
+                    minutes = fmt([r["train_seconds"] / 60 for r in mine])
+                    rows.append(row_for(method, map_name, max_energy, [r["evaluations"][map_name] for r in mine],
+                                        greedy_path, minutes))
+            for name, episodes in planner_rows.items():
+                rows.append(row_for(name, map_name, max_energy, [[e] for e in episodes], greedy_path))
+    for r in runs:
+        episodes = r["evaluations"][r["map"]]
+        checkpoint = r["config"].get("checkpoint", {})
+        run_rows.append(dict(method=r["method"], map=r["map"], E_max=f"{r['E_max']:g}", seed=r["seed"],
+                             timesteps=r["timesteps"], train_seconds=f"{r['train_seconds']:.1f}",
+                             peak_memory_mb=f"{r['peak_memory_mb']:.0f}", predict_ms=f"{r['predict_ms']:.2f}",
+                             best_step=checkpoint.get("best_step", ""),
+                             coverage_pct=f"{np.mean([e['coverage_pct'] for e in episodes]):.1f}",
+                             violations=f"{np.mean([e['violations'] for e in episodes]):.2f}",
+                             stranded=f"{np.mean([e['stranded'] for e in episodes]):.2f}",
+                             path_length=f"{np.mean([e['path_length'] for e in episodes]):.1f}",
+                             deterministic_eval=r["config"]["deterministic_eval"]))
+        for c in r["curve"]:
+            curve_rows.append(dict(method=r["method"], map=r["map"], E_max=f"{r['E_max']:g}", seed=r["seed"], **c))
+    for name, table in (("paper_comparison_runs", run_rows), ("paper_curves_data", curve_rows)):
+        with open(RESULTS / f"{name}.csv", "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(table[0]))
+            writer.writeheader()
+            writer.writerows(table)
+
+    columns = ["E_max", "map", "method", "runs", "episodes", "coverage_pct", "coverage_ci95", "violations",
+               "stranded_pct", "success_pct", "path_length", "path_vs_greedy", "train_min", "paper_cov_viol"]
+    notes = f"""
+RL rows: {args.seeds} DiscreteSAC training seeds per map at E_max 100 ({args.tight_seeds} at E_max {args.tight_energy:g}),
+{args.other_seeds} for MaskablePPO and DQN; each trained {args.timesteps} (DiscreteSAC) or {args.other_timesteps} steps with
+the command line's recipe (`view="egocentric"`, `extractor="mlp"`, masks; DQN behind the SafetyShield), kept its best
+checkpoint by a 3-episode evaluation during training, then ran {args.eval_episodes} evaluation episodes
+(DiscreteSAC samples its policy, the others act greedily). `runs` are seeds for RL (mean ± std and the 95 % CI
+half-width over the seeds' means) and seeded runs for the planners (one episode each; greedy and boustrophedon are
+deterministic). `path_vs_greedy` = mean path length / the greedy planner's on the same map and battery. `train_min`:
+wall minutes per run, two runs sharing the two cores, one torch thread each. `paper_cov_viol`: the paper's Table 3
+(coverage % / violations, 20 runs). Per-run details: `paper_comparison_runs.csv`; training curves:
+`paper_curves_data.csv` (plotted by `paper_curves.py`).
+"""
+    path = write_results("paper_comparison", "Table 3 reproduced: planners and RL on Maps 1-3", rows, columns, notes)
+    print(path.read_text())
+
+
+if __name__ == "__main__":
+    main()
