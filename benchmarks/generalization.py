@@ -10,6 +10,7 @@ Usage: python benchmarks/generalization.py [--timesteps 60000] [--maps 50] [--se
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 
@@ -20,6 +21,8 @@ from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
 from sb3_ecpp.evaluation import evaluate, summarize
 
 RECIPE = dict(view="egocentric", extractor="mlp", eval_freq=5_000, eval_episodes=5)
+#: Where the trained policy is saved (not in git); paper_layouts.py evaluates it on the four charger layouts.
+MODEL_DIR = Path(__file__).resolve().parent / "runs" / "generalization"
 
 
 def fmt(values, digits=1) -> str:
@@ -58,7 +61,7 @@ def main() -> None:
     sets = test_sets(args.maps, args.large_maps)
     evaluations = [(f"{label}#{i}", kwargs, n) for label, items in sets.items() for i, (kwargs, n) in enumerate(items)]
     job = dict(algo="discrete_sac", method="discrete_sac", seed=args.seed, env_kwargs=dict(map="random"),
-               timesteps=args.timesteps, train_kwargs=RECIPE, evaluations=evaluations)
+               timesteps=args.timesteps, train_kwargs=dict(RECIPE, out=MODEL_DIR), evaluations=evaluations)
     result = run_all([job], workers=1, desc="training on random maps")[0]
 
     rows = []
@@ -81,7 +84,7 @@ E_max 100) in {result['train_seconds'] / 60:.1f} min; checkpoint chosen by 5 epi
 5 000 steps (best at step {checkpoint.get('best_step')}). Test maps come from generator seeds 10000+ (15x15) and
 20000+ (30x30, 3 chargers) that training never draws. DiscreteSAC samples its policy; `random_safe` picks a uniformly
 random allowed move. `path_ratio` = path length / (reachable cells - 1). Target: >= 90 % mean coverage and no stranded
-episode on the unseen 15x15 maps.
+episode on the unseen 15x15 maps. The policy is saved in `benchmarks/runs/generalization/` (not in git).
 """
     path = write_results("generalization", "One policy on maps it never saw", rows, columns, notes)
     print(path.read_text())

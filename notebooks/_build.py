@@ -38,7 +38,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import sb3_ecpp
-from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.baselines import GreedyPlanner, RandomSafePlanner
 from sb3_ecpp.envs import builtin_map
 from sb3_ecpp.envs.render import draw_episode
@@ -65,22 +64,24 @@ for name, method in [("greedy", GreedyPlanner()), ("random safe", RandomSafePlan
     result = evaluate(method, "sb3_ecpp/EnergyCoverage-Map1-v0", n_episodes=3, seed=SEED)
     s = result.summary
     print(f"{name:12s} coverage {s['coverage_pct']} %, violations {s['violations']}, path {s['path_length']}")"""),
-    ("md", "## DiscreteSAC, briefly\n\nWith action masks the robot never runs out of energy, even untrained."),
+    ("md", """
+## DiscreteSAC, briefly
+
+The package's recipe (`train_model`, what `sb3-ecpp train` runs): the policy sees a 9 x 9 window centred on the
+robot (`EgocentricView`) with a plane that points at the uncovered cells, action masks keep it safe, and the best
+checkpoint of the run is kept. With action masks the robot never runs out of energy, even untrained."""),
     ("code", """
-env = gym.make("sb3_ecpp/EnergyCoverage-Map1-v0")
-model = DiscreteSAC("CnnPolicy", env, use_masking=True, learning_starts=500, seed=SEED,
-                    policy_kwargs=dict(features_extractor_kwargs=dict(attention="pooled")))
-model.learn(TOTAL_TIMESTEPS, progress_bar=True)
-result = evaluate(model, "sb3_ecpp/EnergyCoverage-Map1-v0", n_episodes=1, seed=SEED)
-print(result.summary["coverage_pct"], "% covered,", result.summary["violations"], "violations")"""),
+from sb3_ecpp.training import TrainedPolicy, greedy_rollout, train_model
+
+model, config = train_model("discrete_sac", {"map": "map1"}, TOTAL_TIMESTEPS, seed=SEED, eval_freq=1_000,
+                            progress_bar=True)
+trained = TrainedPolicy(model, config)
+factory = trained.env_factory({"map": "map1"})
+result = evaluate(model, factory, n_episodes=3, seed=SEED, deterministic=trained.deterministic)
+print(result.summary["coverage_pct"], "% covered,", result.summary["violations"], "violations,",
+      result.summary["path_length"], "moves")"""),
     ("code", """
-world = env.unwrapped
-obs, _ = env.reset(seed=SEED)
-done = False
-while not done:
-    action, _ = model.predict(obs, deterministic=True, action_masks=world.action_masks())
-    obs, _, terminated, truncated, info = env.step(int(action))
-    done = terminated or truncated
+world, info = greedy_rollout(model, factory, seed=SEED, deterministic=trained.deterministic)
 fig, ax = plt.subplots(figsize=(5, 5))
 draw_episode(ax, world.grid_map, world.trajectory, world.covered, world.recharge_points,
              title=f"DiscreteSAC after {TOTAL_TIMESTEPS} steps: {100 * info['coverage']:.0f}% covered")
@@ -100,26 +101,25 @@ MAP = "map1"
 SEED = 0"""),
     ("code", """
 %matplotlib inline
-import gymnasium as gym
 import matplotlib.pyplot as plt
 import pandas as pd
 
 import sb3_ecpp
-from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.baselines import PLANNERS
 from sb3_ecpp.comparison import comparison_rows
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.envs.render import draw_episode
 from sb3_ecpp.evaluation import evaluate
-from sb3_ecpp.training import greedy_rollout"""),
+from sb3_ecpp.training import TrainedPolicy, greedy_rollout, train_model"""),
     ("code", """
-env_id = f"sb3_ecpp/EnergyCoverage-{MAP.capitalize()}-v0"
-model = DiscreteSAC("CnnPolicy", gym.make(env_id), use_masking=True, learning_starts=500, seed=SEED,
-                    policy_kwargs=dict(features_extractor_kwargs=dict(attention="pooled")))
-model.learn(TOTAL_TIMESTEPS)
-methods = {"discrete_sac": model}
-methods.update({name: PLANNERS[name](seed=SEED) for name in ["rrt", "aco", "pso", "greedy", "boustrophedon"]})
-results = {name: evaluate(method, env_id, n_episodes=EPISODES, seed=SEED) for name, method in methods.items()}"""),
+model, config = train_model("discrete_sac", {"map": MAP}, TOTAL_TIMESTEPS, seed=SEED, eval_freq=1_000)
+trained = TrainedPolicy(model, config)
+# each method with the env it reads and whether it acts greedily (DiscreteSAC samples its policy)
+methods = {"discrete_sac": (model, trained.env_factory({"map": MAP}), trained.deterministic)}
+for name in ["rrt", "aco", "pso", "greedy", "boustrophedon"]:
+    methods[name] = (PLANNERS[name](seed=SEED), lambda: EnergyCoverageEnv(map=MAP), True)
+results = {name: evaluate(method, factory, n_episodes=EPISODES, seed=SEED, deterministic=deterministic)
+           for name, (method, factory, deterministic) in methods.items()}"""),
     ("code", """
 rows = comparison_rows(results, MAP)
 table = pd.DataFrame(rows).set_index("method")
@@ -133,8 +133,8 @@ right.set_ylabel("violations per episode")
 plt.show()"""),
     ("code", """
 fig, axes = plt.subplots(1, len(methods), figsize=(3 * len(methods), 3.4))
-for ax, (name, method) in zip(axes, methods.items()):
-    world, info = greedy_rollout(method, lambda: EnergyCoverageEnv(map=MAP), seed=SEED)
+for ax, (name, (method, factory, deterministic)) in zip(axes, methods.items()):
+    world, info = greedy_rollout(method, factory, seed=SEED, deterministic=deterministic)
     draw_episode(ax, world.grid_map, world.trajectory, world.covered, world.recharge_points,
                  title=f"{name}: {100 * info['coverage']:.0f}%")
     ax.set_xticks([]); ax.set_yticks([])

@@ -34,13 +34,13 @@ def _add_env_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> None:
     parser.add_argument("--timesteps", type=int, default=timesteps, help=f"training env steps (default: {timesteps})")
-    parser.add_argument("--view", choices=["egocentric", "global"], default="egocentric",
+    parser.add_argument("--view", choices=["egocentric", "global"], default=None,
                         help="what the policy sees: 'egocentric' a 9x9 window centred on the robot, 'global' the "
-                             "whole field as in the paper (default: egocentric)")
-    parser.add_argument("--extractor", choices=["mlp", "fast", "paper"], default="mlp",
+                             "whole field as in the paper (default: egocentric; global with --paper-settings)")
+    parser.add_argument("--extractor", choices=["mlp", "fast", "paper"], default=None,
                         help="features extractor: 'paper' (conv + attention over every cell + conv + LSTM), 'fast' "
                              "(attention over the pooled map, about 5x faster on a CPU) or 'mlp' (none) "
-                             "(default: mlp)")
+                             "(default: mlp; paper with --paper-settings)")
     parser.add_argument("--eval-freq", type=int, default=2_000,
                         help="steps between checkpoint evaluations; the best checkpoint is kept (0: the final "
                              "weights) (default: 2000)")
@@ -48,8 +48,8 @@ def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> 
                         help="evaluate DiscreteSAC with its most likely action instead of sampling its policy")
     parser.add_argument("--history", type=int, default=1, help="frames the extractor's LSTM sees (default: 1)")
     parser.add_argument("--paper-settings", action="store_true",
-                        help="DiscreteSAC exactly as in the paper's Table 1 (no masks, one-step returns); with "
-                             "--view global --extractor paper --observation-mode paper it is the paper's system")
+                        help="the paper's system: DiscreteSAC with its Table 1 settings (no masks, one-step "
+                             "returns), the whole field in its 4 planes, its extractor")
     parser.add_argument("--tensorboard-log", default=None, help="TensorBoard log folder (default: none)")
     parser.add_argument("--device", default="auto", help="torch device: auto, cpu, cuda (default: auto)")
 
@@ -59,6 +59,17 @@ def _env_kwargs(args: argparse.Namespace) -> Dict[str, Any]:
     kwargs = dict(map=args.map, max_energy=args.max_energy, min_energy=args.min_energy,
                   observation_mode=args.observation_mode, frontier_shaping=args.frontier_shaping)
     return {k: v for k, v in kwargs.items() if v is not None}
+
+
+def _resolve_paper_settings(args: argparse.Namespace) -> None:
+    """Fill the view, extractor and observation mode left unset: the paper's with --paper-settings, else ours."""
+    if getattr(args, "paper_settings", False):
+        args.view = args.view or "global"
+        args.extractor = args.extractor or "paper"
+        args.observation_mode = args.observation_mode or "paper"
+    elif hasattr(args, "view"):
+        args.view = args.view or "egocentric"
+        args.extractor = args.extractor or "mlp"
 
 
 def _training_kwargs(args: argparse.Namespace) -> Dict[str, Any]:
@@ -224,7 +235,7 @@ def tune(args: argparse.Namespace) -> int:
                           n_evaluations=args.n_evaluations, seed=args.seed, tune_algorithm=args.tune_algorithm,
                           max_violations=args.max_violations, algo_overrides=json.loads(args.algo_overrides))
     study = run_study(args.study_name, args.storage, args.n_trials, config, out=args.out,
-                      multi_objective=args.multi_objective, n_jobs=args.n_jobs)
+                      multi_objective=args.multi_objective, n_jobs=args.n_jobs, timeout=args.timeout)
     done = [t for t in study.trials if t.state.name == "COMPLETE"]
     print(f"Study {study.study_name!r}: {len(study.trials)} trials ({len(done)} complete); outputs in {args.out}")
     if args.multi_objective:
@@ -258,7 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--algo", default="discrete_sac", choices=["discrete_sac", "dqn", "qrdqn", "ppo", "maskable_ppo"],
                    help="algorithm (default: discrete_sac); dqn, qrdqn and ppo train behind a SafetyShield")
     _add_env_arguments(p)
-    _add_training_arguments(p, 50_000)
+    _add_training_arguments(p, 30_000)
     p.add_argument("--eval-episodes", type=int, default=5, help="evaluation episodes after training (default: 5)")
     p.add_argument("--out", default="ecpp_output/train", help="output folder (default: ecpp_output/train)")
     p.set_defaults(func=train)
@@ -279,6 +290,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "(default: OUT/study.db)")
     p.add_argument("--n-trials", type=int, default=20, help="trials to run in this process (default: 20)")
     p.add_argument("--n-jobs", type=int, default=1, help="parallel trials in this process (default: 1)")
+    p.add_argument("--timeout", type=float, default=None,
+                   help="stop starting new trials after this many seconds (default: none)")
     p.add_argument("--timesteps", type=int, default=20_000, help="training steps per trial (default: 20000)")
     p.add_argument("--eval-episodes", type=int, default=3, help="evaluation episodes (default: 3)")
     p.add_argument("--n-evaluations", type=int, default=4, help="evaluations per trial, for pruning (default: 4)")
@@ -305,6 +318,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
         argv = ["compare"] + argv
     args = parser.parse_args(argv)
+    _resolve_paper_settings(args)
     try:
         return args.func(args)
     except (ValueError, FileNotFoundError) as error:

@@ -68,8 +68,8 @@ def make_env_factory(env_kwargs: Dict[str, Any], history: int = 1, shield: bool 
     return factory
 
 
-def hyperparameters(algo: str, extractor: str = "fast", history: int = 1, paper: bool = False,
-                    view: str = "global") -> Dict[str, Any]:
+def hyperparameters(algo: str, extractor: str = "mlp", history: int = 1, paper: bool = False,
+                    view: str = "egocentric") -> Dict[str, Any]:
     """
     The recipe's settings of ``algo`` (constructor keyword arguments, ``policy`` included).
 
@@ -132,7 +132,7 @@ def train_model(
     timesteps: int,
     out: Optional[Path] = None,
     seed: int = 0,
-    extractor: str = "fast",
+    extractor: str = "mlp",
     history: int = 1,
     paper: bool = False,
     tensorboard_log: Optional[str] = None,
@@ -141,7 +141,7 @@ def train_model(
     overrides: Optional[Dict[str, Any]] = None,
     verbose: int = 0,
     extra_callbacks: Optional[List[Any]] = None,
-    view: str = "global",
+    view: str = "egocentric",
     eval_freq: int = 0,
     eval_episodes: int = 3,
     deterministic_eval: Optional[bool] = None,

@@ -21,7 +21,7 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_ecpp.evaluation import evaluate
-from sb3_ecpp.training import make_env_factory, train_model
+from sb3_ecpp.training import make_env_factory, recipe_env_kwargs, train_model
 
 CONSTRAINT_KEY = "constraint"
 
@@ -39,6 +39,9 @@ class TuningConfig:
     :param tune_algorithm: also sample learning rates, gamma, tau and the target-entropy ratio
     :param max_violations: feasibility bound on mean violations per episode
     :param algo_overrides: fixed DiscreteSAC settings on top of the recipe
+    :param view: what the policy sees, as in :func:`sb3_ecpp.training.train_model`
+    :param extractor: the features extractor, as in :func:`sb3_ecpp.training.train_model`
+    :param deterministic_eval: score with greedy actions (default: sample the policy, as the recipe evaluates)
     """
 
     env_kwargs: Dict[str, Any] = field(default_factory=lambda: {"map": "map1"})
@@ -49,6 +52,9 @@ class TuningConfig:
     tune_algorithm: bool = False
     max_violations: float = 0.0
     algo_overrides: Dict[str, Any] = field(default_factory=dict)
+    view: str = "egocentric"
+    extractor: str = "mlp"
+    deterministic_eval: bool = False
 
 
 def sample_parameters(trial: optuna.Trial, tune_algorithm: bool) -> Dict[str, Any]:
@@ -101,10 +107,13 @@ def objective(trial: optuna.Trial, config: TuningConfig, multi_objective: bool =
     params = sample_parameters(trial, config.tune_algorithm)
     env_kwargs = {**config.env_kwargs, "reward_weights": (params["psi1"], params["psi2"], params["psi3"])}
     algo = {k: v for k, v in params.items() if not k.startswith("psi")}
-    eval_factory = make_env_factory(env_kwargs)
+    eval_factory = make_env_factory(recipe_env_kwargs(env_kwargs, config.view), view=config.view)
+    last_summary: Dict[str, Any] = {}
 
     def score(model) -> tuple:
-        result = evaluate(model, eval_factory, n_episodes=config.eval_episodes, seed=config.seed + 1000)
+        result = evaluate(model, eval_factory, n_episodes=config.eval_episodes, seed=config.seed + 1000,
+                          deterministic=config.deterministic_eval)
+        last_summary.update(result.summary)
         return result.summary["coverage_pct"].mean, result.summary["violations"].mean
 
     eval_freq = max(1, config.timesteps // max(config.n_evaluations, 1))
@@ -112,7 +121,8 @@ def objective(trial: optuna.Trial, config: TuningConfig, multi_objective: bool =
     overrides = {**config.algo_overrides, **algo}
     try:
         model, _ = train_model("discrete_sac", env_kwargs, config.timesteps, seed=config.seed,
-                               overrides=overrides, extra_callbacks=[callback])
+                               overrides=overrides, extra_callbacks=[callback], view=config.view,
+                               extractor=config.extractor, deterministic_eval=config.deterministic_eval)
     except (RuntimeError, ValueError) as error:
         # a diverged network shows up as NaN probabilities inside torch before any loss is logged
         if "nan" in str(error).lower() or "inf" in str(error).lower():
@@ -127,6 +137,8 @@ def objective(trial: optuna.Trial, config: TuningConfig, multi_objective: bool =
         raise optuna.TrialPruned("the evaluation returned NaN")
     trial.set_user_attr(CONSTRAINT_KEY, [violations - config.max_violations])
     trial.set_user_attr("violations", violations)
+    trial.set_user_attr("path_length", float(last_summary["path_length"].mean))
+    trial.set_user_attr("stranded", float(last_summary["stranded"].mean))
     return (coverage, violations) if multi_objective else coverage
 
 
@@ -162,15 +174,20 @@ def _create_or_load(**kwargs: Any) -> optuna.Study:
 def run_study(
     study_name: str,
     storage: Optional[str],
-    n_trials: int,
+    n_trials: Optional[int],
     config: TuningConfig,
     out: Union[str, Path] = "ecpp_output/tune",
     multi_objective: bool = False,
     n_jobs: int = 1,
     write_outputs: bool = True,
+    timeout: Optional[float] = None,
+    enqueue: Sequence[Dict[str, Any]] = (),
 ) -> optuna.Study:
     """
     Create or resume (by name) a study, run ``n_trials`` more trials, and write its outputs to ``out``.
+
+    :param timeout: stop starting trials after this many seconds (``n_trials`` may then be ``None``)
+    :param enqueue: parameter sets to try first (e.g. the paper's weights, to compare under equal conditions)
 
     :return: the study
     """
@@ -185,8 +202,10 @@ def run_study(
         pruner=optuna.pruners.MedianPruner(n_startup_trials=2, n_warmup_steps=1),
         directions=["maximize", "minimize"] if multi_objective else ["maximize"],
     )
+    for params in enqueue:
+        study.enqueue_trial(dict(params), skip_if_exists=True)
     study.optimize(lambda t: objective(t, config, multi_objective), n_trials=n_trials, n_jobs=n_jobs,
-                   catch=(ValueError,))
+                   timeout=timeout, catch=(ValueError,))
     if write_outputs:
         write_study_outputs(study, out, multi_objective)
     return study

@@ -329,3 +329,20 @@ def test_frontier_plane_and_potential_shaping():
     plain = EnergyCoverageEnv(map="paper_example", max_energy=20)
     plain.reset(seed=0)
     assert plain._frontier_distance is None  # no cost unless asked for
+
+
+def test_next_position_and_is_covered():
+    env = EnergyCoverageEnv(map="map1")
+    env.reset(seed=0)
+    row, col = env.position
+    assert env.is_covered((row, col))
+    for action in range(4):
+        target = env.next_position(action)
+        if env.action_masks()[action]:
+            assert target != (row, col) and not env.is_covered(target)
+    allowed = int(np.flatnonzero(env.action_masks())[0])
+    expected = env.next_position(allowed)
+    env.step(allowed)
+    assert env.position == expected and env.is_covered(expected)
+    with pytest.raises(ValueError, match="action must be"):
+        env.next_position(4)

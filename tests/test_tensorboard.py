@@ -12,7 +12,7 @@ from sb3_ecpp.training import train_model  # noqa: E402
 def test_tensorboard_scalars_of_a_short_run(tmp_path):
     train_model("discrete_sac", {"map": "map1", "max_steps": 60}, 400, seed=0, tensorboard_log=str(tmp_path),
                 overrides={"learning_starts": 100, "batch_size": 16,
-                           "policy_kwargs": {"features_extractor_kwargs": {"attention": "pooled"}, "net_arch": [32]}})
+                           "policy_kwargs": {"net_arch": [32]}})
     runs = sorted(Path(tmp_path).glob("DiscreteSAC_*"))
     assert runs, "no TensorBoard run folder"
     events = event_accumulator.EventAccumulator(str(runs[0]))

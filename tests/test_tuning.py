@@ -13,12 +13,11 @@ from sb3_ecpp.cli import main
 from sb3_ecpp.tuning import TuningConfig, run_study
 
 TINY = dict(env_kwargs={"map": "map1", "max_steps": 80}, timesteps=200, eval_episodes=1, n_evaluations=2,
-            algo_overrides={"learning_starts": 100, "batch_size": 16, "policy_kwargs": {
-                "features_extractor_kwargs": {"attention": "pooled"}, "net_arch": [32]}})
+            algo_overrides={"learning_starts": 100, "batch_size": 16, "policy_kwargs": {"net_arch": [32]}})
 
 
 def tiny_cli(out, *extra):
-    overrides = '{"learning_starts": 100, "batch_size": 16, "policy_kwargs": {"features_extractor_kwargs": {"attention": "pooled"}, "net_arch": [32]}}'
+    overrides = '{"learning_starts": 100, "batch_size": 16, "policy_kwargs": {"net_arch": [32]}}'
     return ["tune", "--timesteps", "200", "--eval-episodes", "1", "--n-evaluations", "2", "--algo-overrides",
             overrides, "--out", str(out), *extra]
 

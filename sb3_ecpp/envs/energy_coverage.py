@@ -441,6 +441,16 @@ class EnergyCoverageEnv(gym.Env):
         return mask
 
     # ------------------------------------------------------------------ introspection
+    def next_position(self, action: int) -> Tuple[int, int]:
+        """The ``(row, col)`` that ``action`` would move the robot to (its own cell when the move is blocked)."""
+        if not 0 <= int(action) < 4:
+            raise ValueError(f"action must be 0 (up), 1 (down), 2 (left) or 3 (right), got {action}")
+        return divmod(self._next_cell[4 * self._pos + int(action)], self._n_cols)  # type: ignore[return-value]
+
+    def is_covered(self, cell: Tuple[int, int]) -> bool:
+        """Whether ``cell`` = ``(row, col)`` has been covered in this episode."""
+        return bool(self._covered[cell[0] * self._n_cols + cell[1]])
+
     @property
     def position(self) -> Tuple[int, int]:
         """The robot's ``(row, col)``."""

@@ -40,13 +40,12 @@ class SafetyShield(gym.Wrapper):
         if mask[action]:
             return action
         world = self.env.unwrapped
-        n_cols = world.grid_map.shape[1]
         distance = world.grid_map.return_distance
         candidates = np.flatnonzero(mask)
 
         def preference(candidate: int) -> Tuple[int, int]:
-            cell = divmod(world._next_cell[4 * world._pos + int(candidate)], n_cols)
-            return int(distance[cell]), int(world._covered[cell[0] * n_cols + cell[1]])
+            cell = world.next_position(int(candidate))
+            return int(distance[cell]), int(world.is_covered(cell))
 
         return int(min(candidates, key=preference))
 

@@ -1,0 +1,69 @@
+"""The training recipes: their settings, checkpoint selection, reloading, and a cheap learning check."""
+
+import numpy as np
+import pytest
+
+from sb3_ecpp import DiscreteSAC
+from sb3_ecpp.discrete_sac import PAPER_HYPERPARAMETERS
+from sb3_ecpp.evaluation import evaluate
+from sb3_ecpp.training import TrainedPolicy, hyperparameters, recipe_env_kwargs, train_model
+
+FAST = {"learning_starts": 100, "batch_size": 16, "policy_kwargs": {"net_arch": [32]}}
+
+
+def test_egocentric_recipe_settings():
+    settings = hyperparameters("discrete_sac")
+    assert settings["policy"] == "MlpPolicy"
+    assert settings["use_masking"] and settings["n_steps"] == 3
+    assert (settings["gamma"], settings["critic_learning_rate"], settings["target_entropy_ratio"]) == (0.9, 3e-4, 0.1)
+    assert recipe_env_kwargs({"map": "map2", "observation_mode": None}, "egocentric") == {
+        "map": "map2", "observation_mode": "frontier"}
+    assert recipe_env_kwargs({"map": "map2", "observation_mode": "energy"}, "egocentric")["observation_mode"] == "energy"
+
+
+def test_paper_settings_are_table_1():
+    settings = hyperparameters("discrete_sac", extractor="paper", paper=True, view="global")
+    assert settings["policy"] == "CnnPolicy"
+    assert settings["policy_kwargs"]["features_extractor_kwargs"]["attention"] == "full"
+    for key, value in PAPER_HYPERPARAMETERS.items():
+        assert settings[key] == value, key
+    assert "use_masking" not in settings
+
+
+def test_recipe_rejects_bad_choices():
+    with pytest.raises(ValueError, match="view"):
+        hyperparameters("discrete_sac", view="sideways")
+    with pytest.raises(ValueError, match="extractor"):
+        hyperparameters("discrete_sac", extractor="resnet")
+    with pytest.raises(ValueError, match="LSTM"):
+        hyperparameters("discrete_sac", extractor="mlp", history=4)
+    with pytest.raises(ValueError, match="unknown algorithm"):
+        hyperparameters("a2c")
+
+
+def test_best_checkpoint_is_kept_and_reloads_on_another_map(tmp_path):
+    model, config = train_model("discrete_sac", {"map": "map1", "max_steps": 60}, 600, out=tmp_path, seed=0,
+                                overrides=FAST, eval_freq=200, eval_episodes=1)
+    checkpoint = config["checkpoint"]
+    assert checkpoint["best_step"] in (200, 400, 600)
+    assert 0.0 < checkpoint["best_coverage_pct"] <= 100.0
+    assert (tmp_path / "model.zip").exists() and (tmp_path / "last_model.zip").exists()
+    assert config["deterministic_eval"] is False and config["view"] == "egocentric"
+    trained = TrainedPolicy.load(tmp_path)
+    factory = trained.env_factory({"map": "map2", "max_steps": 60})  # the observation settings come from the run
+    assert factory().observation_space.shape == model.observation_space.shape
+    result = evaluate(trained.model, factory, n_episodes=1, seed=0, deterministic=trained.deterministic)
+    assert result.summary["violations"].mean == 0.0  # masks keep it safe whatever it learned
+
+
+def test_recipe_learns_the_small_example_map():
+    model, config = train_model("discrete_sac", {"map": "paper_example", "max_energy": 30}, 2_000, seed=0,
+                                eval_freq=500, eval_episodes=2)
+    assert isinstance(model, DiscreteSAC)
+    trained = TrainedPolicy(model, config)
+    result = evaluate(model, trained.env_factory({"map": "paper_example", "max_energy": 30}), n_episodes=5, seed=1,
+                      deterministic=False)
+    # random safe moves cover 72 % of this map and always run into the 66-step limit
+    assert result.summary["coverage_pct"].mean >= 95.0
+    assert result.summary["stranded"].mean == 0.0
+    assert np.mean([e["path_length"] for e in result.episodes]) < 60
