@@ -53,3 +53,17 @@ def test_zoo_enjoy_runs_a_trained_agent(tmp_path):
 def test_zoo_entry_point_explains_itself():
     done = subprocess.run([sys.executable, "-m", "sb3_ecpp.zoo"], capture_output=True, text=True, timeout=60)
     assert "python -m sb3_ecpp.zoo train" in done.stdout
+
+
+def test_zoo_runs_the_egocentric_recipe(tmp_path):
+    env_id = "sb3_ecpp/EnergyCoverage-Map1-v0"
+    command = [sys.executable, "-m", "sb3_ecpp.zoo", "train", "--algo", "discrete_sac", "--env", env_id,
+               "--conf-file", str(CONFIGS / "discrete_sac_egocentric.yml"), "-n", "256", "-f", str(tmp_path),
+               "--eval-freq", "-1", "--seed", "0", "--hyperparams", *FAST["discrete_sac"]]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    model_file = tmp_path / "discrete_sac" / "sb3_ecpp-EnergyCoverage-Map1-v0_1" / "sb3_ecpp-EnergyCoverage-Map1-v0.zip"
+    from sb3_ecpp import DiscreteSAC
+
+    model = DiscreteSAC.load(model_file)
+    assert model.observation_space.shape == (5, 9, 9)  # the egocentric window of the frontier planes
