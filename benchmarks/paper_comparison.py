@@ -10,7 +10,8 @@ the paper's E_max 100.
 Also written, for paper_curves.py and paper_compute.py: ``paper_comparison_runs.csv`` (one row per training run:
 time, peak memory, predict latency, chosen checkpoint) and ``paper_curves_data.csv`` (every training episode).
 
-Usage: python benchmarks/paper_comparison.py [--seeds 5] [--timesteps 15000] [--workers 2] [--maps map1 map2 map3]
+Usage: python benchmarks/paper_comparison.py [--seeds 5] [--timesteps 12000] [--workers 2] [--maps map1 map2 map3]
+       python benchmarks/paper_comparison.py --replot   # redraw paper_comparison.png from the CSV
 """
 
 from __future__ import annotations
@@ -64,11 +65,42 @@ def row_for(method, map_name, max_energy, per_run_episodes, greedy_path, train_m
     }
 
 
+def plot(rows: list, path) -> None:
+    """Coverage and path length against the greedy planner's, per map and battery, one bar per method."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups = sorted({(r["E_max"], r["map"]) for r in rows}, key=lambda g: (-float(g[0]), g[1]))
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    fig, axes = plt.subplots(2, 1, figsize=(14, 7), sharex=True)
+    width = 0.8 / len(methods)
+    for i, method in enumerate(methods):
+        cells = {(r["E_max"], r["map"]): r for r in rows if r["method"] == method}
+        x = [j + i * width for j, g in enumerate(groups) if g in cells]
+        coverage = [float(cells[g]["coverage_pct"].split(" ± ")[0]) for g in groups if g in cells]
+        ratio = [float(cells[g]["path_vs_greedy"]) for g in groups if g in cells]
+        axes[0].bar(x, coverage, width, label=method)
+        axes[1].bar(x, ratio, width, label=method)
+    axes[0].set_ylabel("coverage % (mean over runs)")
+    axes[0].set_ylim(80, 101)
+    axes[1].set_ylabel("path length / greedy's")
+    axes[1].axhline(1.15, color="black", linestyle="--", linewidth=1, label="target 1.15")
+    axes[1].set_xticks([j + 0.4 - width / 2 for j in range(len(groups))])
+    axes[1].set_xticklabels([f"{m}, E_max {e}" for e, m in groups])
+    axes[0].legend(fontsize=8, bbox_to_anchor=(1.01, 1.0), loc="upper left")
+    axes[1].legend(fontsize=8, bbox_to_anchor=(1.01, 1.0), loc="upper left")
+    fig.suptitle("Table 3 reproduced: coverage and path length (paper_comparison.md)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"])
     parser.add_argument("--seeds", type=int, default=5, help="DiscreteSAC training seeds per map (default 5)")
-    parser.add_argument("--timesteps", type=int, default=15_000, help="DiscreteSAC steps per run (default 15000)")
+    parser.add_argument("--timesteps", type=int, default=12_000, help="DiscreteSAC steps per run (default 12000)")
     parser.add_argument("--other-seeds", type=int, default=2, help="MaskablePPO and DQN seeds per map (default 2)")
     parser.add_argument("--other-timesteps", type=int, default=30_000, help="MaskablePPO/DQN steps (default 30000)")
     parser.add_argument("--tight-energy", type=float, default=40.0, help="E_max of the tight regime (0: skip)")
@@ -76,7 +108,12 @@ def main() -> None:
     parser.add_argument("--planner-runs", type=int, default=20, help="seeded runs per planner (default 20)")
     parser.add_argument("--eval-episodes", type=int, default=20, help="evaluation episodes per RL run (default 20)")
     parser.add_argument("--workers", type=int, default=2, help="training processes at once (default 2)")
+    parser.add_argument("--replot", action="store_true", help="only redraw the PNG from paper_comparison.csv")
     args = parser.parse_args()
+    if args.replot:
+        with open(RESULTS / "paper_comparison.csv") as f:
+            plot(list(csv.DictReader(f)), RESULTS / "paper_comparison.png")
+        return
 
     energies = [100.0] + ([args.tight_energy] if args.tight_energy > 0 else [])
     jobs = []
@@ -143,9 +180,10 @@ half-width over the seeds' means) and seeded runs for the planners (one episode 
 deterministic). `path_vs_greedy` = mean path length / the greedy planner's on the same map and battery. `train_min`:
 wall minutes per run, two runs sharing the two cores, one torch thread each. `paper_cov_viol`: the paper's Table 3
 (coverage % / violations, 20 runs). Per-run details: `paper_comparison_runs.csv`; training curves:
-`paper_curves_data.csv` (plotted by `paper_curves.py`).
+`paper_curves_data.csv` (plotted by `paper_curves.py`). Picture: `paper_comparison.png`.
 """
     path = write_results("paper_comparison", "Table 3 reproduced: planners and RL on Maps 1-3", rows, columns, notes)
+    plot(rows, RESULTS / "paper_comparison.png")
     print(path.read_text())
 
 
