@@ -11,8 +11,8 @@ from typing import Any, Dict, List, Optional
 
 import numpy as np
 
-#: Default DiscreteSAC budget of ``compare``: about 12 minutes of training on a 2-core CPU with the fast extractor
-#: (16 env steps/s with one update each, benchmarks/results/train_speed.md).
+#: Default DiscreteSAC budget of ``compare``: about 5 minutes of training on one CPU core with the egocentric
+#: recipe (about 100 env steps/s with one update each); the whole command took 5.5 minutes (docs/compare_map1/).
 COMPARE_TIMESTEPS = 30_000
 PLANNER_NAMES = ("rrt", "aco", "pso", "greedy", "boustrophedon")
 

@@ -50,7 +50,7 @@ def write_comparison(rows: List[Dict[str, Any]], out: Path, title: str, provenan
 
 
 def plot_comparison(paths: Dict[str, Any], rows: List[Dict[str, Any]], filename: Path) -> None:
-    """Paths side by side (one greedy episode per method) above a bar chart of coverage and violations."""
+    """Paths side by side (one episode per method) above a bar chart of coverage and violations."""
     import matplotlib.pyplot as plt
 
     n = len(paths)
@@ -73,6 +73,7 @@ def plot_comparison(paths: Dict[str, Any], rows: List[Dict[str, Any]], filename:
     bars.set_xticks(x, names)
     bars.set_ylabel("coverage %")
     twin.set_ylabel("violations per episode")
+    twin.set_ylim(0, max([1.0] + [1.1 * r["violations_mean"] for r in rows]))
     bars.set_ylim(0, 105)
     bars.legend(loc="lower left")
     twin.legend(loc="lower right")
