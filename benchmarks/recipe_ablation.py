@@ -36,6 +36,8 @@ VARIANTS = {
         (dict(view="egocentric", extractor="mlp"), dict(observation_mode="energy")),
     "default recipe with the paper's extractor on the window":
         (dict(view="egocentric", extractor="paper"), {}),
+    "the paper's system: global 4 planes, paper extractor, Table 1, no masks, 1-step":
+        (dict(view="global", extractor="paper", paper=True), dict(observation_mode="paper")),
 }
 
 
@@ -45,8 +47,10 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=2, help="seeds per variant (default 2)")
     parser.add_argument("--episodes", type=int, default=10, help="evaluation episodes per run (default 10)")
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--variants", nargs="+", type=int, default=list(range(len(VARIANTS))),
-                        help="indices of the variants to run (default all)")
+    parser.add_argument("--variants", nargs="+", type=int, default=list(range(len(VARIANTS) - 1)),
+                        help="indices of the variants to run (default all but the last, the paper's system, which "
+                             "needs about 3 minutes per 1 000 steps here)")
+    parser.add_argument("--name", default="recipe_ablation", help="result file name (default recipe_ablation)")
     args = parser.parse_args()
     names = [list(VARIANTS)[i] for i in args.variants]
     jobs = []
@@ -76,12 +80,13 @@ def main() -> None:
     columns = ["variant", "seeds", "coverage_pct_per_seed", "coverage_pct", "path_vs_greedy", "stranded_pct",
                "best_step", "train_min"]
     notes = f"""
-Map 1, E_max 100, DiscreteSAC with action masks and 3-step returns in every row, {args.timesteps} steps per run, best
+Map 1, E_max 100, DiscreteSAC with action masks and 3-step returns in every row but the paper's system,
+{args.timesteps} steps per run, best
 checkpoint by a 3-episode evaluation every 1 000 steps, then {args.episodes} evaluation episodes (sampled policy unless
 the row says greedy). `path_vs_greedy`: mean path / the greedy planner's {greedy:.0f}. `train_min`: wall minutes per run,
 two runs sharing the two cores, one torch thread each. Rows are cumulative from the second to the fifth.
 """
-    path = write_results("recipe_ablation", "DiscreteSAC recipe ablation on Map 1", rows, columns, notes)
+    path = write_results(args.name, "DiscreteSAC recipe ablation on Map 1", rows, columns, notes)
     print(path.read_text())
 
 

@@ -88,7 +88,14 @@ def episode_record(info: Dict[str, Any], episode_return: float, length: int) -> 
 
 
 def takes_action_masks(method: Any) -> bool:
-    """Whether ``method.predict`` accepts ``action_masks`` (DiscreteSAC, MaskablePPO, the planners)."""
+    """
+    Whether ``method`` acts on ``action_masks`` (DiscreteSAC trained with masks, MaskablePPO, the planners).
+
+    A DiscreteSAC model trained with ``use_masking=False`` (the paper's setting) is evaluated without masks too:
+    masks at evaluation would give it a safety it did not learn.
+    """
+    if getattr(method, "use_masking", True) is False:
+        return False
     try:
         return "action_masks" in inspect.signature(method.predict).parameters
     except (TypeError, ValueError):

@@ -80,3 +80,11 @@ def test_callbacks_record_the_metrics(tmp_path):
     assert (tmp_path / "best_model.zip").exists() and (tmp_path / "evaluations.npz").exists()
     data = np.load(tmp_path / "evaluations.npz")
     assert data["coverage"].shape == (2, 2)
+
+
+def test_a_model_trained_without_masks_is_evaluated_without_them():
+    from sb3_ecpp.evaluation import takes_action_masks
+
+    env = EnergyCoverageEnv(map="paper_example", max_energy=30)
+    assert takes_action_masks(DiscreteSAC("MlpPolicy", env, use_masking=True))
+    assert not takes_action_masks(DiscreteSAC("MlpPolicy", env, use_masking=False))
