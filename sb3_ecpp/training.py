@@ -104,8 +104,8 @@ def hyperparameters(algo: str, extractor: str = "mlp", history: int = 1, paper: 
             settings.update(use_masking=True, learning_starts=1_000, n_steps=3, target_entropy_ratio=0.5,
                             replay_buffer_kwargs=dict(compress_observations=True))
         if view == "egocentric" and not paper:
-            # Measured on Map 1 (benchmarks/results/recipe_ablation.md): a shorter horizon, a slower critic and a
-            # lower entropy target make the policy sharper; the paper's critic rate 3e-3 made it swing.
+            # Measured on Map 1 (benchmarks/results/recipe_ablation.md): gamma 0.9 took coverage from 97.5 to 100 %;
+            # the slower critic and the lower entropy target shortened the paths a little (2.18x -> 1.99x greedy's).
             settings.update(gamma=0.9, critic_learning_rate=3e-4, target_entropy_ratio=0.1)
         return settings
     cnn = dict(features_extractor_class=CoverageAttentionLSTMExtractor, features_extractor_kwargs=extractor_kwargs,
@@ -158,8 +158,8 @@ def train_model(
     :param eval_freq: steps between checkpoint evaluations (0: keep the final weights)
     :param eval_episodes: episodes per checkpoint evaluation
     :param deterministic_eval: evaluate with the greedy action (False: sample the policy). Default: sample
-        DiscreteSAC's policy (its greedy action can cycle between covered cells where the sampled one moves on,
-        benchmarks/results/recipe_ablation.md), greedy actions for the other algorithms.
+        DiscreteSAC's policy (without checkpoint selection its greedy action cycled between covered cells; with it,
+        benchmarks/results/recipe_ablation.md found greedy evaluation as good), greedy actions for the others.
     :return: the model and its configuration (what ``config.yaml`` holds)
     """
     env_kwargs = recipe_env_kwargs(env_kwargs, view)
