@@ -48,6 +48,10 @@ def test_best_checkpoint_is_kept_and_reloads_on_another_map(tmp_path):
     assert checkpoint["best_step"] in (200, 400, 600)
     assert 0.0 < checkpoint["best_coverage_pct"] <= 100.0
     assert (tmp_path / "model.zip").exists() and (tmp_path / "last_model.zip").exists()
+    if checkpoint["best_step"] != 600:  # an earlier checkpoint won: the final weights are kept beside it
+        last = DiscreteSAC.load(tmp_path / "last_model.zip")
+        best, final = model.policy.state_dict(), last.policy.state_dict()
+        assert any(not (best[k] == final[k]).all() for k in best)
     assert config["deterministic_eval"] is False and config["view"] == "egocentric"
     trained = TrainedPolicy.load(tmp_path)
     factory = trained.env_factory({"map": "map2", "max_steps": 60})  # the observation settings come from the run
