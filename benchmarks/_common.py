@@ -47,3 +47,11 @@ def write_results(name: str, title: str, rows: List[Dict], columns: Sequence[str
     path = RESULTS / f"{name}.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def fmt(values, digits: int = 1) -> str:
+    """``mean ± std`` of ``values`` with ``digits`` decimals."""
+    from sb3_ecpp.evaluation import summarize
+
+    stat = summarize(values)
+    return f"{stat.mean:.{digits}f} ± {stat.std:.{digits}f}"

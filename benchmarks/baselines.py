@@ -14,10 +14,10 @@ import time
 import numpy as np
 from tqdm import tqdm
 
-from _common import RESULTS, write_results
+from _common import fmt, RESULTS, write_results
 from sb3_ecpp.baselines import PLANNERS
 from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
-from sb3_ecpp.evaluation import evaluate, summarize
+from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.paper import paper_cell
 
 
@@ -25,11 +25,6 @@ def run_planner(name: str, env_kwargs: dict, energy_aware: bool, seed: int) -> d
     planner = PLANNERS[name](EnergyCoverageEnv(**env_kwargs), energy_aware=energy_aware, seed=seed)
     result = evaluate(planner, lambda: EnergyCoverageEnv(**env_kwargs), n_episodes=1, seed=seed)
     return {**result.episodes[0], "seconds": result.wall_time_s}
-
-
-def fmt(values, digits=1) -> str:
-    stat = summarize(values)
-    return f"{stat.mean:.{digits}f} ± {stat.std:.{digits}f}"
 
 
 def main() -> None:

@@ -14,20 +14,15 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import write_results
+from _common import fmt, write_results
 from _rl import run_all
 from sb3_ecpp.baselines import PLANNERS
 from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
-from sb3_ecpp.evaluation import evaluate, summarize
+from sb3_ecpp.evaluation import evaluate
 
 RECIPE = dict(view="egocentric", extractor="mlp", eval_freq=5_000, eval_episodes=5)
 #: Where the trained policy is saved (not in git); paper_layouts.py evaluates it on the four charger layouts.
 MODEL_DIR = Path(__file__).resolve().parent / "runs" / "generalization"
-
-
-def fmt(values, digits=1) -> str:
-    stat = summarize(values)
-    return f"{stat.mean:.{digits}f} ± {stat.std:.{digits}f}"
 
 
 def test_sets(n_maps: int, n_large: int) -> dict:

@@ -21,7 +21,7 @@ import csv
 
 import numpy as np
 
-from _common import RESULTS, write_results
+from _common import fmt, RESULTS, write_results
 from _rl import run_all, seed_means
 from sb3_ecpp.baselines import PLANNERS
 from sb3_ecpp.envs import EnergyCoverageEnv
@@ -38,11 +38,6 @@ def planner_episodes(name: str, env_kwargs: dict, runs: int) -> list:
         planner = PLANNERS[name](EnergyCoverageEnv(**env_kwargs), seed=seed)
         episodes += evaluate(planner, lambda: EnergyCoverageEnv(**env_kwargs), n_episodes=1, seed=seed).episodes
     return episodes
-
-
-def fmt(values, digits=1) -> str:
-    stat = summarize(values)
-    return f"{stat.mean:.{digits}f} ± {stat.std:.{digits}f}"
 
 
 def ci(values, digits=1) -> str:

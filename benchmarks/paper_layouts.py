@@ -16,19 +16,14 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from _common import write_results
+from _common import fmt, write_results
 from sb3_ecpp.baselines import PLANNERS
 from sb3_ecpp.envs import LAYOUTS, EnergyCoverageEnv, generate_map
-from sb3_ecpp.evaluation import evaluate, summarize
+from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.paper import TABLE5
 
 MODEL_DIR = Path(__file__).resolve().parent / "runs" / "generalization"
 PLANNER_NAMES = ("greedy", "boustrophedon", "pso", "aco", "rrt")
-
-
-def fmt(values, digits=1) -> str:
-    stat = summarize(values)
-    return f"{stat.mean:.{digits}f} ± {stat.std:.{digits}f}"
 
 
 def main() -> None:
