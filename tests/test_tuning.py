@@ -35,9 +35,11 @@ def test_three_trial_study_writes_its_outputs(tmp_path):
 
 
 def test_study_resumes_from_sqlite_after_a_kill(tmp_path):
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    # create the schema before the worker starts: two processes creating it at once race on alembic_version
+    optuna.storages.RDBStorage(storage)
     command = [sys.executable, "-m", "sb3_ecpp.cli", *tiny_cli(tmp_path, "--study-name", "resume", "--n-trials", "50")]
     worker = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    storage = f"sqlite:///{tmp_path / 'study.db'}"
     deadline = time.time() + 240
     complete = 0
     while time.time() < deadline and complete < 2:
