@@ -1,10 +1,11 @@
 """Optuna tuning of the reward weights psi (and optionally DiscreteSAC's settings).
 
 Each trial trains DiscreteSAC with sampled weights and scores it on held-out evaluation seeds with
-:func:`sb3_ecpp.evaluation.evaluate`. The objective is coverage; violations are a constraint (Optuna's
-``constraints_func``: feasible when the mean violations per episode are at most ``max_violations``), or,
+:func:`sb3_ecpp.evaluation.evaluate`. The objective is coverage; violations are a constraint (``trial.set_constraint``:
+feasible when the mean violations per episode are at most ``max_violations``), or,
 with ``multi_objective=True``, a second objective to minimise (the study then has a Pareto front).
-Intermediate evaluations feed a median pruner; a trial whose losses go NaN is pruned.
+Intermediate evaluations feed a median pruner, which starts judging at the middle evaluation of a trial and after
+five finished trials; a trial whose losses go NaN is pruned.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.training import make_env_factory, recipe_env_kwargs, train_model
 
-CONSTRAINT_KEY = "constraint"
+CONSTRAINT_KEY = "violations"
 
 
 @dataclass
@@ -135,15 +136,17 @@ def objective(trial: optuna.Trial, config: TuningConfig, multi_objective: bool =
     coverage, violations = score(model)
     if not (math.isfinite(coverage) and math.isfinite(violations)):
         raise optuna.TrialPruned("the evaluation returned NaN")
-    trial.set_user_attr(CONSTRAINT_KEY, [violations - config.max_violations])
+    if not multi_objective:
+        trial.set_constraint(CONSTRAINT_KEY, violations - config.max_violations)
     trial.set_user_attr("violations", violations)
     trial.set_user_attr("path_length", float(last_summary["path_length"].mean))
     trial.set_user_attr("stranded", float(last_summary["stranded"].mean))
     return (coverage, violations) if multi_objective else coverage
 
 
-def constraints(trial: optuna.trial.FrozenTrial) -> Sequence[float]:
-    return trial.user_attrs.get(CONSTRAINT_KEY, [1.0])
+def is_feasible(trial: optuna.trial.FrozenTrial) -> bool:
+    """Whether a finished trial met the violations constraint (a trial without a constraint value did not)."""
+    return CONSTRAINT_KEY in trial.constraints and trial.constraints[CONSTRAINT_KEY] <= 0
 
 
 def storage_for(storage: Optional[str], out: Path) -> Union[str, optuna.storages.BaseStorage]:
@@ -192,14 +195,17 @@ def run_study(
     :return: the study
     """
     out = Path(out)
-    sampler_kwargs = dict(seed=config.seed, constraints_func=None if multi_objective else constraints)
-    sampler = optuna.samplers.TPESampler(**sampler_kwargs, multivariate=False)
+    # the TPE sampler reads the constraint each trial sets with trial.set_constraint
+    sampler = optuna.samplers.TPESampler(seed=config.seed, multivariate=False)
+    # Judging a trial at its first evaluation, against the few trials that survived so far, pruned 95 % of a
+    # 4 000-step study: coverage that early says little about the end, and the survivors set a high median.
+    pruner = optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=max(1, (config.n_evaluations + 1) // 2))
     study = _create_or_load(
         study_name=study_name,
         storage=storage_for(storage, out),
         load_if_exists=True,
         sampler=sampler,
-        pruner=optuna.pruners.MedianPruner(n_startup_trials=2, n_warmup_steps=1),
+        pruner=pruner,
         directions=["maximize", "minimize"] if multi_objective else ["maximize"],
     )
     for params in enqueue:
@@ -217,7 +223,7 @@ def best_trials(study: optuna.Study, multi_objective: bool) -> List[optuna.trial
         return []
     if multi_objective:
         return study.best_trials
-    feasible = [t for t in complete if constraints(t)[0] <= 0]
+    feasible = [t for t in complete if is_feasible(t)]
     return [max(feasible or complete, key=lambda t: t.value)]
 
 

@@ -10,7 +10,7 @@ import optuna
 import pytest
 
 from sb3_ecpp.cli import main
-from sb3_ecpp.tuning import TuningConfig, run_study
+from sb3_ecpp.tuning import TuningConfig, best_trials, is_feasible, run_study
 
 TINY = dict(env_kwargs={"map": "map1", "max_steps": 80}, timesteps=200, eval_episodes=1, n_evaluations=2,
             algo_overrides={"learning_starts": 100, "batch_size": 16, "policy_kwargs": {"net_arch": [32]}})
@@ -117,3 +117,18 @@ def test_two_workers_share_a_postgresql_study(tmp_path):
     study = optuna.load_study(study_name=name, storage=url)
     assert len(study.trials) == 4 and len({t.number for t in study.trials}) == 4
     optuna.delete_study(study_name=name, storage=url)
+
+
+def test_best_trial_is_the_best_feasible_one():
+    study = optuna.create_study(direction="maximize", sampler=optuna.samplers.RandomSampler(seed=0))
+
+    def fake_objective(trial):
+        x = trial.suggest_float("x", 0, 1)
+        trial.set_constraint("violations", 1.0 if x > 0.5 else 0.0)  # the higher scores break the constraint
+        return x
+
+    study.optimize(fake_objective, n_trials=20)
+    (best,) = best_trials(study, multi_objective=False)
+    assert is_feasible(best) and best.value <= 0.5
+    assert best.value == max(t.value for t in study.trials if t.value <= 0.5)
+    assert max(t.value for t in study.trials) > 0.5  # a better but infeasible trial was there to pick
