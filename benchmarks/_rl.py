@@ -46,7 +46,8 @@ def run(job: Dict[str, Any]) -> Dict[str, Any]:
 
     ``job`` keys: ``algo``, ``env_kwargs``, ``timesteps``, ``seed``, optional ``train_kwargs`` (passed to
     ``train_model``) and ``evaluations``: ``[(label, env_kwargs, n_episodes), ...]``; anything else is copied to the
-    result (labels for the tables).
+    result (labels for the tables). An evaluation may add a fourth item, ``deterministic``, to override how the
+    trained policy acts (by default as recorded in its config).
     """
     import torch
 
@@ -60,11 +61,12 @@ def run(job: Dict[str, Any]) -> Dict[str, Any]:
                                 extra_callbacks=[log], **job.get("train_kwargs", {}))
     train_seconds = time.time() - start
     trained = TrainedPolicy(model, config)
-    model.set_random_seed(job["seed"])  # the sampled evaluation actions are reproducible
     evaluations = {}
-    for label, env_kwargs, n_episodes in job.get("evaluations", []):
+    for label, env_kwargs, n_episodes, *mode in job.get("evaluations", []):
+        deterministic = mode[0] if mode else trained.deterministic
+        model.set_random_seed(job["seed"])  # the sampled evaluation actions are reproducible
         result = evaluate(model, trained.env_factory(env_kwargs), n_episodes=n_episodes, seed=job["seed"] + 1_000,
-                          deterministic=trained.deterministic)
+                          deterministic=deterministic)
         evaluations[label] = result.episodes
     obs = trained.env_factory(job["env_kwargs"])().reset(seed=0)[0]
     latencies = []

@@ -20,6 +20,8 @@ from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate
 
 TABLE1 = dict(gamma=0.98, critic_learning_rate=3e-3, target_entropy_ratio=0.5)
+#: the env's potential-based term c * (gamma * phi(s') - phi(s)), phi = -(moves to the nearest uncovered cell)
+SHAPING = dict(frontier_shaping=1.0, shaping_gamma=0.9)
 #: name -> (train_model keyword arguments, env keyword arguments)
 VARIANTS = {
     "global view, fast extractor, masks, n-step 3 (last session's recipe)":
@@ -36,6 +38,15 @@ VARIANTS = {
         (dict(view="egocentric", extractor="mlp"), dict(observation_mode="energy")),
     "default recipe with the paper's extractor on the window":
         (dict(view="egocentric", extractor="paper"), {}),
+    "default recipe + potential shaping towards the frontier (c = 1)":
+        (dict(view="egocentric", extractor="mlp"), SHAPING),
+    "default recipe + shaping, greedy evaluation":
+        (dict(view="egocentric", extractor="mlp", deterministic_eval=True), SHAPING),
+    "default recipe, entropy ratio 0.03": (dict(view="egocentric", extractor="mlp",
+                                                overrides=dict(target_entropy_ratio=0.03)), {}),
+    "default recipe + shaping c = 3": (dict(view="egocentric", extractor="mlp"), dict(SHAPING, frontier_shaping=3.0)),
+    "default recipe + shaping c = 1, entropy ratio 0.03":
+        (dict(view="egocentric", extractor="mlp", overrides=dict(target_entropy_ratio=0.03)), SHAPING),
     "the paper's system: global 4 planes, paper extractor, Table 1, no masks, 1-step":
         (dict(view="global", extractor="paper", paper=True), dict(observation_mode="paper")),
 }
