@@ -86,16 +86,17 @@ def main() -> None:
                      "coverage_pct": f"{np.mean(coverage):.1f}",
                      "path_vs_greedy": f"{np.mean(path) / greedy:.2f}",
                      "stranded_pct": f"{100 * np.mean([e['stranded'] for run in per_seed for e in run]):.0f}",
+                     "violations": f"{np.mean(seed_means(per_seed, 'violations')):.1f}",
                      "best_step": " / ".join(str(r["config"]["checkpoint"]["best_step"]) for r in mine),
                      "train_min": f"{np.mean([r['train_seconds'] for r in mine]) / 60:.1f}"})
     columns = ["variant", "seeds", "coverage_pct_per_seed", "coverage_pct", "path_vs_greedy", "stranded_pct",
-               "best_step", "train_min"]
+               "violations", "best_step", "train_min"]
     notes = f"""
 Map 1, E_max 100, DiscreteSAC with action masks and 3-step returns in every row but the paper's system,
 {args.timesteps} steps per run, best
 checkpoint by a 3-episode evaluation every 1 000 steps, then {args.episodes} evaluation episodes (sampled policy unless
 the row says greedy). `path_vs_greedy`: mean path / the greedy planner's {greedy:.0f}. `train_min`: wall minutes per run,
-two runs sharing the two cores, one torch thread each. Rows are cumulative from the second to the fifth.
+{args.workers} run(s) at once on the two cores, one torch thread each. Rows are cumulative from the second to the fifth.
 """
     path = write_results(args.name, "DiscreteSAC recipe ablation on Map 1", rows, columns, notes)
     print(path.read_text())
