@@ -49,7 +49,14 @@ VARIANTS = {
         (dict(view="egocentric", extractor="mlp", overrides=dict(target_entropy_ratio=0.03)), SHAPING),
     "the paper's system: global 4 planes, paper extractor, Table 1, no masks, 1-step":
         (dict(view="global", extractor="paper", paper=True), dict(observation_mode="paper")),
+    "default recipe, 2 gradient steps per env step": (dict(view="egocentric", extractor="mlp",
+                                                            overrides=dict(gradient_steps=2)), {}),
+    "default recipe, 1 gradient step per 2 env steps": (dict(view="egocentric", extractor="mlp",
+                                                             overrides=dict(train_freq=2)), {}),
 }
+
+
+PAPER = "the paper's system: global 4 planes, paper extractor, Table 1, no masks, 1-step"
 
 
 def main() -> None:
@@ -58,9 +65,10 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=2, help="seeds per variant (default 2)")
     parser.add_argument("--episodes", type=int, default=10, help="evaluation episodes per run (default 10)")
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--variants", nargs="+", type=int, default=list(range(len(VARIANTS) - 1)),
-                        help="indices of the variants to run (default all but the last, the paper's system, which "
-                             "needs about 3 minutes per 1 000 steps here)")
+    parser.add_argument("--variants", nargs="+", type=int, default=[i for i, n in enumerate(VARIANTS) if n != PAPER],
+                        help="indices of the variants to run, in the order of VARIANTS (default all but the paper's "
+                             f"system, index {list(VARIANTS).index(PAPER)}, which needs about 3.5 minutes per 1 000 "
+                             "steps here)")
     parser.add_argument("--name", default="recipe_ablation", help="result file name (default recipe_ablation)")
     args = parser.parse_args()
     names = [list(VARIANTS)[i] for i in args.variants]
