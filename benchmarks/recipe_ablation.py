@@ -22,37 +22,31 @@ from sb3_ecpp.evaluation import evaluate
 TABLE1 = dict(gamma=0.98, critic_learning_rate=3e-3, target_entropy_ratio=0.5)
 #: the env's potential-based term c * (gamma * phi(s') - phi(s)), phi = -(moves to the nearest uncovered cell)
 SHAPING = dict(frontier_shaping=1.0, shaping_gamma=0.9)
-#: name -> (train_model keyword arguments, env keyword arguments)
+#: the recipe as it was when most rows were measured: its policy was then evaluated by sampling
+SAMPLED = dict(view="egocentric", extractor="mlp", deterministic_eval=False)
+#: name -> (train_model keyword arguments, env keyword arguments); rows not marked greedy sample the policy
 VARIANTS = {
     "global view, fast extractor, masks, n-step 3 (last session's recipe)":
-        (dict(view="global", extractor="fast"), {}),
-    "egocentric 9x9 + frontier plane, MLP, Table 1 gamma/critic lr/entropy 0.5":
-        (dict(view="egocentric", extractor="mlp", overrides=TABLE1), {}),
-    "  + gamma 0.9": (dict(view="egocentric", extractor="mlp", overrides=dict(TABLE1, gamma=0.9)), {}),
-    "  + critic lr 3e-4": (dict(view="egocentric", extractor="mlp",
-                                overrides=dict(TABLE1, gamma=0.9, critic_learning_rate=3e-4)), {}),
-    "  + entropy ratio 0.1 (the default recipe)": (dict(view="egocentric", extractor="mlp"), {}),
-    "default recipe, greedy (deterministic) evaluation":
-        (dict(view="egocentric", extractor="mlp", deterministic_eval=True), {}),
-    "default recipe without the frontier plane (energy planes)":
-        (dict(view="egocentric", extractor="mlp"), dict(observation_mode="energy")),
-    "default recipe with the paper's extractor on the window":
-        (dict(view="egocentric", extractor="paper"), {}),
-    "default recipe + potential shaping towards the frontier (c = 1)":
-        (dict(view="egocentric", extractor="mlp"), SHAPING),
-    "default recipe + shaping, greedy evaluation":
-        (dict(view="egocentric", extractor="mlp", deterministic_eval=True), SHAPING),
-    "default recipe, entropy ratio 0.03": (dict(view="egocentric", extractor="mlp",
-                                                overrides=dict(target_entropy_ratio=0.03)), {}),
-    "default recipe + shaping c = 3": (dict(view="egocentric", extractor="mlp"), dict(SHAPING, frontier_shaping=3.0)),
+        (dict(SAMPLED, view="global", extractor="fast"), {}),
+    "egocentric 9x9 + frontier plane, MLP, Table 1 gamma/critic lr/entropy 0.5": (dict(SAMPLED, overrides=TABLE1), {}),
+    "  + gamma 0.9": (dict(SAMPLED, overrides=dict(TABLE1, gamma=0.9)), {}),
+    "  + critic lr 3e-4": (dict(SAMPLED, overrides=dict(TABLE1, gamma=0.9, critic_learning_rate=3e-4)), {}),
+    "  + entropy ratio 0.1 (the default recipe)": (SAMPLED, {}),
+    "default recipe, greedy (deterministic) evaluation": (dict(SAMPLED, deterministic_eval=True), {}),
+    "default recipe without the frontier plane (energy planes)": (SAMPLED, dict(observation_mode="energy")),
+    "default recipe with the paper's extractor on the window": (dict(SAMPLED, extractor="paper"), {}),
+    "default recipe + potential shaping towards the frontier (c = 1)": (SAMPLED, SHAPING),
+    "default recipe + shaping, greedy evaluation": (dict(SAMPLED, deterministic_eval=True), SHAPING),
+    "default recipe, entropy ratio 0.03": (dict(SAMPLED, overrides=dict(target_entropy_ratio=0.03)), {}),
+    "default recipe + shaping c = 3": (SAMPLED, dict(SHAPING, frontier_shaping=3.0)),
     "default recipe + shaping c = 1, entropy ratio 0.03":
-        (dict(view="egocentric", extractor="mlp", overrides=dict(target_entropy_ratio=0.03)), SHAPING),
+        (dict(SAMPLED, overrides=dict(target_entropy_ratio=0.03)), SHAPING),
     "the paper's system: global 4 planes, paper extractor, Table 1, no masks, 1-step":
-        (dict(view="global", extractor="paper", paper=True), dict(observation_mode="paper")),
-    "default recipe, 2 gradient steps per env step": (dict(view="egocentric", extractor="mlp",
-                                                            overrides=dict(gradient_steps=2)), {}),
-    "default recipe, 1 gradient step per 2 env steps": (dict(view="egocentric", extractor="mlp",
-                                                             overrides=dict(train_freq=2)), {}),
+        (dict(view="global", extractor="paper", paper=True, deterministic_eval=False), dict(observation_mode="paper")),
+    "greedy evaluation (today's default), 2 gradient steps per env step":
+        (dict(SAMPLED, deterministic_eval=True, overrides=dict(gradient_steps=2)), {}),
+    "greedy evaluation (today's default), 1 gradient step per 2 env steps":
+        (dict(SAMPLED, deterministic_eval=True, overrides=dict(train_freq=2)), {}),
 }
 
 

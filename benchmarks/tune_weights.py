@@ -60,7 +60,8 @@ def main() -> None:
     torch.set_num_threads(1)
     max_steps = int(args.mission_factor * builtin_map("map1").n_free)
     config = TuningConfig(env_kwargs={"map": "map1", "max_steps": max_steps}, timesteps=args.timesteps,
-                          eval_episodes=5, n_evaluations=4, seed=0)
+                          eval_episodes=5, n_evaluations=4, seed=0,
+                          deterministic_eval=False)
     out = RESULTS / "tune_weights_study"
     shutil.rmtree(out, ignore_errors=True)
     start = time.time()
