@@ -77,7 +77,7 @@ One DiscreteSAC policy (the command line's recipe: egocentric 9x9 window of the 
 {args.timesteps} steps on `map="random"` (a new 15x15 map per episode: 10-20 % obstacles, 4-6 strategic chargers,
 E_max 100) in {result['train_seconds'] / 60:.1f} min; checkpoint chosen by 5 episodes on other random maps every
 5 000 steps (best at step {checkpoint.get('best_step')}). Test maps come from generator seeds 10000+ (15x15) and
-20000+ (30x30, 3 chargers) that training never draws. DiscreteSAC samples its policy; `random_safe` picks a uniformly
+20000+ (30x30, 3 chargers) that training never draws. DiscreteSAC {"acts greedily" if result["config"]["deterministic_eval"] else "samples its policy"}; `random_safe` picks a uniformly
 random allowed move. `path_ratio` = path length / (reachable cells - 1). Target: >= 90 % mean coverage and no stranded
 episode on the unseen 15x15 maps. The policy is saved in `benchmarks/runs/generalization/` (not in git).
 """

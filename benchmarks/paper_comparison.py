@@ -165,15 +165,16 @@ def main() -> None:
 
     columns = ["E_max", "map", "method", "runs", "episodes", "coverage_pct", "coverage_ci95", "violations",
                "stranded_pct", "success_pct", "path_length", "path_vs_greedy", "train_min", "paper_cov_viol"]
+    modes = {"greedy actions" if r["config"]["deterministic_eval"] else "sampling its policy" for r in runs}
     notes = f"""
 RL rows: {args.seeds} DiscreteSAC training seeds per map at E_max 100 ({args.tight_seeds} at E_max {args.tight_energy:g}),
 {args.other_seeds} for MaskablePPO and DQN; each trained {args.timesteps} (DiscreteSAC) or {args.other_timesteps} steps with
 the command line's recipe (`view="egocentric"`, `extractor="mlp"`, masks; DQN behind the SafetyShield), kept its best
 checkpoint by a 3-episode evaluation during training, then ran {args.eval_episodes} evaluation episodes
-(DiscreteSAC samples its policy, the others act greedily). `runs` are seeds for RL (mean ± std and the 95 % CI
+(every policy evaluated by {" / ".join(sorted(modes))}, as its checkpoints were chosen). `runs` are seeds for RL (mean ± std and the 95 % CI
 half-width over the seeds' means) and seeded runs for the planners (one episode each; greedy and boustrophedon are
 deterministic). `path_vs_greedy` = mean path length / the greedy planner's on the same map and battery. `train_min`:
-wall minutes per run, two runs sharing the two cores, one torch thread each. `paper_cov_viol`: the paper's Table 3
+wall minutes per run, {args.workers} run(s) at once on the two cores, one torch thread each. `paper_cov_viol`: the paper's Table 3
 (coverage % / violations, 20 runs). Per-run details: `paper_comparison_runs.csv`; training curves:
 `paper_curves_data.csv` (plotted by `paper_curves.py`). Picture: `paper_comparison.png`.
 """

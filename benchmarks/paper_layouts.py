@@ -77,12 +77,13 @@ def main() -> None:
     columns = ["E_max", "layout", "method", "maps", "skipped", "coverage_pct", "violations", "unsafe_steps_pct",
                "stranded_pct", "mission_time", "recharges", "path_ratio", "paper_coverage_pct",
                "paper_violation_rate_pct", "paper_completion_min"]
-    notes = """
+    mode = "not run (no saved policy)" if policy is None else "greedy actions" if policy.deterministic else "sampled"
+    notes = f"""
 Maps: 15x15, 10-20 % obstacles, 4-6 chargers (sparse: a third of that, at least one), generator seeds 30000+.
 `skipped`: maps with cells the battery cannot cover without breaking the 10-unit reserve. `unsafe_steps_pct`: steps
 that ended unsafe / all steps. `mission_time`: steps plus charging time (5 units per step) -- the paper gives
 completion time in minutes without saying how steps become minutes. The DiscreteSAC row is the random-map policy of
-`generalization.py` (trained on strategic layouts at E_max 100 only), sampled.
+`generalization.py` (trained on strategic layouts at E_max 100 only), {mode}.
 """
     path = write_results("paper_layouts", "Table 5 reproduced: the four charger layouts", rows, columns, notes)
     print(path.read_text())

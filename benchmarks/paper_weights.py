@@ -54,9 +54,10 @@ def main() -> None:
                          "paper_coverage_pct": paper_coverage, "paper_violations": paper_violations})
     columns = ["psi", "map", "seeds", "coverage_pct", "coverage_std_episodes", "violations", "stranded_pct",
                "path_length", "return", "paper_coverage_pct", "paper_violations"]
+    mode = "greedy" if all(r["config"]["deterministic_eval"] for r in runs) else "sampled-policy"
     notes = f"""
 DiscreteSAC, the command line's recipe (egocentric view of the frontier planes, MLP, masks, best checkpoint by a
-3-episode evaluation every 2 000 steps), {args.timesteps} steps, {args.seeds} seed(s) per cell, {args.episodes} sampled-policy
+3-episode evaluation every 2 000 steps), {args.timesteps} steps, {args.seeds} seed(s) per cell, {args.episodes} {mode}
 evaluation episodes, E_max 100. `return` is in each row's own weights, so returns are not comparable across rows.
 Paper: Table 2 (10 trials per cell).
 """
