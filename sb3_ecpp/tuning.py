@@ -197,8 +197,9 @@ def run_study(
     out = Path(out)
     # the TPE sampler reads the constraint each trial sets with trial.set_constraint
     sampler = optuna.samplers.TPESampler(seed=config.seed, multivariate=False)
-    # Judging a trial at its first evaluation, against the few trials that survived so far, pruned 95 % of a
-    # 4 000-step study: coverage that early says little about the end, and the survivors set a high median.
+    # The median is taken over finished trials only, i.e. over survivors, so a long study stops most trials
+    # (230 of 246 in benchmarks/results/tune_weights.md); five finished trials and the middle evaluation at least
+    # keep the first judgements from resting on one or two trials and on barely trained policies.
     pruner = optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=max(1, (config.n_evaluations + 1) // 2))
     study = _create_or_load(
         study_name=study_name,

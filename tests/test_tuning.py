@@ -25,9 +25,8 @@ def tiny_cli(out, *extra):
 def test_three_trial_study_writes_its_outputs(tmp_path):
     study = run_study("three", None, 3, TuningConfig(**TINY), out=tmp_path)
     assert len(study.trials) == 3
-    states = [t.state for t in study.trials]
-    assert optuna.trial.TrialState.FAIL not in states  # the median pruner may stop the third one
-    assert states[:2] == [optuna.trial.TrialState.COMPLETE] * 2
+    # the median pruner waits for five finished trials, so all three run to the end
+    assert [t.state for t in study.trials] == [optuna.trial.TrialState.COMPLETE] * 3
     for name in ("study.db", "trials.csv", "best_params.yml", "optimization_history.png"):
         assert (tmp_path / name).exists(), name
     assert "reward_weights" in (tmp_path / "best_params.yml").read_text()
