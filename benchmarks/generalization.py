@@ -55,6 +55,8 @@ def main() -> None:
     args = parser.parse_args()
     sets = test_sets(args.maps, args.large_maps)
     evaluations = [(f"{label}#{i}", kwargs, n) for label, items in sets.items() for i, (kwargs, n) in enumerate(items)]
+    # the same policy acting greedily: on maps its checkpoints were not chosen on it can cycle
+    evaluations += [(f"greedy|{label}", kwargs, n, True) for label, kwargs, n in evaluations]
     job = dict(algo="discrete_sac", method="discrete_sac", seed=args.seed, env_kwargs=dict(map="random"),
                timesteps=args.timesteps, train_kwargs=dict(RECIPE, out=MODEL_DIR), evaluations=evaluations)
     result = run_all([job], workers=1, desc="training on random maps")[0]
@@ -63,6 +65,8 @@ def main() -> None:
     for label, items in sets.items():
         sac = [e for i in range(len(items)) for e in result["evaluations"][f"{label}#{i}"]]
         rows.append(summarize_set(label, "discrete_sac (random-map policy)", sac))
+        greedy_sac = [e for i in range(len(items)) for e in result["evaluations"][f"greedy|{label}#{i}"]]
+        rows.append(summarize_set(label, "discrete_sac, greedy actions", greedy_sac))
         for planner in ("greedy", "random_safe"):
             episodes = []
             for i, (kwargs, n) in enumerate(items):
@@ -77,7 +81,8 @@ One DiscreteSAC policy (the command line's recipe: egocentric 9x9 window of the 
 {args.timesteps} steps on `map="random"` (a new 15x15 map per episode: 10-20 % obstacles, 4-6 strategic chargers,
 E_max 100) in {result['train_seconds'] / 60:.1f} min; checkpoint chosen by 5 episodes on other random maps every
 5 000 steps (best at step {checkpoint.get('best_step')}). Test maps come from generator seeds 10000+ (15x15) and
-20000+ (30x30, 3 chargers) that training never draws. DiscreteSAC {"acts greedily" if result["config"]["deterministic_eval"] else "samples its policy"}; `random_safe` picks a uniformly
+20000+ (30x30, 3 chargers) that training never draws. DiscreteSAC {"acts greedily" if result["config"]["deterministic_eval"] else "samples its policy"} (checkpoints chosen the same
+way); the "greedy actions" rows evaluate the same policy with its most likely action. `random_safe` picks a uniformly
 random allowed move. `path_ratio` = path length / (reachable cells - 1). Target: >= 90 % mean coverage and no stranded
 episode on the unseen 15x15 maps. The policy is saved in `benchmarks/runs/generalization/` (not in git).
 """

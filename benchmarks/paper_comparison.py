@@ -29,7 +29,9 @@ from sb3_ecpp.evaluation import evaluate, summarize
 from sb3_ecpp.paper import paper_cell
 
 PLANNER_ORDER = ("rrt", "aco", "pso", "greedy", "boustrophedon")
-RECIPE = dict(view="egocentric", extractor="mlp", eval_freq=2_000, eval_episodes=3)
+#: every policy is evaluated on the map it was trained on, where greedy actions did at least as well as sampled
+#: ones (training_budget.md), so all RL rows act greedily, for checkpoint selection too
+RECIPE = dict(view="egocentric", extractor="mlp", eval_freq=2_000, eval_episodes=3, deterministic_eval=True)
 
 
 def planner_episodes(name: str, env_kwargs: dict, runs: int) -> list:

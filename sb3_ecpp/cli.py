@@ -44,8 +44,8 @@ def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> 
     parser.add_argument("--eval-freq", type=int, default=2_000,
                         help="steps between checkpoint evaluations; the best checkpoint is kept (0: the final "
                              "weights) (default: 2000)")
-    parser.add_argument("--sample", action="store_true",
-                        help="evaluate (and pick checkpoints) by sampling the policy instead of its most likely action")
+    parser.add_argument("--deterministic", action="store_true",
+                        help="evaluate DiscreteSAC with its most likely action instead of sampling its policy")
     parser.add_argument("--history", type=int, default=1, help="frames the extractor's LSTM sees (default: 1)")
     parser.add_argument("--paper-settings", action="store_true",
                         help="the paper's system: DiscreteSAC with its Table 1 settings (no masks, one-step "
@@ -74,7 +74,7 @@ def _resolve_paper_settings(args: argparse.Namespace) -> None:
 
 def _training_kwargs(args: argparse.Namespace) -> Dict[str, Any]:
     return dict(seed=args.seed, extractor=args.extractor, history=args.history, paper=args.paper_settings,
-                view=args.view, eval_freq=args.eval_freq, deterministic_eval=not args.sample,
+                view=args.view, eval_freq=args.eval_freq, deterministic_eval=True if args.deterministic else None,
                 tensorboard_log=args.tensorboard_log, device=args.device,
                 progress_bar=True)
 

@@ -144,7 +144,7 @@ def train_model(
     view: str = "egocentric",
     eval_freq: int = 0,
     eval_episodes: int = 3,
-    deterministic_eval: bool = True,
+    deterministic_eval: Optional[bool] = None,
 ) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
     """
     Train ``algo`` on one env with the recipe's settings; save ``model.zip`` and ``config.yaml`` in ``out``.
@@ -158,11 +158,14 @@ def train_model(
     :param eval_freq: steps between checkpoint evaluations (0: keep the final weights)
     :param eval_episodes: episodes per checkpoint evaluation
     :param deterministic_eval: evaluate (and select checkpoints) with the greedy action; False samples the policy.
-        benchmarks/results/training_budget.md: on the same DiscreteSAC checkpoints greedy actions gave paths as short
-        as sampling or shorter, and never lower coverage.
+        Default: sample DiscreteSAC's policy, greedy actions for the others. On the map it was trained and selected
+        on, DiscreteSAC's greedy action did as well or better (benchmarks/results/training_budget.md); on maps it
+        never saw it can cycle between covered cells, where the sampled policy moves on.
     :return: the model and its configuration (what ``config.yaml`` holds)
     """
     env_kwargs = recipe_env_kwargs(env_kwargs, view)
+    if deterministic_eval is None:
+        deterministic_eval = algo != "discrete_sac"
     settings = hyperparameters(algo, extractor, history, paper, view)
     settings.update(overrides or {})
     shield = algo not in MASK_AWARE and not paper

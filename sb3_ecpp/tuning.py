@@ -42,7 +42,7 @@ class TuningConfig:
     :param algo_overrides: fixed DiscreteSAC settings on top of the recipe
     :param view: what the policy sees, as in :func:`sb3_ecpp.training.train_model`
     :param extractor: the features extractor, as in :func:`sb3_ecpp.training.train_model`
-    :param deterministic_eval: score with greedy actions (the recipe's default); False samples the policy
+    :param deterministic_eval: score with greedy actions (default: sample the policy, as the recipe evaluates)
     """
 
     env_kwargs: Dict[str, Any] = field(default_factory=lambda: {"map": "map1"})
@@ -55,7 +55,7 @@ class TuningConfig:
     algo_overrides: Dict[str, Any] = field(default_factory=dict)
     view: str = "egocentric"
     extractor: str = "mlp"
-    deterministic_eval: bool = True
+    deterministic_eval: bool = False
 
 
 def sample_parameters(trial: optuna.Trial, tune_algorithm: bool) -> Dict[str, Any]:

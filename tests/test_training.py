@@ -52,7 +52,7 @@ def test_best_checkpoint_is_kept_and_reloads_on_another_map(tmp_path):
         last = DiscreteSAC.load(tmp_path / "last_model.zip")
         best, final = model.policy.state_dict(), last.policy.state_dict()
         assert any(not (best[k] == final[k]).all() for k in best)
-    assert config["deterministic_eval"] is True and config["view"] == "egocentric"
+    assert config["deterministic_eval"] is False and config["view"] == "egocentric"
     trained = TrainedPolicy.load(tmp_path)
     factory = trained.env_factory({"map": "map2", "max_steps": 60})  # the observation settings come from the run
     assert factory().observation_space.shape == model.observation_space.shape
@@ -66,7 +66,7 @@ def test_recipe_learns_the_small_example_map():
     assert isinstance(model, DiscreteSAC)
     trained = TrainedPolicy(model, config)
     result = evaluate(model, trained.env_factory({"map": "paper_example", "max_energy": 30}), n_episodes=5, seed=1,
-                      deterministic=trained.deterministic)
+                      deterministic=False)
     # random safe moves cover 72 % of this map and always run into the 66-step limit
     assert result.summary["coverage_pct"].mean >= 95.0
     assert result.summary["stranded"].mean == 0.0
