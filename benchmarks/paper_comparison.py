@@ -30,7 +30,8 @@ from sb3_ecpp.paper import paper_cell
 
 PLANNER_ORDER = ("rrt", "aco", "pso", "greedy", "boustrophedon")
 #: every policy is evaluated on the map it was trained on, where greedy actions did at least as well as sampled
-#: ones (training_budget.md), so all RL rows act greedily, for checkpoint selection too
+#: ones on Map 1 (training_budget.md), so all RL rows act greedily, for checkpoint selection too. On Map 3 one
+#: DiscreteSAC seed of five then cycled (91.3 %); the previous, sampled run of this table had none (README).
 RECIPE = dict(view="egocentric", extractor="mlp", eval_freq=2_000, eval_episodes=3, deterministic_eval=True)
 
 
