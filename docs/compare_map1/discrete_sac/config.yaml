@@ -1,0 +1,41 @@
+algo: discrete_sac
+env_kwargs:
+  observation_mode: frontier
+  map: map1
+  max_energy: 100.0
+  min_energy: 10.0
+  frontier_shaping: 0.0
+timesteps: 30000
+seed: 0
+extractor: mlp
+history: 1
+paper: false
+shield: false
+view: egocentric
+train_seconds: 557.8
+deterministic_eval: false
+hyperparameters:
+  policy: MlpPolicy
+  policy_kwargs:
+    net_arch:
+    - 256
+    - 256
+  learning_rate: 0.0003
+  critic_learning_rate: 0.0003
+  ent_coef_learning_rate: 0.001
+  gamma: 0.9
+  buffer_size: 50000
+  batch_size: 64
+  tau: 0.005
+  use_masking: true
+  learning_starts: 1000
+  n_steps: 3
+  target_entropy_ratio: 0.1
+  replay_buffer_kwargs:
+    compress_observations: true
+checkpoint:
+  eval_freq: 2000
+  eval_episodes: 3
+  best_step: 26000
+  best_coverage_pct: 100.0
+  best_return: 79.61667335033417
