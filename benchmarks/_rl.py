@@ -18,6 +18,9 @@ from typing import Any, Dict, List, Sequence
 import numpy as np
 from tqdm import tqdm
 
+#: ``train_model`` settings of the command line: its recipe and its checkpoint selection
+CLI_RECIPE = dict(view="egocentric", extractor="mlp", eval_freq=2_000, eval_episodes=3)
+
 
 def _episode_logger():
     from stable_baselines3.common.callbacks import BaseCallback

@@ -22,7 +22,7 @@ import csv
 import numpy as np
 
 from _common import fmt, RESULTS, write_results
-from _rl import run_all, seed_means
+from _rl import CLI_RECIPE, run_all, seed_means
 from sb3_ecpp.baselines import PLANNERS
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate, summarize
@@ -32,7 +32,7 @@ PLANNER_ORDER = ("rrt", "aco", "pso", "greedy", "boustrophedon")
 #: every policy is evaluated on the map it was trained on, where greedy actions did at least as well as sampled
 #: ones on Map 1 (training_budget.md), so all RL rows act greedily, for checkpoint selection too. On Map 3 one
 #: DiscreteSAC seed of five then cycled (91.3 %); the previous, sampled run of this table had none (README).
-RECIPE = dict(view="egocentric", extractor="mlp", eval_freq=2_000, eval_episodes=3, deterministic_eval=True)
+RECIPE = dict(CLI_RECIPE, deterministic_eval=True)
 
 
 def planner_episodes(name: str, env_kwargs: dict, runs: int) -> list:

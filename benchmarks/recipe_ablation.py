@@ -24,6 +24,7 @@ TABLE1 = dict(gamma=0.98, critic_learning_rate=3e-3, target_entropy_ratio=0.5)
 SHAPING = dict(frontier_shaping=1.0, shaping_gamma=0.9)
 #: the recipe as it was when most rows were measured: its policy was then evaluated by sampling
 SAMPLED = dict(view="egocentric", extractor="mlp", deterministic_eval=False)
+PAPER = "the paper's system: global 4 planes, paper extractor, Table 1, no masks, 1-step"
 #: name -> (train_model keyword arguments, env keyword arguments); rows not marked greedy sample the policy
 VARIANTS = {
     "global view, fast extractor, masks, n-step 3 (last session's recipe)":
@@ -41,16 +42,12 @@ VARIANTS = {
     "default recipe + shaping c = 3": (SAMPLED, dict(SHAPING, frontier_shaping=3.0)),
     "default recipe + shaping c = 1, entropy ratio 0.03":
         (dict(SAMPLED, overrides=dict(target_entropy_ratio=0.03)), SHAPING),
-    "the paper's system: global 4 planes, paper extractor, Table 1, no masks, 1-step":
-        (dict(view="global", extractor="paper", paper=True, deterministic_eval=False), dict(observation_mode="paper")),
-    "greedy evaluation (today's default), 2 gradient steps per env step":
+    PAPER: (dict(view="global", extractor="paper", paper=True, deterministic_eval=False), dict(observation_mode="paper")),
+    "greedy evaluation, 2 gradient steps per env step":
         (dict(SAMPLED, deterministic_eval=True, overrides=dict(gradient_steps=2)), {}),
-    "greedy evaluation (today's default), 1 gradient step per 2 env steps":
+    "greedy evaluation, 1 gradient step per 2 env steps":
         (dict(SAMPLED, deterministic_eval=True, overrides=dict(train_freq=2)), {}),
 }
-
-
-PAPER = "the paper's system: global 4 planes, paper extractor, Table 1, no masks, 1-step"
 
 
 def main() -> None:

@@ -15,7 +15,7 @@ import argparse
 import numpy as np
 
 from _common import fmt, write_results
-from _rl import run_all, seed_means
+from _rl import CLI_RECIPE, run_all, seed_means
 from sb3_ecpp.baselines import GreedyPlanner
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate
@@ -34,7 +34,7 @@ def main() -> None:
     args = parser.parse_args()
     env_kwargs = dict(map=args.map)
     jobs = [dict(algo="discrete_sac", budget=budget, seed=seed, env_kwargs=env_kwargs, timesteps=budget,
-                 train_kwargs=dict(view="egocentric", extractor="mlp", eval_freq=2_000, eval_episodes=3),
+                 train_kwargs=CLI_RECIPE,
                  evaluations=[(mode, env_kwargs, args.episodes, deterministic) for mode, deterministic in MODES.items()])
             for budget in args.budgets for seed in range(args.seeds)]
     runs = run_all(sorted(jobs, key=lambda j: -j["budget"]), args.workers)  # longest first: less idle at the end

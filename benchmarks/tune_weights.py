@@ -106,8 +106,8 @@ def main() -> None:
     notes = f"""
 Study: {len(study.trials)} trials in {study_minutes:.0f} min on one core ({len(complete)} complete, {len(pruned)} pruned by
 the median pruner, {len(feasible)} feasible), TPE sampler, psi1 in [0.3, 1.5], psi2 in [0.1, 1.0], psi3 in [0.1, 1.5].
-Trial: DiscreteSAC, the command line's recipe, {args.timesteps} steps, seed 0, evaluated 4 times (the pruner judges from the
-second on); score = mean coverage of 5 sampled episodes
+Trial: DiscreteSAC, the command line's recipe, {args.timesteps} steps, seed 0, evaluated {config.n_evaluations} times (the pruner judges from the
+middle one on); score = mean coverage of 5 sampled episodes
 (held-out seeds) with max_steps = {max_steps} ({args.mission_factor} x the 203 reachable cells). The paper's weights
 were trial 0. `rank` is where they fall among the feasible trials. The "new seeds" rows retrain with seeds
 1-{args.confirm_seeds}. Every trial: `tune_weights_study/trials.csv`; plots: `tune_weights_study/*.png`;

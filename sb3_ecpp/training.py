@@ -185,9 +185,10 @@ def train_model(
     model.learn(timesteps, callback=callbacks, progress_bar=progress_bar,
                 tb_log_name=algo if algo != "discrete_sac" else "DiscreteSAC")
     train_seconds = round(time.time() - start, 1)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
     if checkpoints is not None and checkpoints.best_parameters is not None:
         if out is not None:
-            out.mkdir(parents=True, exist_ok=True)
             model.save(out / "last_model.zip")  # the final weights, before the best checkpoint replaces them
         model.set_parameters(checkpoints.best_parameters, exact_match=True)
     config = dict(algo=algo, env_kwargs=_plain(env_kwargs), timesteps=timesteps, seed=seed, extractor=extractor,
@@ -199,7 +200,6 @@ def train_model(
                                     best_coverage_pct=float(checkpoints.best_score[0]),
                                     best_return=float(checkpoints.best_score[1]))
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
         model.save(out / "model.zip")
         (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     return model, config

@@ -10,7 +10,7 @@ import optuna
 import pytest
 
 from sb3_ecpp.cli import main
-from sb3_ecpp.tuning import TuningConfig, best_trials, is_feasible, run_study
+from sb3_ecpp.tuning import CONSTRAINT_KEY, TuningConfig, best_trials, is_feasible, run_study
 
 TINY = dict(env_kwargs={"map": "map1", "max_steps": 80}, timesteps=200, eval_episodes=1, n_evaluations=2,
             algo_overrides={"learning_starts": 100, "batch_size": 16, "policy_kwargs": {"net_arch": [32]}})
@@ -123,7 +123,7 @@ def test_best_trial_is_the_best_feasible_one():
 
     def fake_objective(trial):
         x = trial.suggest_float("x", 0, 1)
-        trial.set_constraint("violations", 1.0 if x > 0.5 else 0.0)  # the higher scores break the constraint
+        trial.set_constraint(CONSTRAINT_KEY, 1.0 if x > 0.5 else 0.0)  # the higher scores break the constraint
         return x
 
     study.optimize(fake_objective, n_trials=20)
