@@ -5,6 +5,7 @@ random safe moves on the same maps.
 The policy reads the egocentric 9x9 window, so one network runs on any field size.
 
 Usage: python benchmarks/generalization.py [--timesteps 60000] [--maps 50] [--seed 0]
+       python benchmarks/generalization.py --demonstrations 50 --name generalization_demonstrations
 """
 
 from __future__ import annotations
@@ -52,13 +53,22 @@ def main() -> None:
     parser.add_argument("--maps", type=int, default=50, help="unseen 15x15 test maps (default 50)")
     parser.add_argument("--large-maps", type=int, default=10, help="unseen 30x30 test maps (default 10)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--demonstrations", type=int, default=0,
+                        help="greedy-planner episodes on random training maps to start from (cloned for 2 000 steps, "
+                             "bc_coef 1; default 0: none)")
+    parser.add_argument("--name", default="generalization",
+                        help="result file name; the policy is saved in benchmarks/runs/NAME (default generalization, "
+                             "which paper_layouts.py evaluates)")
     args = parser.parse_args()
+    train_kwargs = dict(RECIPE, out=MODEL_DIR.parent / args.name)
+    if args.demonstrations:
+        train_kwargs.update(demonstrations=args.demonstrations, pretrain_steps=2_000, overrides=dict(bc_coef=1.0))
     sets = test_sets(args.maps, args.large_maps)
     evaluations = [(f"{label}#{i}", kwargs, n) for label, items in sets.items() for i, (kwargs, n) in enumerate(items)]
     # the same policy acting greedily: on maps its checkpoints were not chosen on it can cycle
     evaluations += [(f"greedy|{label}", kwargs, n, True) for label, kwargs, n in evaluations]
     job = dict(algo="discrete_sac", method="discrete_sac", seed=args.seed, env_kwargs=dict(map="random"),
-               timesteps=args.timesteps, train_kwargs=dict(RECIPE, out=MODEL_DIR), evaluations=evaluations)
+               timesteps=args.timesteps, train_kwargs=train_kwargs, evaluations=evaluations)
     result = run_all([job], workers=1, desc="training on random maps")[0]
 
     rows = []
@@ -76,17 +86,22 @@ def main() -> None:
     columns = ["maps", "method", "episodes", "coverage_pct", "min_coverage_pct", "violations", "stranded_pct",
                "success_pct", "path_ratio", "recharges"]
     checkpoint = result["config"].get("checkpoint", {})
+    demos = result["config"].get("demonstrations")
+    demo_note = (f" Before training it was given {demos['episodes']} episodes of the greedy planner on other random "
+                 f"maps ({demos['transitions']} transitions, in the replay buffer), cloned them for "
+                 f"{demos['pretrain_steps']} steps and kept a behaviour-cloning term (bc_coef "
+                 f"{result['config']['hyperparameters']['bc_coef']:g}) in its actor loss." if demos else "")
     notes = f"""
 One DiscreteSAC policy (the command line's recipe: egocentric 9x9 window of the frontier planes, MLP, masks), trained
 {args.timesteps} steps on `map="random"` (a new 15x15 map per episode: 10-20 % obstacles, 4-6 strategic chargers,
 E_max 100) in {result['train_seconds'] / 60:.1f} min; checkpoint chosen by 5 episodes on other random maps every
-5 000 steps (best at step {checkpoint.get('best_step')}). Test maps come from generator seeds 10000+ (15x15) and
+5 000 steps (best at step {checkpoint.get('best_step')}).{demo_note} Test maps come from generator seeds 10000+ (15x15) and
 20000+ (30x30, 3 chargers) that training never draws. DiscreteSAC {"acts greedily" if result["config"]["deterministic_eval"] else "samples its policy"} (checkpoints chosen the same
 way); the "greedy actions" rows evaluate the same policy with its most likely action. `random_safe` picks a uniformly
 random allowed move. `path_ratio` = path length / (reachable cells - 1). Target: >= 90 % mean coverage and no stranded
-episode on the unseen 15x15 maps. The policy is saved in `benchmarks/runs/generalization/` (not in git).
+episode on the unseen 15x15 maps. The policy is saved in `benchmarks/runs/{args.name}/` (not in git).
 """
-    path = write_results("generalization", "One policy on maps it never saw", rows, columns, notes)
+    path = write_results(args.name, "One policy on maps it never saw", rows, columns, notes)
     print(path.read_text())
 
 

@@ -33,6 +33,9 @@ PLANNER_ORDER = ("rrt", "aco", "pso", "greedy", "boustrophedon")
 #: ones on Map 1 (training_budget.md), so all RL rows act greedily, for checkpoint selection too. On Map 3 one
 #: DiscreteSAC seed of five then cycled (91.3 %); the previous, sampled run of this table had none (README).
 RECIPE = dict(CLI_RECIPE, deterministic_eval=True)
+#: the same, warm-started from one greedy-planner episode on the training map (sb3_ecpp.demonstrations)
+DEMO_RECIPE = dict(RECIPE, demonstrations=1, pretrain_steps=2_000, overrides=dict(bc_coef=1.0))
+RL_METHODS = ("discrete_sac", "discrete_sac_demos", "maskable_ppo", "dqn")
 
 
 def planner_episodes(name: str, env_kwargs: dict, runs: int) -> list:
@@ -106,11 +109,17 @@ def main() -> None:
     parser.add_argument("--planner-runs", type=int, default=20, help="seeded runs per planner (default 20)")
     parser.add_argument("--eval-episodes", type=int, default=20, help="evaluation episodes per RL run (default 20)")
     parser.add_argument("--workers", type=int, default=2, help="training processes at once (default 2)")
-    parser.add_argument("--replot", action="store_true", help="only redraw the PNG from paper_comparison.csv")
+    parser.add_argument("--methods", nargs="+", choices=RL_METHODS, default=list(RL_METHODS),
+                        help="RL rows to train (default all); discrete_sac_demos is DiscreteSAC warm-started from one "
+                             "greedy-planner episode (behaviour cloning, bc_coef 1)")
+    parser.add_argument("--name", default="paper_comparison",
+                        help="result file name; its runs and curves go to NAME_runs.csv and, for the default name, "
+                             "paper_curves_data.csv (default paper_comparison)")
+    parser.add_argument("--replot", action="store_true", help="only redraw the PNG from NAME.csv")
     args = parser.parse_args()
     if args.replot:
-        with open(RESULTS / "paper_comparison.csv") as f:
-            plot(list(csv.DictReader(f)), RESULTS / "paper_comparison.png")
+        with open(RESULTS / f"{args.name}.csv") as f:
+            plot(list(csv.DictReader(f)), RESULTS / f"{args.name}.png")
         return
 
     energies = [100.0] + ([args.tight_energy] if args.tight_energy > 0 else [])
@@ -120,12 +129,15 @@ def main() -> None:
             env_kwargs = dict(map=map_name, max_energy=max_energy)
             evaluations = [(map_name, env_kwargs, args.eval_episodes)]
             sac_seeds = args.seeds if max_energy == 100 else args.tight_seeds
-            for seed in range(sac_seeds):
-                jobs.append(dict(algo="discrete_sac", method="discrete_sac", map=map_name, E_max=max_energy,
-                                 seed=seed, env_kwargs=env_kwargs, timesteps=args.timesteps, train_kwargs=RECIPE,
-                                 evaluations=evaluations))
+            for method, recipe in (("discrete_sac", RECIPE), ("discrete_sac_demos", DEMO_RECIPE)):
+                if method not in args.methods:
+                    continue
+                for seed in range(sac_seeds):
+                    jobs.append(dict(algo="discrete_sac", method=method, map=map_name, E_max=max_energy, seed=seed,
+                                     env_kwargs=env_kwargs, timesteps=args.timesteps, train_kwargs=recipe,
+                                     evaluations=evaluations))
             if max_energy == 100:
-                for algo in ("maskable_ppo", "dqn"):
+                for algo in [m for m in ("maskable_ppo", "dqn") if m in args.methods]:
                     for seed in range(args.other_seeds):
                         jobs.append(dict(algo=algo, method=algo, map=map_name, E_max=max_energy, seed=seed,
                                          env_kwargs=env_kwargs, timesteps=args.other_timesteps, evaluations=evaluations,
@@ -138,7 +150,7 @@ def main() -> None:
             env_kwargs = dict(map=map_name, max_energy=max_energy)
             planner_rows = {name: planner_episodes(name, env_kwargs, args.planner_runs) for name in PLANNER_ORDER}
             greedy_path = float(np.mean([e["path_length"] for e in planner_rows["greedy"]]))
-            for method in ("discrete_sac", "maskable_ppo", "dqn"):
+            for method in RL_METHODS:
                 mine = [r for r in runs if r["method"] == method and r["map"] == map_name and r["E_max"] == max_energy]
                 if mine:
                     minutes = fmt([r["train_seconds"] / 60 for r in mine])
@@ -153,6 +165,8 @@ def main() -> None:
                              timesteps=r["timesteps"], train_seconds=f"{r['train_seconds']:.1f}",
                              peak_memory_mb=f"{r['peak_memory_mb']:.0f}", predict_ms=f"{r['predict_ms']:.2f}",
                              best_step=checkpoint.get("best_step", ""),
+                             last_checkpoint_coverage_pct=f"{checkpoint.get('last_coverage_pct', float('nan')):.1f}",
+                             last_checkpoint_path_length=f"{checkpoint.get('last_path_length', float('nan')):.1f}",
                              coverage_pct=f"{np.mean([e['coverage_pct'] for e in episodes]):.1f}",
                              violations=f"{np.mean([e['violations'] for e in episodes]):.2f}",
                              stranded=f"{np.mean([e['stranded'] for e in episodes]):.2f}",
@@ -160,7 +174,10 @@ def main() -> None:
                              deterministic_eval=r["config"]["deterministic_eval"]))
         for c in r["curve"]:
             curve_rows.append(dict(method=r["method"], map=r["map"], E_max=f"{r['E_max']:g}", seed=r["seed"], **c))
-    for name, table in (("paper_comparison_runs", run_rows), ("paper_curves_data", curve_rows)):
+    tables = [(f"{args.name}_runs", run_rows)]
+    if args.name == "paper_comparison":
+        tables.append(("paper_curves_data", curve_rows))
+    for name, table in tables:
         with open(RESULTS / f"{name}.csv", "w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=list(table[0]))
             writer.writeheader()
@@ -169,20 +186,23 @@ def main() -> None:
     columns = ["E_max", "map", "method", "runs", "episodes", "coverage_pct", "coverage_ci95", "violations",
                "stranded_pct", "success_pct", "path_length", "path_vs_greedy", "train_min", "paper_cov_viol"]
     modes = {"greedy actions" if r["config"]["deterministic_eval"] else "sampling its policy" for r in runs}
+    curves = "; training curves: `paper_curves_data.csv` (plotted by `paper_curves.py`)" if len(tables) > 1 else ""
+    tight = f"{args.tight_seeds} at E_max {args.tight_energy:g}" if args.tight_energy > 0 else "no tight regime"
     notes = f"""
-RL rows: {args.seeds} DiscreteSAC training seeds per map at E_max 100 ({args.tight_seeds} at E_max {args.tight_energy:g}),
+RL rows ({", ".join(args.methods)}): {args.seeds} DiscreteSAC training seeds per map at E_max 100 ({tight}),
 {args.other_seeds} for MaskablePPO and DQN; each trained {args.timesteps} (DiscreteSAC) or {args.other_timesteps} steps with
-the command line's recipe (`view="egocentric"`, `extractor="mlp"`, masks; DQN behind the SafetyShield), kept its best
+the command line's recipe (`view="egocentric"`, `extractor="mlp"`, masks; DQN behind the SafetyShield;
+`discrete_sac_demos`: the same DiscreteSAC, before training given one episode of the greedy planner on its map, put
+in the replay buffer, cloned by the actor for 2 000 steps and kept in its loss with `bc_coef=1`), kept its best
 checkpoint by a 3-episode evaluation during training, then ran {args.eval_episodes} evaluation episodes
 (every policy evaluated by {" / ".join(sorted(modes))}, as its checkpoints were chosen). `runs` are seeds for RL (mean ± std and the 95 % CI
 half-width over the seeds' means) and seeded runs for the planners (one episode each; greedy and boustrophedon are
 deterministic). `path_vs_greedy` = mean path length / the greedy planner's on the same map and battery. `train_min`:
 wall minutes per run, {args.workers} run(s) at once on the two cores, one torch thread each. `paper_cov_viol`: the paper's Table 3
-(coverage % / violations, 20 runs). Per-run details: `paper_comparison_runs.csv`; training curves:
-`paper_curves_data.csv` (plotted by `paper_curves.py`). Picture: `paper_comparison.png`.
+(coverage % / violations, 20 runs). Per-run details: `{args.name}_runs.csv`{curves}. Picture: `{args.name}.png`.
 """
-    path = write_results("paper_comparison", "Table 3 reproduced: planners and RL on Maps 1-3", rows, columns, notes)
-    plot(rows, RESULTS / "paper_comparison.png")
+    path = write_results(args.name, "Table 3 reproduced: planners and RL on Maps 1-3", rows, columns, notes)
+    plot(rows, RESULTS / f"{args.name}.png")
     print(path.read_text())
 
 

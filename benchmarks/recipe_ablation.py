@@ -24,6 +24,7 @@ TABLE1 = dict(gamma=0.98, critic_learning_rate=3e-3, target_entropy_ratio=0.5)
 SHAPING = dict(frontier_shaping=1.0, shaping_gamma=0.9)
 #: the recipe as it was when most rows were measured: its policy was then evaluated by sampling
 SAMPLED = dict(view="egocentric", extractor="mlp", deterministic_eval=False)
+GREEDY = dict(SAMPLED, deterministic_eval=True)
 PAPER = "the paper's system: global 4 planes, paper extractor, Table 1, no masks, 1-step"
 #: name -> (train_model keyword arguments, env keyword arguments); rows not marked greedy sample the policy
 VARIANTS = {
@@ -47,6 +48,16 @@ VARIANTS = {
         (dict(SAMPLED, deterministic_eval=True, overrides=dict(gradient_steps=2)), {}),
     "greedy evaluation, 1 gradient step per 2 env steps":
         (dict(SAMPLED, deterministic_eval=True, overrides=dict(train_freq=2)), {}),
+    "greedy evaluation, one greedy-planner episode in the replay buffer":
+        (dict(GREEDY, demonstrations=1), {}),
+    "  + behaviour-cloning warm start of the actor (2 000 steps)":
+        (dict(GREEDY, demonstrations=1, pretrain_steps=2_000), {}),
+    "  + behaviour-cloning term in the actor loss, bc_coef 0.1":
+        (dict(GREEDY, demonstrations=1, pretrain_steps=2_000, overrides=dict(bc_coef=0.1)), {}),
+    "  + behaviour-cloning term in the actor loss, bc_coef 1":
+        (dict(GREEDY, demonstrations=1, pretrain_steps=2_000, overrides=dict(bc_coef=1.0)), {}),
+    "greedy-planner episode, bc_coef 1, no warm start":
+        (dict(GREEDY, demonstrations=1, overrides=dict(bc_coef=1.0)), {}),
 }
 
 
@@ -95,7 +106,8 @@ Map 1, E_max 100, DiscreteSAC with action masks and 3-step returns in every row 
 {args.timesteps} steps per run, best
 checkpoint by a 3-episode evaluation every 1 000 steps, then {args.episodes} evaluation episodes (sampled policy unless
 the row says greedy). `path_vs_greedy`: mean path / the greedy planner's {greedy:.0f}. `train_min`: wall minutes per run,
-{args.workers} run(s) at once on the two cores, one torch thread each. Rows are cumulative from the second to the fifth.
+{args.workers} run(s) at once on the two cores, one torch thread each. A variant starting with "+" adds its
+change to the row above it.
 """
     path = write_results(args.name, "DiscreteSAC recipe ablation on Map 1", rows, columns, notes)
     print(path.read_text())

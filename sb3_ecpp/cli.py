@@ -11,6 +11,8 @@ from typing import Any, Dict, List, Optional
 
 import numpy as np
 
+from sb3_ecpp.training import DEMONSTRATION_DEFAULTS
+
 #: Default DiscreteSAC budget of ``compare``: about 5 minutes of training on one CPU core with the egocentric
 #: recipe (about 100 env steps/s with one update each); the whole command took 5.5 minutes (docs/compare_map1/).
 COMPARE_TIMESTEPS = 30_000
@@ -46,6 +48,17 @@ def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> 
                              "weights) (default: 2000)")
     parser.add_argument("--deterministic", action="store_true",
                         help="evaluate DiscreteSAC with its most likely action instead of sampling its policy")
+    parser.add_argument("--demonstrations", type=int, default=None,
+                        help="DiscreteSAC: episodes of the energy-aware greedy planner on the training map to start "
+                             "from -- put in the replay buffer, cloned by the actor before training and kept in its "
+                             "loss (see --bc-coef); 0 learns from the agent's own experience only (default: "
+                             f"{DEMONSTRATION_DEFAULTS['demonstrations']}; 0 with --paper-settings or another --algo)")
+    parser.add_argument("--pretrain-steps", type=int, default=DEMONSTRATION_DEFAULTS["pretrain_steps"],
+                        help="behaviour-cloning steps of the actor on the demonstrations before training "
+                             f"(default: {DEMONSTRATION_DEFAULTS['pretrain_steps']})")
+    parser.add_argument("--bc-coef", type=float, default=DEMONSTRATION_DEFAULTS["bc_coef"],
+                        help="weight of the behaviour-cloning term in DiscreteSAC's actor loss while it trains "
+                             f"(default: {DEMONSTRATION_DEFAULTS['bc_coef']:g})")
     parser.add_argument("--history", type=int, default=1, help="frames the extractor's LSTM sees (default: 1)")
     parser.add_argument("--paper-settings", action="store_true",
                         help="the paper's system: DiscreteSAC with its Table 1 settings (no masks, one-step "
@@ -70,10 +83,17 @@ def _resolve_paper_settings(args: argparse.Namespace) -> None:
     elif hasattr(args, "view"):
         args.view = args.view or "egocentric"
         args.extractor = args.extractor or "mlp"
+    if hasattr(args, "demonstrations") and args.demonstrations is None:
+        learns_from_demos = getattr(args, "algo", "discrete_sac") == "discrete_sac" and not args.paper_settings
+        args.demonstrations = DEMONSTRATION_DEFAULTS["demonstrations"] if learns_from_demos else 0
 
 
 def _training_kwargs(args: argparse.Namespace) -> Dict[str, Any]:
-    return dict(seed=args.seed, extractor=args.extractor, history=args.history, paper=args.paper_settings,
+    demos = {}
+    if args.demonstrations:
+        demos = dict(demonstrations=args.demonstrations, pretrain_steps=args.pretrain_steps,
+                     overrides=dict(bc_coef=args.bc_coef))
+    return dict(demos, seed=args.seed, extractor=args.extractor, history=args.history, paper=args.paper_settings,
                 view=args.view, eval_freq=args.eval_freq, deterministic_eval=True if args.deterministic else None,
                 tensorboard_log=args.tensorboard_log, device=args.device,
                 progress_bar=True)
@@ -196,7 +216,9 @@ def compare(args: argparse.Namespace) -> int:
     EnergyCoverageEnv(**env_kwargs)  # fail early on a bad map or argument
     out = Path(args.out)
     _tensorboard_hint(args.tensorboard_log)
-    print(f"Training DiscreteSAC on {_map_label(args)} for {args.timesteps} steps ...")
+    demos = (f", starting from {args.demonstrations} greedy-planner episode{'s' if args.demonstrations > 1 else ''}"
+             if args.demonstrations else "")
+    print(f"Training DiscreteSAC on {_map_label(args)} for {args.timesteps} steps{demos} ...")
     model, config = train_model("discrete_sac", env_kwargs, args.timesteps, out / "discrete_sac",
                                 **_training_kwargs(args))
     trained = TrainedPolicy(model, config)
@@ -213,7 +235,8 @@ def compare(args: argparse.Namespace) -> int:
             method.reset()
         paths[name] = greedy_rollout(method, factory, seed=args.seed, deterministic=deterministic)
     rows = comparison_rows(results, _map_label(args))
-    title = f"DiscreteSAC ({args.timesteps} steps, {config['train_seconds']:.0f} s) and planners on {_map_label(args)}"
+    title = (f"DiscreteSAC ({args.timesteps} steps{demos}, {config['train_seconds']:.0f} s) and planners on "
+             f"{_map_label(args)}")
     write_comparison(rows, out, title, _provenance(sys.argv[1:]))
     plot_comparison(paths, rows, out / "comparison.png")
     print()

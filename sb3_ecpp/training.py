@@ -17,6 +17,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import Monitor
 
 from sb3_ecpp.callbacks import CoverageEvalCallback, CoverageMetricsCallback
+from sb3_ecpp.demonstrations import collect_demonstrations
 from sb3_ecpp.discrete_sac import PAPER_HYPERPARAMETERS, DiscreteSAC
 from sb3_ecpp.envs import EgocentricView, EnergyCoverageEnv, FrameHistory, SafetyShield
 from sb3_ecpp.evaluation import takes_action_masks
@@ -41,6 +42,9 @@ EGOCENTRIC_RADIUS = 4
 VIEW_ENV_DEFAULTS: Dict[str, Dict[str, Any]] = {"global": {}, "egocentric": {"observation_mode": "frontier"}}
 #: Settings that must be the same at evaluation as at training (the observation the policy reads).
 OBSERVATION_KEYS = ("observation_mode",)
+#: How the command line's DiscreteSAC starts from the greedy planner (benchmarks/results/recipe_ablation_demonstrations.md):
+#: one planner episode on the training map, cloned by the actor for 2 000 steps, kept in the actor loss with weight 1.
+DEMONSTRATION_DEFAULTS: Dict[str, Any] = dict(demonstrations=1, pretrain_steps=2_000, bc_coef=1.0)
 
 
 def map_kwargs(map_spec: str) -> Dict[str, Any]:
@@ -145,6 +149,8 @@ def train_model(
     eval_freq: int = 0,
     eval_episodes: int = 3,
     deterministic_eval: Optional[bool] = None,
+    demonstrations: int = 0,
+    pretrain_steps: int = 0,
 ) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
     """
     Train ``algo`` on one env with the recipe's settings; save ``model.zip`` and ``config.yaml`` in ``out``.
@@ -161,9 +167,16 @@ def train_model(
         Default: sample DiscreteSAC's policy, greedy actions for the others. On the map it was trained and selected
         on, DiscreteSAC's greedy action did as well or better (benchmarks/results/training_budget.md); on maps it
         never saw it can cycle between covered cells, where the sampled policy moves on.
+    :param demonstrations: DiscreteSAC only: episodes of the energy-aware greedy planner on the training env to
+        put in the replay buffer and keep for the ``bc_coef`` term (:mod:`sb3_ecpp.demonstrations`; 0: none)
+    :param pretrain_steps: behaviour-cloning steps of the actor on the demonstrations before learning
     :return: the model and its configuration (what ``config.yaml`` holds)
     """
     env_kwargs = recipe_env_kwargs(env_kwargs, view)
+    if (demonstrations > 0 or pretrain_steps > 0) and algo != "discrete_sac":
+        raise ValueError(f"demonstrations are supported for discrete_sac only, not {algo}")
+    if pretrain_steps > 0 and demonstrations < 1:
+        raise ValueError("pretrain_steps > 0 needs demonstrations >= 1")
     if deterministic_eval is None:
         deterministic_eval = algo != "discrete_sac"
     settings = hyperparameters(algo, extractor, history, paper, view)
@@ -174,6 +187,16 @@ def train_model(
     policy = settings.pop("policy")
     model = ALGORITHMS[algo](policy, env, seed=seed, tensorboard_log=tensorboard_log, device=device, verbose=verbose,
                              **settings)
+    demo_summary = None
+    if demonstrations > 0:
+        assert isinstance(model, DiscreteSAC)
+        demos = collect_demonstrations(factory, demonstrations, seed=seed + 20_000)
+        model.add_demonstrations(demos)
+        demo_summary = dict(episodes=demonstrations, transitions=len(demos), pretrain_steps=pretrain_steps,
+                            coverage_pct=100.0 * float(np.mean([e["coverage"] for e in demos.episodes])),
+                            path_length=float(np.mean([e["path_length"] for e in demos.episodes])))
+        if pretrain_steps > 0:
+            demo_summary["pretrain_loss"] = model.pretrain_actor(pretrain_steps)
     callbacks: List[Any] = [CoverageMetricsCallback(), *(extra_callbacks or [])]
     checkpoints = None
     if eval_freq > 0:
@@ -193,12 +216,15 @@ def train_model(
         model.set_parameters(checkpoints.best_parameters, exact_match=True)
     config = dict(algo=algo, env_kwargs=_plain(env_kwargs), timesteps=timesteps, seed=seed, extractor=extractor,
                   history=history, paper=paper, shield=shield, view=view, train_seconds=train_seconds,
-                  deterministic_eval=deterministic_eval, hyperparameters=_plain({"policy": policy, **settings}))
+                  deterministic_eval=deterministic_eval, demonstrations=demo_summary, hyperparameters=_plain({"policy": policy, **settings}))
     if checkpoints is not None:
         config["checkpoint"] = dict(eval_freq=eval_freq, eval_episodes=eval_episodes,
                                     best_step=checkpoints.best_timestep,
                                     best_coverage_pct=float(checkpoints.best_score[0]),
                                     best_return=float(checkpoints.best_score[1]))
+        if checkpoints.last_summary is not None:  # the final weights' evaluation, beside the chosen one's
+            config["checkpoint"].update(last_coverage_pct=float(checkpoints.last_summary["coverage_pct"].mean),
+                                        last_path_length=float(checkpoints.last_summary["path_length"].mean))
     if out is not None:
         model.save(out / "model.zip")
         (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))

@@ -1,4 +1,5 @@
 import pytest
+import yaml
 
 from sb3_ecpp.cli import main
 
@@ -35,6 +36,8 @@ def test_train_then_evaluate_a_saved_run(tmp_path, capsys):
     assert "coverage_pct" in printed and "saved to" in printed
     for name in ("model.zip", "last_model.zip", "config.yaml", "path.png"):
         assert (out / name).exists(), name
+    config = yaml.safe_load((out / "config.yaml").read_text())
+    assert config["demonstrations"]["episodes"] == 1 and config["demonstrations"]["coverage_pct"] == 100.0
     assert main(["evaluate", "--method", str(out), "--map", "paper_example", "--episodes", "2"]) == 0
     assert "coverage_pct" in capsys.readouterr().out
 
@@ -59,3 +62,29 @@ def test_paper_settings_select_the_papers_system():
     args = build_parser().parse_args(["train"])
     _resolve_paper_settings(args)
     assert (args.view, args.extractor, args.observation_mode) == ("egocentric", "mlp", None)
+
+
+def test_discrete_sac_starts_from_a_greedy_episode_unless_told_otherwise():
+    from sb3_ecpp.cli import _resolve_paper_settings, _training_kwargs, build_parser
+
+    def resolved(argv):
+        args = build_parser().parse_args(argv)
+        _resolve_paper_settings(args)
+        return args
+
+    args = resolved(["compare"])
+    assert args.demonstrations == 1
+    kwargs = _training_kwargs(args)
+    assert (kwargs["demonstrations"], kwargs["pretrain_steps"], kwargs["overrides"]) == (1, 2_000, {"bc_coef": 1.0})
+    assert resolved(["train", "--paper-settings"]).demonstrations == 0
+    assert resolved(["train", "--algo", "maskable_ppo"]).demonstrations == 0
+    args = resolved(["train", "--demonstrations", "0"])
+    assert "demonstrations" not in _training_kwargs(args) and "overrides" not in _training_kwargs(args)
+    assert resolved(["train", "--demonstrations", "5", "--bc-coef", "0.1"]).bc_coef == 0.1
+
+
+def test_demonstrations_for_an_algorithm_without_them_are_explained(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", "--algo", "dqn", "--demonstrations", "1", "--timesteps", "10", "--out", str(tmp_path)])
+    assert exit_info.value.code == 2
+    assert "discrete_sac only" in capsys.readouterr().err

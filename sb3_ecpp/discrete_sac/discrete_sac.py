@@ -16,6 +16,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.utils import FloatSchedule, get_parameters_by_name, polyak_update
 from torch.nn import functional as F
 
+from sb3_ecpp.demonstrations import Demonstrations
 from sb3_ecpp.discrete_sac.buffers import MaskableReplayBuffer
 from sb3_ecpp.discrete_sac.policies import CnnPolicy, DiscreteSACPolicy, MlpPolicy, MultiInputPolicy
 
@@ -99,6 +100,8 @@ class DiscreteSAC(OffPolicyAlgorithm):
     :param target_entropy_ratio: fraction of the maximum entropy used by ``target_entropy="auto"``
     :param use_masking: read ``action_masks()`` from the env and restrict everything to the valid actions
     :param max_grad_norm: clip the gradient norm of every network to this value (None: no clipping)
+    :param bc_coef: weight of a behaviour-cloning term ``-log pi(a_demo | s_demo)`` added to the actor loss, on a
+        batch of the demonstrations given to :meth:`add_demonstrations` (0: none)
     :param stats_window_size: Window size for the rollout logging, specifying the number of episodes to average
         the reported success rate, mean episode length, and mean reward over
     :param tensorboard_log: the log location for tensorboard (if None, no logging)
@@ -143,6 +146,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
         target_entropy_ratio: float = 0.5,
         use_masking: bool = False,
         max_grad_norm: Optional[float] = None,
+        bc_coef: float = 0.0,
         stats_window_size: int = 100,
         tensorboard_log: Optional[str] = None,
         policy_kwargs: Optional[Dict[str, Any]] = None,
@@ -187,6 +191,10 @@ class DiscreteSAC(OffPolicyAlgorithm):
         self.target_update_interval = target_update_interval
         self.use_masking = use_masking
         self.max_grad_norm = max_grad_norm
+        if bc_coef < 0:
+            raise ValueError(f"bc_coef must be >= 0, got {bc_coef}")
+        self.bc_coef = bc_coef
+        self.demonstrations: Optional[Demonstrations] = None
         self.log_ent_coef: Optional[th.Tensor] = None
         self.ent_coef_optimizer: Optional[th.optim.Adam] = None
         self._last_action_masks: Optional[np.ndarray] = None
@@ -263,7 +271,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         self.policy.set_training_mode(True)
         self._update_learning_rate(None)
-        actor_losses, critic_losses, ent_coef_losses, ent_coefs, entropies = [], [], [], [], []
+        actor_losses, critic_losses, ent_coef_losses, ent_coefs, entropies, bc_losses = [], [], [], [], [], []
 
         for _ in range(gradient_steps):
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
@@ -310,6 +318,10 @@ class DiscreteSAC(OffPolicyAlgorithm):
             with th.no_grad():
                 q_values = th.min(th.stack(self.critic(replay_data.observations)), dim=0).values
             actor_loss = (probs * (ent_coef * log_probs - q_values)).sum(dim=1).mean()
+            if self.bc_coef > 0 and self.demonstrations is not None:
+                bc_loss = self._behaviour_cloning_loss(batch_size)
+                bc_losses.append(bc_loss.item())
+                actor_loss = actor_loss + self.bc_coef * bc_loss
             actor_losses.append(actor_loss.item())
             self.actor.optimizer.zero_grad()
             actor_loss.backward()
@@ -329,6 +341,73 @@ class DiscreteSAC(OffPolicyAlgorithm):
         self.logger.record("train/entropy", float(np.mean(entropies)))
         if ent_coef_losses:
             self.logger.record("train/ent_coef_loss", float(np.mean(ent_coef_losses)))
+        if bc_losses:
+            self.logger.record("train/bc_loss", float(np.mean(bc_losses)))
+
+    # ------------------------------------------------------------------ demonstrations
+    def add_demonstrations(self, demonstrations: Demonstrations, to_replay_buffer: bool = True) -> None:
+        """
+        Learn from a planner's transitions (:func:`sb3_ecpp.demonstrations.collect_demonstrations`).
+
+        They are kept for :meth:`pretrain_actor` and the ``bc_coef`` term, and (``to_replay_buffer``) written to the
+        replay buffer like collected experience, where the critics learn from them until newer transitions push
+        them out. Recorded on the env the model trains on: the observations must match its observation space.
+
+        :param demonstrations: the transitions
+        :param to_replay_buffer: also add them to the replay buffer (needs a single training env)
+        """
+        shape = tuple(self.observation_space.shape or ())
+        if demonstrations.observations.shape[1:] != shape:
+            raise ValueError(f"demonstrations hold observations of shape {demonstrations.observations.shape[1:]}, "
+                             f"the model observes {shape}: record them on the env the model trains on")
+        if len(demonstrations) == 0:
+            raise ValueError("no demonstrations to add")
+        self.demonstrations = demonstrations
+        if not to_replay_buffer:
+            return
+        assert self.replay_buffer is not None
+        if self.replay_buffer.n_envs != 1:
+            raise ValueError("demonstrations can be added to the replay buffer of a single training env only")
+        masked = isinstance(self.replay_buffer, MaskableReplayBuffer)
+        demo = demonstrations
+        for i in range(len(demo)):
+            if masked:
+                self.replay_buffer.set_masks(demo.action_masks[i : i + 1], demo.next_action_masks[i : i + 1])
+            self.replay_buffer.add(demo.observations[i : i + 1], demo.next_observations[i : i + 1],
+                                   demo.actions[i : i + 1, None], demo.rewards[i : i + 1], demo.dones[i : i + 1],
+                                   [{"TimeLimit.truncated": bool(demo.timeouts[i])}])
+
+    def _behaviour_cloning_loss(self, batch_size: int) -> th.Tensor:
+        """Mean ``-log pi(a | s)`` of a random batch of demonstrated ``(s, a)``, with the recorded masks."""
+        assert self.demonstrations is not None
+        demo = self.demonstrations
+        index = np.random.randint(0, len(demo), size=batch_size)
+        obs = th.as_tensor(demo.observations[index], device=self.device)
+        masks = th.as_tensor(demo.action_masks[index], device=self.device) if self.use_masking else None
+        _, log_probs = self.actor.action_probs(obs, masks)
+        actions = th.as_tensor(demo.actions[index], device=self.device).reshape(-1, 1)
+        return -log_probs.gather(1, actions).mean()
+
+    def pretrain_actor(self, gradient_steps: int, batch_size: Optional[int] = None) -> float:
+        """
+        Behaviour cloning: fit the actor to the demonstrated actions for ``gradient_steps`` steps.
+
+        :param gradient_steps: optimiser steps of the actor on the cross-entropy of the demonstrations
+        :param batch_size: demonstrations per step (default: the model's ``batch_size``)
+        :return: the cross-entropy of the last step
+        """
+        if self.demonstrations is None:
+            raise ValueError("pretrain_actor() needs demonstrations: call add_demonstrations() first")
+        self.policy.set_training_mode(True)
+        loss = th.zeros(())
+        for _ in range(gradient_steps):
+            loss = self._behaviour_cloning_loss(batch_size or self.batch_size)
+            self.actor.optimizer.zero_grad()
+            loss.backward()
+            self._clip(self.actor.parameters())
+            self.actor.optimizer.step()
+        self.policy.set_training_mode(False)
+        return float(loss.item())
 
     # ------------------------------------------------------------------ action masks during collection
     def _env_action_masks(self) -> np.ndarray:
@@ -432,7 +511,8 @@ class DiscreteSAC(OffPolicyAlgorithm):
 
     # ------------------------------------------------------------------ persistence
     def _excluded_save_params(self) -> List[str]:
-        return super()._excluded_save_params() + ["actor", "critic", "critic_target", "_last_action_masks"]
+        return super()._excluded_save_params() + ["actor", "critic", "critic_target", "_last_action_masks",
+                                                  "demonstrations"]
 
     def _get_torch_save_params(self) -> Tuple[List[str], List[str]]:
         state_dicts = ["policy", "actor.optimizer", "critic.optimizer"]

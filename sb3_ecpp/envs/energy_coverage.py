@@ -460,6 +460,16 @@ class EnergyCoverageEnv(gym.Env):
     def energy(self) -> float:
         return self._energy
 
+    def planner_observation(self) -> np.ndarray:
+        """
+        The state as the planners read it, whatever ``observation_mode`` the policy sees: the five
+        ``"energy"`` planes (obstacles, chargers, robot, coverage, ``energy / max_energy``), a copy.
+        """
+        planes = np.empty((5, *self.grid_map.shape), dtype=np.float32)
+        planes[:4] = self._obs[:4]
+        planes[4].fill(self._energy / self.max_energy)
+        return planes
+
     @property
     def covered(self) -> np.ndarray:
         """Boolean coverage map of the current episode."""

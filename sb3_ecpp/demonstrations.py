@@ -1,0 +1,104 @@
+"""Demonstrations: a classical planner drives the training env and its transitions become training data.
+
+The planner reads the full state of the world (:meth:`EnergyCoverageEnv.planner_observation`) while the
+transitions record what the *policy* observes (the env's wrappers: egocentric window, frame history, ...), so
+a policy can learn from a planner that sees more than it does. :meth:`DiscreteSAC.add_demonstrations` puts the
+transitions in the replay buffer and keeps them for a behaviour-cloning term (``bc_coef``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Dict, List, Optional
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+from sb3_ecpp.baselines import GreedyPlanner
+from sb3_ecpp.baselines.base import Planner
+
+
+@dataclass
+class Demonstrations:
+    """
+    Transitions of planner-driven episodes, as arrays with one row per step.
+
+    ``next_observations`` of a finished episode's last step is its real final observation (no auto-reset);
+    ``dones`` marks terminations, ``timeouts`` truncations. ``action_masks`` / ``next_action_masks`` are the
+    env's valid actions before and after each step (all True after a termination, as in training).
+    """
+
+    observations: np.ndarray
+    next_observations: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    dones: np.ndarray
+    timeouts: np.ndarray
+    action_masks: np.ndarray
+    next_action_masks: np.ndarray
+    #: the final ``info`` of every episode (coverage, path length, violations, ...)
+    episodes: List[Dict[str, float]] = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.actions)
+
+
+def collect_demonstrations(
+    env_factory: Callable[[], gym.Env],
+    n_episodes: int,
+    planner: Optional[Planner] = None,
+    seed: int = 0,
+    progress_bar: bool = False,
+) -> Demonstrations:
+    """
+    Let ``planner`` (default: the energy-aware :class:`GreedyPlanner`) drive ``n_episodes`` episodes.
+
+    :param env_factory: makes the env exactly as the policy will be trained on it (an :class:`EnergyCoverageEnv`
+        under any observation wrappers)
+    :param n_episodes: episodes to record (on a fixed map a deterministic planner repeats the same one)
+    :param planner: who acts; it reads the five "energy" planes of the whole state, not the policy's observation
+    :param seed: seed of the first episode's reset (``seed + i`` for episode ``i``)
+    :param progress_bar: show a progress bar over the episodes
+    :return: the transitions
+    """
+    if n_episodes < 1:
+        raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
+    env = env_factory()
+    world = env.unwrapped
+    if not hasattr(world, "planner_observation"):
+        raise TypeError(f"demonstrations need an EnergyCoverageEnv underneath, got {type(world).__name__}")
+    if planner is None:
+        planner = GreedyPlanner(world, observation_mode="energy")
+    rows: Dict[str, List[np.ndarray]] = {key: [] for key in ("obs", "next_obs", "action", "reward", "done", "timeout",
+                                                             "mask", "next_mask")}
+    episodes = []
+    for episode in tqdm(range(n_episodes), desc="demonstrations", disable=not progress_bar):
+        obs, _ = env.reset(seed=seed + episode)
+        planner.reset()
+        start, done, info = True, False, {}
+        mask = world.action_masks()
+        while not done:
+            action = int(planner.predict(world.planner_observation(), episode_start=np.array([start]))[0])
+            start = False
+            next_obs, reward, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+            next_mask = np.ones_like(mask) if terminated else world.action_masks()
+            for key, value in (("obs", obs), ("next_obs", next_obs), ("action", action), ("reward", reward),
+                               ("done", terminated or truncated), ("timeout", truncated and not terminated),
+                               ("mask", mask), ("next_mask", next_mask)):
+                rows[key].append(np.asarray(value))
+            obs, mask = next_obs, next_mask
+        episodes.append({key: float(info[key]) for key in ("coverage", "path_length", "violations", "stranded")})
+    env.close()
+    return Demonstrations(
+        observations=np.stack(rows["obs"]).astype(np.float32),
+        next_observations=np.stack(rows["next_obs"]).astype(np.float32),
+        actions=np.array(rows["action"], dtype=np.int64),
+        rewards=np.array(rows["reward"], dtype=np.float32),
+        dones=np.array(rows["done"], dtype=bool),
+        timeouts=np.array(rows["timeout"], dtype=bool),
+        action_masks=np.stack(rows["mask"]).astype(bool),
+        next_action_masks=np.stack(rows["next_mask"]).astype(bool),
+        episodes=episodes,
+    )
