@@ -11,7 +11,7 @@ from typing import Any, Dict, List, Optional
 
 import numpy as np
 
-from sb3_ecpp.training import DEMONSTRATION_DEFAULTS
+from sb3_ecpp.training import DEMONSTRATION_DEFAULTS, RANDOM_MAP_DEMONSTRATIONS
 
 #: Default DiscreteSAC budget of ``compare``: about 5 minutes of training on one CPU core with the egocentric
 #: recipe (about 100 env steps/s with one update each); the whole command took 5.5 minutes (docs/compare_map1/).
@@ -52,7 +52,8 @@ def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> 
                         help="DiscreteSAC: episodes of the energy-aware greedy planner on the training map to start "
                              "from -- put in the replay buffer, cloned by the actor before training and kept in its "
                              "loss (see --bc-coef); 0 learns from the agent's own experience only (default: "
-                             f"{DEMONSTRATION_DEFAULTS['demonstrations']}; 0 with --paper-settings or another --algo)")
+                             f"{DEMONSTRATION_DEFAULTS['demonstrations']}, {RANDOM_MAP_DEMONSTRATIONS} with --map random, "
+                             "one map each; 0 with --paper-settings or another --algo)")
     parser.add_argument("--pretrain-steps", type=int, default=DEMONSTRATION_DEFAULTS["pretrain_steps"],
                         help="behaviour-cloning steps of the actor on the demonstrations before training "
                              f"(default: {DEMONSTRATION_DEFAULTS['pretrain_steps']})")
@@ -85,7 +86,8 @@ def _resolve_paper_settings(args: argparse.Namespace) -> None:
         args.extractor = args.extractor or "mlp"
     if hasattr(args, "demonstrations") and args.demonstrations is None:
         learns_from_demos = getattr(args, "algo", "discrete_sac") == "discrete_sac" and not args.paper_settings
-        args.demonstrations = DEMONSTRATION_DEFAULTS["demonstrations"] if learns_from_demos else 0
+        per_map = RANDOM_MAP_DEMONSTRATIONS if args.map == "random" else DEMONSTRATION_DEFAULTS["demonstrations"]
+        args.demonstrations = per_map if learns_from_demos else 0
 
 
 def _training_kwargs(args: argparse.Namespace) -> Dict[str, Any]:

@@ -45,6 +45,8 @@ OBSERVATION_KEYS = ("observation_mode",)
 #: How the command line's DiscreteSAC starts from the greedy planner (benchmarks/results/recipe_ablation_demonstrations.md):
 #: one planner episode on the training map, cloned by the actor for 2 000 steps, kept in the actor loss with weight 1.
 DEMONSTRATION_DEFAULTS: Dict[str, Any] = dict(demonstrations=1, pretrain_steps=2_000, bc_coef=1.0)
+#: Planner episodes on ``map="random"``, one map each (benchmarks/results/generalization_demonstrations.md).
+RANDOM_MAP_DEMONSTRATIONS = 50
 
 
 def map_kwargs(map_spec: str) -> Dict[str, Any]:

@@ -76,6 +76,7 @@ def test_discrete_sac_starts_from_a_greedy_episode_unless_told_otherwise():
     assert args.demonstrations == 1
     kwargs = _training_kwargs(args)
     assert (kwargs["demonstrations"], kwargs["pretrain_steps"], kwargs["overrides"]) == (1, 2_000, {"bc_coef": 1.0})
+    assert resolved(["train", "--map", "random"]).demonstrations == 50
     assert resolved(["train", "--paper-settings"]).demonstrations == 0
     assert resolved(["train", "--algo", "maskable_ppo"]).demonstrations == 0
     args = resolved(["train", "--demonstrations", "0"])

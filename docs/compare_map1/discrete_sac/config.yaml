@@ -12,8 +12,15 @@ history: 1
 paper: false
 shield: false
 view: egocentric
-train_seconds: 557.8
+train_seconds: 434.7
 deterministic_eval: false
+demonstrations:
+  episodes: 1
+  transitions: 202
+  pretrain_steps: 2000
+  coverage_pct: 100.0
+  path_length: 202.0
+  pretrain_loss: 7.971288141561672e-05
 hyperparameters:
   policy: MlpPolicy
   policy_kwargs:
@@ -33,9 +40,12 @@ hyperparameters:
   target_entropy_ratio: 0.1
   replay_buffer_kwargs:
     compress_observations: true
+  bc_coef: 1.0
 checkpoint:
   eval_freq: 2000
   eval_episodes: 3
-  best_step: 26000
+  best_step: 6000
   best_coverage_pct: 100.0
-  best_return: 79.61667335033417
+  best_return: 169.7000048160553
+  last_coverage_pct: 100.0
+  last_path_length: 211.66666666666666
