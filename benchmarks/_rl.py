@@ -18,7 +18,8 @@ from typing import Any, Dict, List, Sequence
 import numpy as np
 from tqdm import tqdm
 
-#: ``train_model`` settings of the command line: its recipe and its checkpoint selection
+#: ``train_model`` settings of the command line: its recipe and its checkpoint selection, without the greedy-planner
+#: demonstrations it adds for DiscreteSAC by default (``sb3_ecpp.training.DEMONSTRATION_DEFAULTS``)
 CLI_RECIPE = dict(view="egocentric", extractor="mlp", eval_freq=2_000, eval_episodes=3)
 
 

@@ -92,7 +92,8 @@ def main() -> None:
                  f"{demos['pretrain_steps']} steps and kept a behaviour-cloning term (bc_coef "
                  f"{result['config']['hyperparameters']['bc_coef']:g}) in its actor loss." if demos else "")
     notes = f"""
-One DiscreteSAC policy (the command line's recipe: egocentric 9x9 window of the frontier planes, MLP, masks), trained
+One DiscreteSAC policy (the command line's recipe, without demonstrations unless said below: egocentric 9x9 window
+of the frontier planes, MLP, masks), trained
 {args.timesteps} steps on `map="random"` (a new 15x15 map per episode: 10-20 % obstacles, 4-6 strategic chargers,
 E_max 100) in {result['train_seconds'] / 60:.1f} min; checkpoint chosen by 5 episodes on other random maps every
 5 000 steps (best at step {checkpoint.get('best_step')}).{demo_note} Test maps come from generator seeds 10000+ (15x15) and

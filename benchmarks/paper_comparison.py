@@ -1,7 +1,8 @@
 """The paper's Table 3 on this machine: RRT, ACO, PSO and DiscreteSAC on Maps 1-3, plus Greedy, Boustrophedon,
 MaskablePPO and DQN, with the paper's numbers in the same table.
 
-RL methods train with the command line's recipe (egocentric 9x9 view of the frontier planes, MLP, action masks;
+RL methods train with the command line's recipe without demonstrations (egocentric 9x9 view of the frontier planes,
+MLP, action masks;
 DQN behind the safety shield) for ``--timesteps`` steps per seed, keep their best checkpoint by a 3-episode
 evaluation every 2 000 steps, and are then evaluated on 20 episodes. Their mean ± std and 95 % CI are over seeds
 (each seed's 20-episode mean); the planners' over 20 seeded runs. A tight-energy regime (E_max 40) runs beside

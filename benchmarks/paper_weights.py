@@ -56,9 +56,10 @@ def main() -> None:
                "path_length", "return", "paper_coverage_pct", "paper_violations"]
     mode = "greedy" if all(r["config"]["deterministic_eval"] for r in runs) else "sampled-policy"
     notes = f"""
-DiscreteSAC, the command line's recipe (egocentric view of the frontier planes, MLP, masks, best checkpoint by a
-3-episode evaluation every 2 000 steps), {args.timesteps} steps, {args.seeds} seed(s) per cell, {args.episodes} {mode}
-evaluation episodes, E_max 100. `return` is in each row's own weights, so returns are not comparable across rows.
+DiscreteSAC, the command line's recipe without demonstrations (egocentric view of the frontier planes, MLP, masks,
+best checkpoint by a 3-episode evaluation every 2 000 steps), {args.timesteps} steps, {args.seeds} seed(s) per cell,
+{args.episodes} {mode} evaluation episodes, E_max 100. `return` is in each row's own weights, so returns are not
+comparable across rows.
 Paper: Table 2 (10 trials per cell).
 """
     path = write_results("paper_weights", "Table 2 reproduced: the six psi settings on Maps 1-3", rows, columns, notes)

@@ -1,4 +1,5 @@
-"""What a longer training buys: DiscreteSAC (the command line's recipe) on Map 1 at several step budgets.
+"""What a longer training buys: DiscreteSAC (the command line's recipe, without demonstrations) on Map 1 at several
+step budgets.
 
 Each seed trains once per budget with the same checkpoint selection as the command line (best of a 3-episode
 evaluation every 2 000 steps), and the chosen checkpoint is evaluated twice on the same 20 episode seeds: sampling
@@ -57,7 +58,8 @@ def main() -> None:
     columns = ["timesteps", "evaluation", "seeds", "coverage_pct", "stranded_pct", "success_pct", "path_length",
                "path_vs_greedy", "path_vs_greedy_per_seed", "best_step", "train_min"]
     notes = f"""
-{args.map}, E_max 100, DiscreteSAC with the command line's recipe; {args.seeds} training seeds per budget, each
+{args.map}, E_max 100, DiscreteSAC with the command line's recipe without demonstrations; {args.seeds} training seeds
+per budget, each
 checkpoint evaluated on the same {args.episodes} episode seeds by sampling its policy and by greedy actions.
 Values are mean ± std over the seeds' means. `path_vs_greedy`: mean path / the greedy planner's {greedy_path:.0f}
 moves (target 1.15). `train_min`: wall minutes per run with {args.workers} run(s) at once, one torch thread each.

@@ -1,11 +1,11 @@
 """A real Optuna study of the reward weights psi on Map 1, compared with the paper's choice (1.0, 0.5, 0.7).
 
-Each trial trains DiscreteSAC (the command line's recipe) for ``--timesteps`` steps with sampled weights and scores
-the coverage of 5 sampled-policy episodes with a mission of ``--mission-factor`` x the reachable cells (the default
-1.5 leaves room for 50 % revisits; with the env's default 3x every recipe run covers the whole map, and coverage
-could not tell weights apart). Violations are the study's constraint (none allowed). The paper's weights are the
-first trial, so they are scored under the same conditions; afterwards the best weights and the paper's are
-re-trained with ``--confirm-seeds`` new seeds, to see whether the study's winner is more than noise.
+Each trial trains DiscreteSAC (the command line's recipe, without demonstrations) for ``--timesteps`` steps with
+sampled weights and scores the coverage of 5 sampled-policy episodes with a mission of ``--mission-factor`` x the
+reachable cells (the default 1.5 leaves room for 50 % revisits; with the env's default 3x every recipe run covers the
+whole map, and coverage could not tell weights apart). Violations are the study's constraint (none allowed). The
+paper's weights are the first trial, so they are scored under the same conditions; afterwards the best weights and the
+paper's are re-trained with ``--confirm-seeds`` new seeds, to see whether the study's winner is more than noise.
 
 Usage: python benchmarks/tune_weights.py [--minutes 60] [--timesteps 4000] [--confirm-seeds 3]
 """
@@ -106,7 +106,7 @@ def main() -> None:
     notes = f"""
 Study: {len(study.trials)} trials in {study_minutes:.0f} min on one core ({len(complete)} complete, {len(pruned)} pruned by
 the median pruner, {len(feasible)} feasible), TPE sampler, psi1 in [0.3, 1.5], psi2 in [0.1, 1.0], psi3 in [0.1, 1.5].
-Trial: DiscreteSAC, the command line's recipe, {args.timesteps} steps, seed 0, evaluated {config.n_evaluations} times (the pruner judges from the
+Trial: DiscreteSAC, the command line's recipe without demonstrations, {args.timesteps} steps, seed 0, evaluated {config.n_evaluations} times (the pruner judges from the
 middle one on); score = mean coverage of 5 sampled episodes
 (held-out seeds) with max_steps = {max_steps} ({args.mission_factor} x the 203 reachable cells). The paper's weights
 were trial 0. `rank` is where they fall among the feasible trials. The "new seeds" rows retrain with seeds

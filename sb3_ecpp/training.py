@@ -218,7 +218,8 @@ def train_model(
         model.set_parameters(checkpoints.best_parameters, exact_match=True)
     config = dict(algo=algo, env_kwargs=_plain(env_kwargs), timesteps=timesteps, seed=seed, extractor=extractor,
                   history=history, paper=paper, shield=shield, view=view, train_seconds=train_seconds,
-                  deterministic_eval=deterministic_eval, demonstrations=demo_summary, hyperparameters=_plain({"policy": policy, **settings}))
+                  deterministic_eval=deterministic_eval, demonstrations=demo_summary,
+                  hyperparameters=_plain({"policy": policy, **settings}))
     if checkpoints is not None:
         config["checkpoint"] = dict(eval_freq=eval_freq, eval_episodes=eval_episodes,
                                     best_step=checkpoints.best_timestep,
