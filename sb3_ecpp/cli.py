@@ -13,8 +13,9 @@ import numpy as np
 
 from sb3_ecpp.training import DEMONSTRATION_DEFAULTS, RANDOM_MAP_DEMONSTRATIONS
 
-#: Default DiscreteSAC budget of ``compare``: about 5 minutes of training on one CPU core with the egocentric
-#: recipe (about 100 env steps/s with one update each); the whole command took 5.5 minutes (docs/compare_map1/).
+#: Default DiscreteSAC budget of ``compare``: 5-7 minutes of training on one CPU core with the egocentric recipe
+#: (about 100 env steps/s with one update each, the behaviour-cloning term included); docs/compare_map1/ took 435 s of
+#: training while sharing the cores, about 8 minutes in all.
 COMPARE_TIMESTEPS = 30_000
 PLANNER_NAMES = ("rrt", "aco", "pso", "greedy", "boustrophedon")
 

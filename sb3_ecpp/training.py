@@ -175,6 +175,8 @@ def train_model(
     :return: the model and its configuration (what ``config.yaml`` holds)
     """
     env_kwargs = recipe_env_kwargs(env_kwargs, view)
+    if demonstrations < 0 or pretrain_steps < 0:
+        raise ValueError(f"demonstrations and pretrain_steps must be >= 0, got {demonstrations} and {pretrain_steps}")
     if (demonstrations > 0 or pretrain_steps > 0) and algo != "discrete_sac":
         raise ValueError(f"demonstrations are supported for discrete_sac only, not {algo}")
     if pretrain_steps > 0 and demonstrations < 1:

@@ -87,6 +87,8 @@ def test_bc_term_is_trained_and_logged_and_the_model_saves_without_it(tmp_path):
     assert loaded.demonstrations is None and loaded.bc_coef == 1.0
     with pytest.raises(ValueError, match="discrete_sac"):
         train_model("maskable_ppo", {"map": "map1"}, 64, demonstrations=1)
+    with pytest.raises(ValueError, match="must be >= 0"):
+        train_model("discrete_sac", {"map": "map1"}, 64, demonstrations=-1)
     with pytest.raises(ValueError, match="demonstrations >= 1"):
         train_model("discrete_sac", {"map": "map1"}, 64, pretrain_steps=10)
 
