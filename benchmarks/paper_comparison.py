@@ -63,7 +63,8 @@ def row_for(method, map_name, max_energy, per_run_episodes, greedy_path, train_m
         "violations": fmt(violations), "stranded_pct": f"{100 * np.mean([e['stranded'] for e in everything]):.0f}",
         "success_pct": f"{100 * np.mean([e['success'] for e in everything]):.0f}", "path_length": fmt(path, 0),
         "path_vs_greedy": f"{np.mean(path) / greedy_path:.2f}", "train_min": train_minutes,
-        "paper_cov_viol": paper_cell(map_name, method) if max_energy == 100 else "",
+        # the paper's DiscreteSAC is the reference of both of our DiscreteSAC rows
+        "paper_cov_viol": paper_cell(map_name, method.replace("_demos", "")) if max_energy == 100 else "",
     }
 
 
