@@ -94,7 +94,7 @@ def plot(rows: list, path) -> None:
     axes[1].set_xticklabels([f"{m}, E_max {e}" for e, m in groups])
     axes[0].legend(fontsize=8, bbox_to_anchor=(1.01, 1.0), loc="upper left")
     axes[1].legend(fontsize=8, bbox_to_anchor=(1.01, 1.0), loc="upper left")
-    fig.suptitle("Table 3 reproduced: coverage and path length (paper_comparison.md)")
+    fig.suptitle(f"Table 3 reproduced: coverage and path length ({path.stem}.md)")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
 
