@@ -20,6 +20,7 @@ from _rl import CLI_RECIPE, run_all, seed_means
 from sb3_ecpp.baselines import GreedyPlanner
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate
+from sb3_ecpp.training import demonstration_kwargs
 
 
 def main() -> None:
@@ -33,9 +34,8 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     env_kwargs = dict(map=args.map)
-    recipe = dict(CLI_RECIPE, deterministic_eval=True, demonstrations=1, pretrain_steps=2_000)
     jobs = [dict(algo="discrete_sac", bc_coef=coef, seed=seed, env_kwargs=env_kwargs, timesteps=args.timesteps,
-                 train_kwargs=dict(recipe, overrides=dict(bc_coef=coef)),
+                 train_kwargs=dict(CLI_RECIPE, deterministic_eval=True, **demonstration_kwargs(1, bc_coef=coef)),
                  evaluations=[(args.map, env_kwargs, args.episodes)])
             for coef in args.bc_coefs for seed in range(args.seeds)]
     runs = run_all(jobs, args.workers)

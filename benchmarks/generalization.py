@@ -20,6 +20,7 @@ from _rl import run_all
 from sb3_ecpp.baselines import PLANNERS
 from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
 from sb3_ecpp.evaluation import evaluate
+from sb3_ecpp.training import demonstration_kwargs
 
 RECIPE = dict(view="egocentric", extractor="mlp", eval_freq=5_000, eval_episodes=5)
 #: Where the trained policy is saved (not in git); paper_layouts.py evaluates it on the four charger layouts.
@@ -62,7 +63,7 @@ def main() -> None:
     args = parser.parse_args()
     train_kwargs = dict(RECIPE, out=MODEL_DIR.parent / args.name)
     if args.demonstrations:
-        train_kwargs.update(demonstrations=args.demonstrations, pretrain_steps=2_000, overrides=dict(bc_coef=1.0))
+        train_kwargs.update(demonstration_kwargs(args.demonstrations))
     sets = test_sets(args.maps, args.large_maps)
     evaluations = [(f"{label}#{i}", kwargs, n) for label, items in sets.items() for i, (kwargs, n) in enumerate(items)]
     # the same policy acting greedily: on maps its checkpoints were not chosen on it can cycle

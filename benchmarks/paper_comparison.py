@@ -28,6 +28,7 @@ from sb3_ecpp.baselines import PLANNERS
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate, summarize
 from sb3_ecpp.paper import paper_cell
+from sb3_ecpp.training import demonstration_kwargs
 
 PLANNER_ORDER = ("rrt", "aco", "pso", "greedy", "boustrophedon")
 #: every policy is evaluated on the map it was trained on, where greedy actions did at least as well as sampled
@@ -35,7 +36,7 @@ PLANNER_ORDER = ("rrt", "aco", "pso", "greedy", "boustrophedon")
 #: DiscreteSAC seed of five then cycled (91.3 %); the previous, sampled run of this table had none (README).
 RECIPE = dict(CLI_RECIPE, deterministic_eval=True)
 #: the same, warm-started from one greedy-planner episode on the training map (sb3_ecpp.demonstrations)
-DEMO_RECIPE = dict(RECIPE, demonstrations=1, pretrain_steps=2_000, overrides=dict(bc_coef=1.0))
+DEMO_RECIPE = dict(RECIPE, **demonstration_kwargs(1))
 RL_METHODS = ("discrete_sac", "discrete_sac_demos", "maskable_ppo", "dqn")
 
 

@@ -11,7 +11,7 @@ from typing import Any, Dict, List, Optional
 
 import numpy as np
 
-from sb3_ecpp.training import DEMONSTRATION_DEFAULTS, RANDOM_MAP_DEMONSTRATIONS
+from sb3_ecpp.training import DEMONSTRATION_DEFAULTS, RANDOM_MAP_DEMONSTRATIONS, demonstration_kwargs
 
 #: Default DiscreteSAC budget of ``compare``: 5-7 minutes of training on one CPU core with the egocentric recipe
 #: (about 100 env steps/s with one update each, the behaviour-cloning term included); docs/compare_map1/ took 435 s of
@@ -77,7 +77,8 @@ def _env_kwargs(args: argparse.Namespace) -> Dict[str, Any]:
 
 
 def _resolve_paper_settings(args: argparse.Namespace) -> None:
-    """Fill the view, extractor and observation mode left unset: the paper's with --paper-settings, else ours."""
+    """Fill the view, extractor and observation mode left unset (the paper's with --paper-settings, else ours), and
+    the demonstrations (none for the paper's system and the other algorithms)."""
     if getattr(args, "paper_settings", False):
         args.view = args.view or "global"
         args.extractor = args.extractor or "paper"
@@ -92,10 +93,7 @@ def _resolve_paper_settings(args: argparse.Namespace) -> None:
 
 
 def _training_kwargs(args: argparse.Namespace) -> Dict[str, Any]:
-    demos = {}
-    if args.demonstrations:
-        demos = dict(demonstrations=args.demonstrations, pretrain_steps=args.pretrain_steps,
-                     overrides=dict(bc_coef=args.bc_coef))
+    demos = demonstration_kwargs(args.demonstrations, args.pretrain_steps, args.bc_coef) if args.demonstrations else {}
     return dict(demos, seed=args.seed, extractor=args.extractor, history=args.history, paper=args.paper_settings,
                 view=args.view, eval_freq=args.eval_freq, deterministic_eval=True if args.deterministic else None,
                 tensorboard_log=args.tensorboard_log, device=args.device,

@@ -85,7 +85,7 @@ def collect_demonstrations(
             done = terminated or truncated
             next_mask = np.ones_like(mask) if terminated else world.action_masks()
             for key, value in (("obs", obs), ("next_obs", next_obs), ("action", action), ("reward", reward),
-                               ("done", terminated or truncated), ("timeout", truncated and not terminated),
+                               ("done", done), ("timeout", truncated and not terminated),
                                ("mask", mask), ("next_mask", next_mask)):
                 rows[key].append(np.asarray(value))
             obs, mask = next_obs, next_mask

@@ -49,6 +49,13 @@ DEMONSTRATION_DEFAULTS: Dict[str, Any] = dict(demonstrations=1, pretrain_steps=2
 RANDOM_MAP_DEMONSTRATIONS = 50
 
 
+def demonstration_kwargs(demonstrations: int = DEMONSTRATION_DEFAULTS["demonstrations"],
+                         pretrain_steps: int = DEMONSTRATION_DEFAULTS["pretrain_steps"],
+                         bc_coef: float = DEMONSTRATION_DEFAULTS["bc_coef"]) -> Dict[str, Any]:
+    """:func:`train_model` keyword arguments that start DiscreteSAC from ``demonstrations`` greedy-planner episodes."""
+    return dict(demonstrations=demonstrations, pretrain_steps=pretrain_steps, overrides=dict(bc_coef=bc_coef))
+
+
 def map_kwargs(map_spec: str) -> Dict[str, Any]:
     """Env keyword arguments for a map name, a map file, or ``"random"``."""
     return {"map": map_spec}
