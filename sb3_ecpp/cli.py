@@ -13,9 +13,9 @@ import numpy as np
 
 from sb3_ecpp.training import DEMONSTRATION_DEFAULTS, RANDOM_MAP_DEMONSTRATIONS, demonstration_kwargs
 
-#: Default DiscreteSAC budget of ``compare``: 5-7 minutes of training on one CPU core with the egocentric recipe
-#: (about 100 env steps/s with one update each, the behaviour-cloning term included); docs/compare_map1/ took 435 s of
-#: training while sharing the cores, about 8 minutes in all.
+#: Default DiscreteSAC budget of ``compare``: about 8 minutes of training on one CPU core with the egocentric recipe
+#: (about 65 env steps/s with one update each, the behaviour-cloning term included); in a fresh venv on a quiet
+#: machine the command took 470 s of training and 8.5 minutes in all (docs/compare_map1/ records 435 s).
 COMPARE_TIMESTEPS = 30_000
 PLANNER_NAMES = ("rrt", "aco", "pso", "greedy", "boustrophedon")
 
