@@ -60,8 +60,10 @@ print(env.render())
 print("safe moves now:", env.unwrapped.action_masks())"""),
     ("md", "## Two reference policies, evaluated with the same code"),
     ("code", """
-for name, method in [("greedy", GreedyPlanner()), ("random safe", RandomSafePlanner(seed=SEED))]:
-    result = evaluate(method, "sb3_ecpp/EnergyCoverage-Map1-v0", n_episodes=3, seed=SEED)
+# a planner is bound to the env it acts on: it reads the battery, move cost and reserve from it
+env = gym.make("sb3_ecpp/EnergyCoverage-Map1-v0")
+for name, method in [("greedy", GreedyPlanner(env)), ("random safe", RandomSafePlanner(env, seed=SEED))]:
+    result = evaluate(method, env, n_episodes=3, seed=SEED)
     s = result.summary
     print(f"{name:12s} coverage {s['coverage_pct']} %, violations {s['violations']}, path {s['path_length']}")"""),
     ("md", """
@@ -117,7 +119,7 @@ trained = TrainedPolicy(model, config)
 # each method with the env it reads and whether it acts greedily (DiscreteSAC samples its policy)
 methods = {"discrete_sac": (model, trained.env_factory({"map": MAP}), trained.deterministic)}
 for name in ["rrt", "aco", "pso", "greedy", "boustrophedon"]:
-    methods[name] = (PLANNERS[name](seed=SEED), lambda: EnergyCoverageEnv(map=MAP), True)
+    methods[name] = (PLANNERS[name](EnergyCoverageEnv(map=MAP), seed=SEED), lambda: EnergyCoverageEnv(map=MAP), True)
 results = {name: evaluate(method, factory, n_episodes=EPISODES, seed=SEED, deterministic=deterministic)
            for name, (method, factory, deterministic) in methods.items()}"""),
     ("code", """

@@ -57,7 +57,8 @@ def collect_demonstrations(
     :param env_factory: makes the env exactly as the policy will be trained on it (an :class:`EnergyCoverageEnv`
         under any observation wrappers)
     :param n_episodes: episodes to record (on a fixed map a deterministic planner repeats the same one)
-    :param planner: who acts; it reads the five "energy" planes of the whole state, not the policy's observation
+    :param planner: who acts, bound to the training env's energy parameters; it reads the five "energy" planes of
+        the whole state, not the policy's observation
     :param seed: seed of the first episode's reset (``seed + i`` for episode ``i``)
     :param progress_bar: show a progress bar over the episodes
     :return: the transitions
@@ -70,6 +71,8 @@ def collect_demonstrations(
         raise TypeError(f"demonstrations need an EnergyCoverageEnv underneath, got {type(world).__name__}")
     if planner is None:
         planner = GreedyPlanner(world, observation_mode="energy")
+    else:
+        planner.check_env(world)  # it must plan for this env's battery
     rows: Dict[str, List[np.ndarray]] = {key: [] for key in ("obs", "next_obs", "action", "reward", "done", "timeout",
                                                              "mask", "next_mask")}
     episodes = []

@@ -152,6 +152,9 @@ def evaluate(
         raise TypeError(f"{type(method).__name__} has no predict() method")
     env = make_eval_env(env_or_id, n_envs, env_kwargs)
     n_envs = env.num_envs
+    check_env = getattr(method, "check_env", None)
+    if callable(check_env):  # a planner: it must act on this env's battery, not another's
+        check_env(env)
     if seed is not None:
         env.seed(seed)
     if use_masks is None:

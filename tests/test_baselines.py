@@ -113,7 +113,7 @@ def test_planner_reads_stacked_frames_and_rejects_ambiguous_ones():
     action, _ = planner.predict(obs)
     assert action in range(4)
     with pytest.raises(ValueError, match="cannot tell the frame layout"):
-        GreedyPlanner().predict(obs)
+        GreedyPlanner(max_energy=100.0, energy_per_move=1.0, min_energy=10.0).predict(obs)
 
 
 def test_registry_and_bad_arguments():
@@ -123,4 +123,66 @@ def test_registry_and_bad_arguments():
     with pytest.raises(ValueError, match="sweep"):
         BoustrophedonPlanner(sweep="diagonal")
     with pytest.raises(ValueError, match="max_energy must be > 0"):
-        GreedyPlanner(max_energy=0)
+        GreedyPlanner(max_energy=0, energy_per_move=1, min_energy=10)
+
+
+def _final_infos_of_evaluate_policy(planner, env, n_episodes=1):
+    """SB3's own evaluate_policy on a planner, with the last info of each episode."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    finals = []
+
+    def keep_final(locals_, _globals):
+        if locals_["done"]:
+            finals.append(locals_["info"])
+
+    evaluate_policy(planner, env, n_eval_episodes=n_episodes, callback=keep_final)
+    return finals
+
+
+@pytest.mark.parametrize("name", sorted(PLANNERS))
+@pytest.mark.parametrize("how", ["constructor", "bind"])
+def test_each_planner_bound_the_documented_way_is_safe_at_emax_40_in_sb3_evaluate_policy(name, how):
+    import gymnasium as gym
+
+    env = gym.make("sb3_ecpp/EnergyCoverage-Map1-v0", map="map3", max_energy=40.0)
+    planner = PLANNERS[name](env, seed=0) if how == "constructor" else PLANNERS[name](seed=0).bind(env)
+    assert planner.max_energy == 40.0
+    (info,) = _final_infos_of_evaluate_policy(planner, env)
+    assert not info["stranded"] and info["violations"] == 0
+    if name != "random_safe":  # the safe random walk is a floor, not a planner that finishes
+        assert info["coverage"] == 1.0 and info["success"]
+
+
+@pytest.mark.parametrize("name", sorted(PLANNERS))
+def test_a_planner_without_its_env_refuses_to_act(name):
+    import gymnasium as gym
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    from sb3_ecpp.baselines import UnboundPlannerError
+
+    env = gym.make("sb3_ecpp/EnergyCoverage-Map1-v0", max_energy=40.0)
+    planner = PLANNERS[name](seed=0)
+    assert not planner.is_bound
+    with pytest.raises(UnboundPlannerError, match=r"bind\(env\)"):
+        evaluate_policy(planner, env, n_eval_episodes=1)
+    with pytest.raises(UnboundPlannerError, match="does not know the battery"):
+        evaluate(planner, lambda: EnergyCoverageEnv(map="map1", max_energy=40.0), n_episodes=1)
+
+
+def test_a_planner_bound_to_another_battery_is_refused():
+    planner = GreedyPlanner(EnergyCoverageEnv(map="map1"))  # E_max 100
+    with pytest.raises(ValueError, match="bound to max_energy=100.0, but the env .* has max_energy=40.0"):
+        evaluate(planner, lambda: EnergyCoverageEnv(map="map1", max_energy=40.0), n_episodes=1)
+    with pytest.raises(ValueError, match="was given max_energy=40.0, but the env it acts on has max_energy=100.0"):
+        GreedyPlanner(EnergyCoverageEnv(map="map1"), max_energy=40.0)
+    with pytest.raises(ValueError, match="but not energy_per_move, min_energy"):
+        GreedyPlanner(max_energy=40.0)
+    with pytest.raises(TypeError, match="has no 'max_energy'"):
+        GreedyPlanner().bind(object())
+
+
+def test_a_planner_given_all_three_energy_parameters_needs_no_env():
+    planner = GreedyPlanner(max_energy=40.0, energy_per_move=1.0, min_energy=10.0)
+    result = evaluate(planner, lambda: EnergyCoverageEnv(map="map2", max_energy=40.0), n_episodes=1)
+    assert result.episodes[0]["coverage_pct"] == 100.0 and result.episodes[0]["violations"] == 0

@@ -1,7 +1,7 @@
 """Classical coverage planners behind SB3's ``predict()``."""
 
 from sb3_ecpp.baselines.aco import ACOPlanner
-from sb3_ecpp.baselines.base import Planner, View
+from sb3_ecpp.baselines.base import Planner, UnboundPlannerError, View
 from sb3_ecpp.baselines.boustrophedon import BoustrophedonPlanner
 from sb3_ecpp.baselines.greedy import GreedyPlanner
 from sb3_ecpp.baselines.pso import PSOPlanner
@@ -17,4 +17,4 @@ PLANNERS = {
     "random_safe": RandomSafePlanner,
 }
 
-__all__ = ["PLANNERS", "ACOPlanner", "PSOPlanner", "RRTPlanner", "BoustrophedonPlanner", "GreedyPlanner", "Planner", "RandomSafePlanner", "View"]
+__all__ = ["PLANNERS", "ACOPlanner", "PSOPlanner", "RRTPlanner", "BoustrophedonPlanner", "GreedyPlanner", "Planner", "RandomSafePlanner", "UnboundPlannerError", "View"]

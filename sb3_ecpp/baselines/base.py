@@ -76,6 +76,14 @@ def nearest_target(free: np.ndarray, start: Cell, targets: np.ndarray) -> Option
     return argmin_cell(np.where(reachable, dist, np.iinfo(np.int64).max))
 
 
+#: The energy parameters a planner must be told, the env's attribute names.
+ENERGY_PARAMETERS = ("max_energy", "energy_per_move", "min_energy")
+
+
+class UnboundPlannerError(RuntimeError):
+    """A planner was asked to act before it was told the battery of the env it acts on."""
+
+
 class Planner:
     """
     Base class of the classical planners, with SB3's ``predict`` on batched observations.
@@ -85,6 +93,15 @@ class Planner:
     frames, the newest frame). In ``"paper"`` mode, where the battery is not observed, it tracks the energy
     itself from the episode start. It keeps one plan per env, started afresh on ``episode_start``.
 
+    A planner is bound to the env it acts on, the way an SB3 model is: the observation holds the battery
+    only as the fraction ``e / E_max``, and the safety rule needs ``E_max``, the cost of a move and the
+    reserve. Build it with the env (``GreedyPlanner(env)``), bind it later (``planner.bind(env)``), or give
+    all three of ``max_energy``, ``energy_per_move`` and ``min_energy``; an unbound planner's ``predict()``
+    raises :class:`UnboundPlannerError` instead of guessing. Then SB3's own tools work as for a model::
+
+        env = gym.make("sb3_ecpp/EnergyCoverage-Map1-v0", max_energy=40.0)
+        evaluate_policy(GreedyPlanner(env), env, n_eval_episodes=1)
+
     With ``energy_aware=True`` every proposed move goes through the shared rule: if the move would leave less
     energy than the way back plus ``min_energy``, the robot retreats along the shortest path to the nearest
     charger, recharges there, and resumes its plan. ``energy_aware=False`` turns the rule off: the behaviour
@@ -92,12 +109,13 @@ class Planner:
 
     Subclasses implement :meth:`next_action` (and optionally :meth:`start_plan` and :meth:`on_recharged`).
 
-    :param env: An env (id, ``gym.Env`` or ``VecEnv``) to read the energy parameters from; or give them below
+    :param env: the env (id, ``gym.Env`` or ``VecEnv``) the planner acts on; its energy parameters are read
+        from it. None: bind it later with :meth:`bind`, or give the three parameters below
     :param energy_aware: apply the retreat-and-resume rule
     :param seed: seed of the planner's random generator
-    :param max_energy: battery capacity (default: from ``env``, else 100)
-    :param energy_per_move: energy per step (default: from ``env``, else 1)
-    :param min_energy: reserve kept for the way back (default: from ``env``, else 10)
+    :param max_energy: battery capacity ``E_max`` (must agree with ``env`` when both are given)
+    :param energy_per_move: energy per step (must agree with ``env`` when both are given)
+    :param min_energy: reserve kept for the way back (must agree with ``env`` when both are given)
     :param observation_mode: ``"energy"`` or ``"paper"`` (default: from ``env``, else from the channel count)
     """
 
@@ -111,22 +129,111 @@ class Planner:
         min_energy: Optional[float] = None,
         observation_mode: Optional[str] = None,
     ):
-        world = _unwrap(env)
-        self.observation_mode = observation_mode if observation_mode is not None else getattr(world, "observation_mode", None)
-        if self.observation_mode not in (None, "energy", "paper"):
-            raise ValueError(f"observation_mode must be 'energy' or 'paper', got {self.observation_mode!r}")
-        self.max_energy = float(max_energy if max_energy is not None else getattr(world, "max_energy", 100.0))
-        self.energy_per_move = float(
-            energy_per_move if energy_per_move is not None else getattr(world, "energy_per_move", 1.0)
-        )
-        self.min_energy = float(min_energy if min_energy is not None else getattr(world, "min_energy", 10.0))
-        if self.max_energy <= 0:
-            raise ValueError(f"max_energy must be > 0, got {self.max_energy}")
+        if observation_mode not in (None, "energy", "paper"):
+            raise ValueError(f"observation_mode must be 'energy' or 'paper', got {observation_mode!r}")
+        self.observation_mode = observation_mode
+        self._given = dict(max_energy=max_energy, energy_per_move=energy_per_move, min_energy=min_energy)
+        self.max_energy: Optional[float] = None
+        self.energy_per_move: Optional[float] = None
+        self.min_energy: Optional[float] = None
+        if env is not None:
+            self.bind(env)
+        elif any(v is not None for v in self._given.values()):
+            missing = [name for name, value in self._given.items() if value is None]
+            if missing:
+                raise ValueError(
+                    f"{type(self).__name__} was given {', '.join(n for n in ENERGY_PARAMETERS if n not in missing)} "
+                    f"but not {', '.join(missing)}: give all three energy parameters, or the env "
+                    f"({type(self).__name__}(env)), so that the planner never assumes a battery"
+                )
+            self._set_energy(self._given)
         self.energy_aware = energy_aware
         self.seed = seed
         self.rng = np.random.default_rng(seed)
         self._plans: List[Optional[EnvPlan]] = []
         self._distance_cache: Dict[bytes, np.ndarray] = {}
+
+    # ------------------------------------------------------------------ binding to an env
+    @property
+    def is_bound(self) -> bool:
+        """Whether the planner knows the energy parameters of the env it acts on."""
+        return self.max_energy is not None
+
+    def bind(self, env: Union[gym.Env, Any]) -> "Planner":
+        """
+        Read the energy parameters (and the observation mode) of the env the planner acts on.
+
+        Parameters given to the constructor must agree with the env's. Binding forgets the current plans.
+
+        :param env: an env id, a ``gym.Env`` (wrapped or not) or a ``VecEnv``
+        :return: the planner itself, so that ``GreedyPlanner().bind(env)`` reads as one expression
+        """
+        world = _unwrap(env)
+        found = {}
+        for name in ENERGY_PARAMETERS:
+            value = getattr(world, name, None)
+            if value is None:
+                raise TypeError(
+                    f"cannot bind {type(self).__name__} to {type(env).__name__}: it has no {name!r}; "
+                    "bind it to an EnergyCoverageEnv (wrapped or vectorised) or pass the energy parameters"
+                )
+            given = self._given[name]
+            if given is not None and float(given) != float(value):
+                raise ValueError(
+                    f"{type(self).__name__} was given {name}={given}, but the env it acts on has {name}={value}"
+                )
+            found[name] = value
+        mode = getattr(world, "observation_mode", None)
+        if self.observation_mode is not None and mode in ("energy", "paper") and mode != self.observation_mode:
+            raise ValueError(
+                f"{type(self).__name__} was given observation_mode={self.observation_mode!r}, "
+                f"but the env it acts on has {mode!r}"
+            )
+        if self.observation_mode is None and mode in ("energy", "paper"):
+            self.observation_mode = mode
+        self._set_energy(found)
+        self._plans = []
+        return self
+
+    def _set_energy(self, values: Dict[str, Any]) -> None:
+        max_energy, energy_per_move, min_energy = (float(values[name]) for name in ENERGY_PARAMETERS)
+        if not max_energy > 0:
+            raise ValueError(f"max_energy must be > 0, got {max_energy}")
+        if not energy_per_move > 0:
+            raise ValueError(f"energy_per_move must be > 0, got {energy_per_move}")
+        if not min_energy >= 0:
+            raise ValueError(f"min_energy must be >= 0, got {min_energy}")
+        self.max_energy, self.energy_per_move, self.min_energy = max_energy, energy_per_move, min_energy
+
+    def check_env(self, env: Union[gym.Env, Any]) -> None:
+        """
+        Raise unless the planner is bound to the energy parameters of ``env`` (the env it is about to act on).
+
+        :raises UnboundPlannerError: the planner is not bound
+        :raises ValueError: ``env`` has another battery, move cost or reserve than the planner was told
+        """
+        self._require_bound()
+        world = _unwrap(env)
+        for name in ENERGY_PARAMETERS:
+            value = getattr(world, name, None)
+            if value is not None and float(value) != getattr(self, name):
+                raise ValueError(
+                    f"{type(self).__name__} is bound to {name}={getattr(self, name)}, but the env it is asked to "
+                    f"act on has {name}={value}; bind it to that env (planner.bind(env))"
+                )
+
+    def energy_parameters(self) -> Dict[str, float]:
+        """``max_energy``, ``energy_per_move`` and ``min_energy`` the planner acts on (it must be bound)."""
+        self._require_bound()
+        return {name: getattr(self, name) for name in ENERGY_PARAMETERS}
+
+    def _require_bound(self) -> None:
+        if not self.is_bound:
+            name = type(self).__name__
+            raise UnboundPlannerError(
+                f"{name} does not know the battery of the env it acts on: build it with the env "
+                f"({name}(env)), call planner.bind(env), or pass max_energy, energy_per_move and min_energy"
+            )
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(energy_aware={self.energy_aware}, seed={self.seed})"
@@ -151,6 +258,7 @@ class Planner:
             with their own rule (or, with ``energy_aware=False``, on purpose do not)
         :return: actions (n_envs,) (a scalar for a single observation) and ``state``
         """
+        self._require_bound()
         obs = np.asarray(observation)
         single = obs.ndim == 3
         if single:
