@@ -15,7 +15,7 @@ import numpy as np
 from tqdm import tqdm
 
 from _common import fmt, RESULTS, write_results
-from sb3_ecpp.baselines import PLANNERS
+from sb3_ecpp.planners import PLANNERS
 from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.paper import paper_cell

@@ -17,7 +17,7 @@ import numpy as np
 
 from _common import fmt, write_results
 from _rl import run_all
-from sb3_ecpp.baselines import PLANNERS
+from sb3_ecpp.planners import PLANNERS
 from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.training import demonstration_kwargs

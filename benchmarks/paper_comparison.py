@@ -24,7 +24,7 @@ import numpy as np
 
 from _common import fmt, RESULTS, write_results
 from _rl import CLI_RECIPE, run_all, seed_means
-from sb3_ecpp.baselines import PLANNERS
+from sb3_ecpp.planners import PLANNERS
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate, summarize
 from sb3_ecpp.paper import paper_cell

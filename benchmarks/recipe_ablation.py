@@ -15,7 +15,7 @@ import numpy as np
 
 from _common import write_results
 from _rl import run_all, seed_means
-from sb3_ecpp.baselines import GreedyPlanner
+from sb3_ecpp.planners import GreedyPlanner
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from _common import fmt, write_results
 from _rl import CLI_RECIPE, run_all, seed_means
-from sb3_ecpp.baselines import GreedyPlanner
+from sb3_ecpp.planners import GreedyPlanner
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate
 

@@ -38,7 +38,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 import sb3_ecpp
-from sb3_ecpp.baselines import GreedyPlanner, RandomSafePlanner
+from sb3_ecpp.planners import GreedyPlanner, RandomSafePlanner
 from sb3_ecpp.envs import builtin_map
 from sb3_ecpp.envs.render import draw_episode
 from sb3_ecpp.evaluation import evaluate"""),
@@ -107,7 +107,7 @@ import matplotlib.pyplot as plt
 import pandas as pd
 
 import sb3_ecpp
-from sb3_ecpp.baselines import PLANNERS
+from sb3_ecpp.planners import PLANNERS
 from sb3_ecpp.comparison import comparison_rows
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.envs.render import draw_episode

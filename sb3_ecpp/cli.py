@@ -17,7 +17,6 @@ from sb3_ecpp.training import DEMONSTRATION_DEFAULTS, RANDOM_MAP_DEMONSTRATIONS,
 #: (about 65 env steps/s with one update each, the behaviour-cloning term included); in a fresh venv on a quiet
 #: machine the command took 470 s of training and 8.5 minutes in all (docs/compare_map1/ records 435 s).
 COMPARE_TIMESTEPS = 30_000
-PLANNER_NAMES = ("rrt", "aco", "pso", "greedy", "boustrophedon")
 
 
 def _add_env_arguments(parser: argparse.ArgumentParser) -> None:
@@ -178,7 +177,7 @@ def train(args: argparse.Namespace) -> int:
 def _method(name: str, env_kwargs: Dict[str, Any], seed: int, device: str):
     """A planner by name, or a trained model from a .zip file or a run folder; with its env factory and whether
     it is evaluated with greedy actions."""
-    from sb3_ecpp.baselines import PLANNERS
+    from sb3_ecpp.planners import PLANNERS
     from sb3_ecpp.envs import EnergyCoverageEnv
     from sb3_ecpp.training import TrainedPolicy, make_env_factory
 
@@ -207,14 +206,15 @@ def evaluate_command(args: argparse.Namespace) -> int:
 
 def compare(args: argparse.Namespace) -> int:
     """Train DiscreteSAC on a map, evaluate it and every planner with the same code, compare with the paper."""
-    from sb3_ecpp.baselines import PLANNERS
-    from sb3_ecpp.comparison import comparison_rows, plot_comparison, write_comparison
+    from sb3_ecpp.planners import PLANNERS
+    from sb3_ecpp.comparison import COMPARED_PLANNERS, comparison_rows, plot_comparison, write_comparison
+    from sb3_ecpp.planners import lower_bound
     from sb3_ecpp.envs import EnergyCoverageEnv
     from sb3_ecpp.evaluation import evaluate
     from sb3_ecpp.training import TrainedPolicy, greedy_rollout, make_env_factory, train_model
 
     env_kwargs = _env_kwargs(args)
-    EnergyCoverageEnv(**env_kwargs)  # fail early on a bad map or argument
+    world = EnergyCoverageEnv(**env_kwargs)  # fail early on a bad map or argument
     out = Path(args.out)
     _tensorboard_hint(args.tensorboard_log)
     demos = (f", starting from {args.demonstrations} greedy-planner episode{'s' if args.demonstrations > 1 else ''}"
@@ -224,7 +224,7 @@ def compare(args: argparse.Namespace) -> int:
                                 **_training_kwargs(args))
     trained = TrainedPolicy(model, config)
     methods = {"discrete_sac": (model, trained.env_factory(env_kwargs), args.sac_episodes, trained.deterministic)}
-    for name in PLANNER_NAMES:
+    for name in COMPARED_PLANNERS:
         methods[name] = (PLANNERS[name](EnergyCoverageEnv(**env_kwargs), seed=args.seed), make_env_factory(env_kwargs),
                          args.episodes, True)
     results, paths = {}, {}
@@ -235,7 +235,7 @@ def compare(args: argparse.Namespace) -> int:
         if hasattr(method, "reset"):
             method.reset()
         paths[name] = greedy_rollout(method, factory, seed=args.seed, deterministic=deterministic)
-    rows = comparison_rows(results, _map_label(args))
+    rows = comparison_rows(results, _map_label(args), None if world.random_map else lower_bound(world.grid_map))
     title = (f"DiscreteSAC ({args.timesteps} steps{demos}, {config['train_seconds']:.0f} s) and planners on "
              f"{_map_label(args)}")
     write_comparison(rows, out, title, _provenance(sys.argv[1:]))

@@ -15,8 +15,8 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
-from sb3_ecpp.baselines import GreedyPlanner
-from sb3_ecpp.baselines.base import Planner
+from sb3_ecpp.planners import GreedyPlanner
+from sb3_ecpp.planners.base import Planner
 
 
 @dataclass

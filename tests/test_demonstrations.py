@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from sb3_ecpp import DiscreteSAC
-from sb3_ecpp.baselines import GreedyPlanner
+from sb3_ecpp.planners import GreedyPlanner
 from sb3_ecpp.demonstrations import collect_demonstrations
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate

@@ -7,7 +7,7 @@ from stable_baselines3.common.logger import configure
 
 import sb3_ecpp  # noqa: F401
 from sb3_ecpp import DiscreteSAC
-from sb3_ecpp.baselines import GreedyPlanner
+from sb3_ecpp.planners import GreedyPlanner
 from sb3_ecpp.callbacks import CoverageEvalCallback, CoverageMetricsCallback
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import METRICS, evaluate, summarize, t_quantile_95

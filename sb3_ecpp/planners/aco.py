@@ -6,8 +6,8 @@ from typing import List, Tuple
 
 import numpy as np
 
-from sb3_ecpp.baselines.base import View, nearest_target
-from sb3_ecpp.baselines.tours import OrderPlanner
+from sb3_ecpp.planners.base import View, nearest_target
+from sb3_ecpp.planners.visit_order import OrderPlanner
 from sb3_ecpp.envs.grid import MOVES, Cell
 
 
@@ -30,7 +30,7 @@ class ACOPlanner(OrderPlanner):
     :param alpha: weight of the pheromone
     :param beta: weight of the heuristic
     :param evaporation: evaporation rate rho
-    See :class:`~sb3_ecpp.baselines.base.Planner` for the other parameters.
+    See :class:`~sb3_ecpp.planners.base.Planner` for the other parameters.
     """
 
     def __init__(self, *args, n_ants: int = 10, n_iterations: int = 15, alpha: float = 1.0, beta: float = 2.0,

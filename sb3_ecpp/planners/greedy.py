@@ -6,7 +6,7 @@ from typing import List, Optional
 
 import numpy as np
 
-from sb3_ecpp.baselines.base import EnvPlan, Planner, View, argmin_cell
+from sb3_ecpp.planners.base import EnvPlan, Planner, View, argmin_cell
 from sb3_ecpp.envs.grid import UNREACHABLE, Cell, bfs_distances
 
 _FAR = np.iinfo(np.int64).max
@@ -26,7 +26,7 @@ class GreedyPlanner(Planner):
     This is the frontier-based exploration idea (Yamauchi, *A frontier-based approach for autonomous
     exploration*, CIRA 1997) with an energy-feasibility filter, as commonly used for energy-constrained
     coverage. With ``energy_aware=False`` it simply goes to the nearest uncovered cell.
-    See :class:`~sb3_ecpp.baselines.base.Planner` for the parameters.
+    See :class:`~sb3_ecpp.planners.base.Planner` for the parameters.
     """
 
     def _reachable_targets(self, view: View, distance_from_here: np.ndarray) -> np.ndarray:

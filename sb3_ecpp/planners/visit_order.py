@@ -6,7 +6,7 @@ from typing import List, Sequence
 
 import numpy as np
 
-from sb3_ecpp.baselines.base import EnvPlan, Planner, View
+from sb3_ecpp.planners.base import EnvPlan, Planner, View
 from sb3_ecpp.envs.grid import Cell, bfs_distances
 
 

@@ -6,8 +6,8 @@ from typing import List
 
 import numpy as np
 
-from sb3_ecpp.baselines.base import View
-from sb3_ecpp.baselines.tours import OrderPlanner
+from sb3_ecpp.planners.base import View
+from sb3_ecpp.planners.visit_order import OrderPlanner
 from sb3_ecpp.envs.grid import Cell
 
 
@@ -22,7 +22,7 @@ class BoustrophedonPlanner(OrderPlanner):
     shortest-path transitions around obstacles is the usual discretisation of the same pattern.
 
     :param sweep: ``"rows"`` (default) or ``"columns"``
-    See :class:`~sb3_ecpp.baselines.base.Planner` for the other parameters.
+    See :class:`~sb3_ecpp.planners.base.Planner` for the other parameters.
     """
 
     def __init__(self, *args, sweep: str = "rows", **kwargs):

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from sb3_ecpp.baselines.base import EnvPlan, Planner, View, neighbors
+from sb3_ecpp.planners.base import EnvPlan, Planner, View, neighbors
 
 
 class RandomSafePlanner(Planner):
     """
     Pick a uniformly random move among those onto free cells that keep the return energy (the same moves
     as the env's ``action_masks()``); with ``energy_aware=False``, among all moves onto free cells.
-    See :class:`~sb3_ecpp.baselines.base.Planner` for the parameters.
+    See :class:`~sb3_ecpp.planners.base.Planner` for the parameters.
     """
 
     def next_action(self, plan: EnvPlan, view: View) -> int:

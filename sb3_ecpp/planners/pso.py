@@ -6,8 +6,8 @@ from typing import List
 
 import numpy as np
 
-from sb3_ecpp.baselines.base import View
-from sb3_ecpp.baselines.tours import OrderPlanner, nearest_neighbour_order
+from sb3_ecpp.planners.base import View
+from sb3_ecpp.planners.visit_order import OrderPlanner, nearest_neighbour_order
 from sb3_ecpp.envs.grid import Cell
 
 
@@ -30,7 +30,7 @@ class PSOPlanner(OrderPlanner):
     :param inertia: inertia weight w
     :param cognitive: pull toward the particle's own best (c1)
     :param social: pull toward the swarm's best (c2)
-    See :class:`~sb3_ecpp.baselines.base.Planner` for the other parameters.
+    See :class:`~sb3_ecpp.planners.base.Planner` for the other parameters.
     """
 
     def __init__(self, *args, n_particles: int = 20, n_iterations: int = 40, inertia: float = 0.7,

@@ -4,7 +4,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 
 import sb3_ecpp  # noqa: F401
-from sb3_ecpp.baselines import (
+from sb3_ecpp.planners import (
     PLANNERS,
     ACOPlanner,
     BoustrophedonPlanner,
@@ -140,7 +140,7 @@ def _final_infos_of_evaluate_policy(planner, env, n_episodes=1):
     return finals
 
 
-@pytest.mark.parametrize("name", sorted(PLANNERS))
+@pytest.mark.parametrize("name", sorted(set(PLANNERS) - {"tour_quality"}))  # 20 s of polishing; see test_tour.py
 @pytest.mark.parametrize("how", ["constructor", "bind"])
 def test_each_planner_bound_the_documented_way_is_safe_at_emax_40_in_sb3_evaluate_policy(name, how):
     import gymnasium as gym
@@ -159,7 +159,7 @@ def test_a_planner_without_its_env_refuses_to_act(name):
     import gymnasium as gym
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    from sb3_ecpp.baselines import UnboundPlannerError
+    from sb3_ecpp.planners import UnboundPlannerError
 
     env = gym.make("sb3_ecpp/EnergyCoverage-Map1-v0", max_energy=40.0)
     planner = PLANNERS[name](seed=0)

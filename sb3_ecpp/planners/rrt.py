@@ -6,7 +6,7 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from sb3_ecpp.baselines.base import EnvPlan, Planner, View, neighbors
+from sb3_ecpp.planners.base import EnvPlan, Planner, View, neighbors
 from sb3_ecpp.envs.grid import Cell
 
 
@@ -26,7 +26,7 @@ class RRTPlanner(Planner):
 
     :param goal_bias: probability of sampling an uncovered cell
     :param max_iterations: extension attempts per tree
-    See :class:`~sb3_ecpp.baselines.base.Planner` for the other parameters.
+    See :class:`~sb3_ecpp.planners.base.Planner` for the other parameters.
     """
 
     def __init__(self, *args, goal_bias: float = 0.2, max_iterations: int = 2_000, **kwargs):

@@ -1,0 +1,503 @@
+"""
+Near-optimal energy-safe covering walks, and the planner that follows them.
+
+The safety rule of the env (``e >= eta * D(p) + e_min`` after every step, refill on chargers) is the same as
+"every stretch of moves between two charger visits has at most ``L = floor((E_max - e_min) / eta)`` moves, and
+the walk ends on a charger": with ``k`` moves since the last charge, ``k + D(p)`` never decreases along a walk
+(``D`` changes by at most one per move), and it equals ``k`` on the charger that ends the stretch. So a plan is:
+
+1. **The covering walk**: the shortest walk from the robot through every uncovered cell to a charger, with the
+   battery ignored, as a shortest Hamiltonian path over the cells' path distances, solved by LKH
+   (Helsgaun's Lin-Kernighan heuristic, through ``elkai``).
+2. **Safe sorties**: a dynamic program over that visit order, with the moves since the last charge as its
+   state, inserts charger detours (one charger, or a chain of chargers one battery apart) between consecutive
+   cells where the battery needs them, at the least added length.
+3. **Polishing** (``setting="quality"``): restarts of LKH on relabelled cells, each cut into sorties, keeping
+   the shortest, within ``time_limit``.
+
+Every walk is re-simulated under the env's rules (:func:`simulate_walk`) before it is used.
+:func:`lower_bound` is what can be proved about any covering walk: ``cells - 1`` and a chessboard-parity bound.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from sb3_ecpp.envs.grid import Cell, GridMap, bfs_distances, descend
+from sb3_ecpp.planners.base import EnvPlan, Planner, View, action_between
+
+#: The two time budgets of :class:`TourPlanner`: the covering walk cut into sorties, or that polished.
+SETTINGS = ("fast", "quality")
+
+_INF = np.iinfo(np.int64).max // 4
+
+
+class InfeasibleMapError(ValueError):
+    """No energy-safe covering walk exists (the message names the cells out of the battery's reach)."""
+
+
+def moves_per_charge(max_energy: float, energy_per_move: float, min_energy: float) -> int:
+    """``L``: the most moves a stretch between two charger visits may have."""
+    return int(np.floor((max_energy - min_energy) / energy_per_move + 1e-9))
+
+
+def all_pairs_distances(free: np.ndarray, sources: Sequence[Cell]) -> np.ndarray:
+    """
+    Path distances from each source to every cell, by breadth-first search on all sources at once.
+
+    :return: int array (len(sources), n_rows, n_cols), -1 where a cell cannot be reached
+    """
+    n = len(sources)
+    dist = np.full((n, *free.shape), -1, dtype=np.int32)
+    frontier = np.zeros((n, *free.shape), dtype=bool)
+    rows, cols = np.array([s[0] for s in sources]), np.array([s[1] for s in sources])
+    frontier[np.arange(n), rows, cols] = True
+    seen = frontier.copy()
+    d = 0
+    while frontier.any():
+        dist[frontier] = d
+        grown = np.zeros_like(frontier)
+        grown[:, 1:, :] |= frontier[:, :-1, :]
+        grown[:, :-1, :] |= frontier[:, 1:, :]
+        grown[:, :, 1:] |= frontier[:, :, :-1]
+        grown[:, :, :-1] |= frontier[:, :, 1:]
+        frontier = grown & free[None] & ~seen
+        seen |= frontier
+        d += 1
+    return dist
+
+
+@dataclass
+class Problem:
+    """A covering problem in node indices: node 0 is the robot, then the cells to cover, then the chargers."""
+
+    cells: List[Cell]  # every node's cell
+    n_targets: int  # nodes 1..n_targets are the cells to cover
+    distance: np.ndarray  # (nodes, nodes) path distances
+    charger_nodes: np.ndarray  # indices of the charger nodes (targets that are chargers included)
+    home: np.ndarray  # (nodes,) distance to the nearest charger
+    is_charger: np.ndarray  # (nodes,) bool
+    hop: np.ndarray  # (chargers, chargers) shortest chain of charger-to-charger legs of at most L moves
+    moves: int  # L
+    start_moves: int  # moves since the last charge at the start (L minus what the battery has left)
+
+
+def build_problem(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.ndarray, moves: int,
+                  start_moves: int) -> Problem:
+    """The nodes, distances and charger chains of covering every uncovered free cell from ``start``."""
+    targets = [tuple(int(v) for v in c) for c in np.argwhere(free & ~covered) if tuple(c) != tuple(start)]
+    extra = [tuple(int(v) for v in c) for c in np.argwhere(chargers & free) if tuple(c) not in set(targets)]
+    cells: List[Cell] = [tuple(start)] + targets + [c for c in extra if c != tuple(start)]  # type: ignore[list-item]
+    fields = all_pairs_distances(free, cells)
+    rows, cols = np.array([c[0] for c in cells]), np.array([c[1] for c in cells])
+    distance = fields[:, rows, cols].astype(np.int64)
+    is_charger = chargers[rows, cols]
+    charger_nodes = np.flatnonzero(is_charger)
+    home = distance[:, charger_nodes].min(axis=1) if len(charger_nodes) else np.full(len(cells), _INF)
+    legs = distance[np.ix_(charger_nodes, charger_nodes)]
+    hop = np.where(legs <= moves, legs, _INF)
+    for k in range(len(charger_nodes)):  # Floyd-Warshall over legs one battery long
+        hop = np.minimum(hop, hop[:, k : k + 1] + hop[k : k + 1, :])
+    return Problem(cells, len(targets), distance, charger_nodes, home, is_charger, hop, moves, start_moves)
+
+
+def out_of_reach(problem: Problem) -> List[Cell]:
+    """Cells to cover that no sortie can visit and leave (``2 * D(c) > L``), or that no charger reaches."""
+    nodes = np.arange(1, problem.n_targets + 1)
+    bad = nodes[(problem.home[nodes] < 0) | (2 * problem.home[nodes] > problem.moves)]
+    return [problem.cells[i] for i in bad]
+
+
+# ---------------------------------------------------------------------- 1. the covering walk
+def covering_order(problem: Problem, runs: int = 1, relabel: Optional[np.random.Generator] = None) -> List[int]:
+    """
+    A shortest Hamiltonian path over the targets from the robot, ending where the way to a charger is short.
+
+    LKH solves a closed tour; a dummy node tied to the robot at cost 0 and to every other node at cost
+    ``W + D(node)`` (``W`` larger than any walk) makes the cheapest tour the path from the robot through every
+    target plus the way home from its last one. ``relabel`` shuffles the node order LKH sees, for restarts.
+    """
+    import elkai  # the LKH solver; imported here so that the package imports without it
+
+    nodes = np.arange(problem.n_targets + 1)
+    if problem.n_targets == 0:
+        return [0]
+    if problem.n_targets == 1:
+        return [0, 1]
+    perm = nodes.copy() if relabel is None else np.concatenate([[0], relabel.permutation(nodes[1:])])
+    sub = problem.distance[np.ix_(perm, perm)]
+    big = int(sub.max() + problem.home[perm].max() + 1) * (len(perm) + 1)
+    n = len(perm)
+    matrix = np.zeros((n + 1, n + 1), dtype=np.int64)
+    matrix[:n, :n] = sub
+    matrix[n, :n] = matrix[:n, n] = big + problem.home[perm]
+    matrix[n, 0] = matrix[0, n] = 0
+    tour = elkai.DistanceMatrix(matrix.tolist()).solve_tsp(runs=runs)[:-1]
+    cut = tour.index(n)
+    path = tour[cut + 1 :] + tour[:cut]
+    if path[0] != 0:
+        path = path[::-1]
+    return [int(perm[i]) for i in path]
+
+
+# ---------------------------------------------------------------------- 2. safe sorties
+@dataclass
+class Split:
+    """The sorties of one visit order: its length and, for each leg, the charger chain inserted (or none)."""
+
+    length: int
+    detours: List[Optional[Tuple[int, int]]]  # per leg i -> i+1: (first, last) charger node of the chain
+
+
+def split_into_sorties(problem: Problem, order: Sequence[int]) -> Optional[Split]:
+    """
+    The shortest safe walk that visits ``order`` in turn, by dynamic programming over the moves since the last
+    charge. Between two consecutive cells the walk goes straight, or through one charger, or through a chain of
+    chargers one battery apart; it ends on the nearest charger. None if no safe walk follows this order.
+    """
+    L, dist, home = problem.moves, problem.distance, problem.home
+    chargers, hop = problem.charger_nodes, problem.hop
+    ks = np.arange(L + 1)
+    cost = np.full(L + 1, _INF, dtype=np.int64)  # cost[k]: shortest walk so far that has used k moves of charge
+    k0 = 0 if problem.is_charger[order[0]] else problem.start_moves
+    if k0 + home[order[0]] > L:
+        return None
+    cost[k0] = 0
+    steps: List[Tuple[np.ndarray, np.ndarray]] = []  # per leg: previous state, and chain (c1 * m + c2) or -1
+    for a, b in zip(order[:-1], order[1:]):
+        d = int(dist[a, b])
+        new = np.full(L + 1, _INF, dtype=np.int64)
+        prev = np.full(L + 1, -1, dtype=np.int64)
+        chain = np.full(L + 1, -1, dtype=np.int64)
+        if d <= L:  # straight: k -> k + d
+            src = ks[: L + 1 - d]
+            new[src + d] = np.where(cost[src] < _INF, cost[src] + d, _INF)
+            prev[src + d] = src
+        # through chargers: a first charger c1 reached with k + d(a, c1) <= L, a chain to c2, then on to b
+        prefix = np.minimum.accumulate(cost)
+        prefix_arg = np.maximum.accumulate(np.where(cost == prefix, ks, 0))
+        to_first = dist[a, chargers]
+        budget = np.clip(L - to_first, 0, L)
+        reach = np.where((to_first <= L) & (prefix[budget] < _INF), prefix[budget] + to_first, _INF)
+        through = reach[:, None] + hop  # (c1, c2)
+        c1_best = through.argmin(axis=0)
+        at_c2 = through[c1_best, np.arange(len(chargers))]
+        onward = dist[chargers, b]
+        for c2 in np.flatnonzero((at_c2 < _INF) & (onward <= L)):
+            k_new, total = int(onward[c2]), int(at_c2[c2] + onward[c2])
+            if total < new[k_new]:
+                new[k_new], prev[k_new] = total, prefix_arg[budget[c1_best[c2]]]
+                chain[k_new] = c1_best[c2] * len(chargers) + c2
+        if problem.is_charger[b]:  # arriving on a charger refills: every state becomes k = 0
+            j = int(new.argmin())
+            new, prev, chain = _only_state_zero(new[j], prev[j], chain[j], L)
+        new[ks + home[b] > L] = _INF  # the way home must still fit from b
+        steps.append((prev, chain))
+        cost = new
+    if cost.min() >= _INF:
+        return None
+    k = int(cost.argmin())
+    length = int(cost[k] + home[order[-1]])
+    detours: List[Optional[Tuple[int, int]]] = []
+    for prev, chain in reversed(steps):
+        code = int(chain[k])
+        detours.append(None if code < 0 else (int(chargers[code // len(chargers)]), int(chargers[code % len(chargers)])))
+        k = int(prev[k])
+    detours.reverse()
+    return Split(length, detours)
+
+
+def _only_state_zero(value: int, prev: int, chain: int, L: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    arrays = (np.full(L + 1, _INF, dtype=np.int64), np.full(L + 1, -1, dtype=np.int64),
+              np.full(L + 1, -1, dtype=np.int64))
+    arrays[0][0], arrays[1][0], arrays[2][0] = value, prev, chain
+    return arrays
+
+
+def charger_chain(problem: Problem, first: int, last: int) -> List[int]:
+    """The charger nodes from ``first`` to ``last`` over legs of at most ``L`` moves, fewest moves in all."""
+    nodes = list(problem.charger_nodes)
+    i, j = nodes.index(first), nodes.index(last)
+    legs = problem.distance[np.ix_(problem.charger_nodes, problem.charger_nodes)]
+    best = {i: 0}
+    before: Dict[int, int] = {}
+    todo = {i}
+    while todo:  # Dijkstra on a handful of chargers
+        u = min(todo, key=best.__getitem__)
+        todo.discard(u)
+        for v in range(len(nodes)):
+            if v != u and legs[u, v] <= problem.moves and best[u] + legs[u, v] < best.get(v, _INF):
+                best[v], before[v] = best[u] + int(legs[u, v]), u
+                todo.add(v)
+    chain = [j]
+    while chain[-1] != i:
+        chain.append(before[chain[-1]])
+    return [nodes[k] for k in reversed(chain)]
+
+
+def expand_walk(problem: Problem, free: np.ndarray, order: Sequence[int], split: Split) -> List[Cell]:
+    """The cells of the walk, start included: shortest paths between the order's cells and its chargers."""
+    fields: Dict[int, np.ndarray] = {}
+
+    def field(node: int) -> np.ndarray:
+        if node not in fields:
+            fields[node] = bfs_distances(free, [problem.cells[node]])
+        return fields[node]
+
+    walk: List[Cell] = [problem.cells[order[0]]]
+    for (a, b), detour in zip(zip(order[:-1], order[1:]), split.detours):
+        stops = [] if detour is None else charger_chain(problem, *detour)
+        for node in stops + [b]:
+            walk += descend(free, field(node), walk[-1])
+    chargers = [problem.cells[c] for c in problem.charger_nodes]
+    walk += descend(free, bfs_distances(free, chargers), walk[-1])
+    return walk
+
+
+# ---------------------------------------------------------------------- checking a walk
+def simulate_walk(walk: Sequence[Cell], free: np.ndarray, chargers: np.ndarray, covered: np.ndarray,
+                  moves: int, start_moves: int = 0) -> Dict[str, object]:
+    """
+    Replay a walk under the env's rules in moves: a charger resets the moves since the last charge, and a state
+    is unsafe when those moves plus the way home exceed ``L``.
+
+    :return: ``length``, ``violations``, ``complete`` (every free cell covered), ``ends_on_charger``, ``adjacent``
+        (every step is one move onto a free cell)
+    """
+    home = bfs_distances(free, [tuple(c) for c in np.argwhere(chargers)])
+    seen = covered.copy()
+    k = 0 if chargers[walk[0]] else start_moves
+    violations, adjacent = 0, True
+    for here, nxt in zip(walk[:-1], walk[1:]):
+        adjacent &= abs(here[0] - nxt[0]) + abs(here[1] - nxt[1]) == 1 and bool(free[nxt])
+        k = 0 if chargers[nxt] else k + 1
+        violations += int(k + home[nxt] > moves)
+        seen[nxt] = True
+    return {
+        "length": len(walk) - 1,
+        "violations": violations,
+        "complete": bool(seen[free].all()),
+        "ends_on_charger": bool(chargers[walk[-1]]),
+        "adjacent": bool(adjacent),
+    }
+
+
+# ---------------------------------------------------------------------- lower bounds
+def lower_bound(grid_map: GridMap) -> int:
+    """
+    A length no safe covering walk from the base can beat: the best of
+
+    - ``cells - 1``: each move covers at most one new cell;
+    - chessboard parity: moves alternate the colour of the cell, so a walk of ``T`` moves from a cell of colour
+      ``A`` stands on ``A`` ``floor(T / 2) + 1`` times and on the other colour ``ceil(T / 2)`` times; both must
+      hold every cell of that colour, and the walk ends on a charger, so on a charger's colour.
+
+    - dead ends: a pendant path of ``m`` cells (a dead-end cell and the chain of two-neighbour cells leading to
+      it) that holds neither the base nor the walk's last cell is left through the way in, ``m`` moves onto
+      covered cells; the walk can end in at most one of them, on a charger there.
+
+    None uses the battery: where it binds the best walks lie above this bound (the tables show by how much).
+    """
+    return max(_parity_bound(grid_map), _dead_end_bound(grid_map))
+
+
+def _dead_end_bound(grid_map: GridMap) -> int:
+    free = grid_map.free
+    n_rows, n_cols = free.shape
+    degree = np.zeros(free.shape, dtype=int)
+    degree[1:, :] += free[:-1, :]
+    degree[:-1, :] += free[1:, :]
+    degree[:, 1:] += free[:, :-1]
+    degree[:, :-1] += free[:, 1:]
+    degree[~free] = 0
+    total, best_end = 0, 0
+    for tip in map(tuple, np.argwhere(free & (degree == 1))):
+        chain, here, before = [tip], tip, None
+        while True:
+            step = [(here[0] + dr, here[1] + dc) for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1))]
+            nxt = [c for c in step if 0 <= c[0] < n_rows and 0 <= c[1] < n_cols and free[c] and c != before]
+            if len(nxt) != 1 or degree[nxt[0]] != 2:
+                break
+            before, here = here, nxt[0]
+            chain.append(here)
+        if grid_map.base in chain or len(chain) * 2 > free.sum():
+            continue
+        total += len(chain)
+        if any(grid_map.chargers[c] for c in chain):
+            best_end = max(best_end, len(chain))
+    return int(free.sum()) - 1 + total - best_end
+
+
+def _parity_bound(grid_map: GridMap) -> int:
+    free = grid_map.free
+    n_cells = int(free.sum())
+    rows, cols = np.indices(free.shape)
+    colour = (rows + cols) % 2
+    base_colour = colour[grid_map.base]
+    same = int((free & (colour == base_colour)).sum())
+    other = n_cells - same
+    bound = n_cells - 1
+    for T in range(bound, 4 * n_cells + 2):
+        ends_on = base_colour if T % 2 == 0 else 1 - base_colour
+        if T // 2 + 1 >= same and (T + 1) // 2 >= other and (grid_map.chargers & (colour == ends_on)).any():
+            return max(bound, T)
+    return bound
+
+
+# ---------------------------------------------------------------------- planning
+@dataclass
+class TourPlan:
+    """A verified walk and how it was found."""
+
+    walk: List[Cell]  # start included
+    length: int
+    covering_length: int  # the covering walk's length with the battery ignored (LKH's objective)
+    restarts: int
+    planning_time_s: float
+
+
+def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.ndarray, moves: int,
+              start_moves: int = 0, setting: str = "fast", time_limit: Optional[float] = None,
+              seed: int = 0) -> TourPlan:
+    """
+    The shortest energy-safe covering walk this module can find from ``start``.
+
+    :param free: bool grid of free cells
+    :param chargers: bool grid of chargers
+    :param start: the robot's cell
+    :param covered: bool grid of the cells already covered
+    :param moves: ``L``, the most moves between two charger visits (:func:`moves_per_charge`)
+    :param start_moves: moves already used since the last charge
+    :param setting: ``"fast"`` (one covering walk, cut into sorties) or ``"quality"`` (polished until
+        ``time_limit``)
+    :param time_limit: seconds the quality setting may spend (default 30)
+    :param seed: seed of the restarts' relabelling
+    :raises InfeasibleMapError: a cell out of the battery's reach
+    """
+    if setting not in SETTINGS:
+        raise ValueError(f"setting must be one of {SETTINGS}, got {setting!r}")
+    begin = time.perf_counter()
+    problem = build_problem(free, chargers, start, covered, moves, start_moves)
+    far = out_of_reach(problem)
+    if far:
+        shown = ", ".join(str(c) for c in far[:10])
+        raise InfeasibleMapError(
+            f"{len(far)} cells cannot be covered safely with {moves} moves per charge: visiting one and getting back "
+            f"to a charger takes more (e.g. {shown}); raise max_energy or add chargers"
+        )
+    order = covering_order(problem)
+    covering = int(problem.distance[order[:-1], order[1:]].sum() + problem.home[order[-1]])
+    split = split_into_sorties(problem, order)
+    if split is None:
+        raise InfeasibleMapError(f"no safe walk from {start} with {moves - start_moves} moves of charge left")
+    restarts = 0
+    if setting == "quality":
+        deadline = begin + (30.0 if time_limit is None else float(time_limit))
+        # from the mission's start a walk as long as the lower bound is optimal: no polishing can shorten it
+        at_start = bool(chargers[start]) and int(covered[free].sum()) <= int(covered[start])
+        bound = lower_bound(GridMap(~free, chargers & free, start)) if at_start else 0
+        order, split, restarts = polish(problem, order, split, deadline, np.random.default_rng(seed), bound)
+    walk = expand_walk(problem, free, order, split)
+    check = simulate_walk(walk, free, chargers, covered, moves, start_moves)
+    if not (check["violations"] == 0 and check["complete"] and check["ends_on_charger"] and check["adjacent"]):
+        raise RuntimeError(f"the planned walk failed its own check {check}: a bug in sb3_ecpp.planners.tour")
+    return TourPlan(walk, len(walk) - 1, covering, restarts, time.perf_counter() - begin)
+
+
+def polish(problem: Problem, order: List[int], split: Split, deadline: float, rng: np.random.Generator,
+           bound: int = 0) -> Tuple[List[int], Split, int]:
+    """
+    Restarts of LKH on relabelled cells, keeping the order whose split is shortest, until ``deadline`` or until
+    a walk as short as ``bound``. Grid graphs have many covering walks of the same length; the restarts find
+    the ones whose turns pass the chargers when the battery needs them.
+    """
+    best_order, best = order, split
+    restarts = 0
+    while time.perf_counter() < deadline and best.length > bound:
+        candidate = covering_order(problem, relabel=rng)
+        restarts += 1
+        found = split_into_sorties(problem, candidate)
+        if found is not None and found.length < best.length:
+            best_order, best = candidate, found
+    return best_order, best, restarts
+
+
+class TourPlanner(Planner):
+    """
+    Plan the whole walk at the episode start, verify it by simulation, and follow it: the near-optimal
+    reference every results table reads paths against (see the module docstring for the method).
+
+    ``setting="fast"`` takes about a tenth of a second on a 15 x 15 field; ``setting="quality"`` polishes
+    until ``time_limit``. Plans are kept per start state, so a fixed map is planned once however many
+    episodes are run. The walk never needs the retreat rule; should the robot ever stand off the walk (a
+    collision, a state the plan did not start from), the planner plans again from there.
+
+    :param env: the env the planner acts on (see :class:`~sb3_ecpp.planners.base.Planner`)
+    :param setting: ``"fast"`` or ``"quality"``
+    :param time_limit: seconds of polishing per plan in the quality setting (default 30)
+    :param energy_aware: plan safe sorties (False: the covering walk with the battery ignored)
+    :param seed: seed of the quality setting's restarts
+    :param kwargs: the energy parameters and ``observation_mode`` of :class:`~sb3_ecpp.planners.base.Planner`
+    :raises InfeasibleMapError: from ``predict`` at an episode start, when a cell is out of the battery's reach
+    """
+
+    def __init__(self, env=None, setting: str = "fast", time_limit: Optional[float] = None,
+                 energy_aware: bool = True, seed: Optional[int] = None, **kwargs) -> None:
+        if setting not in SETTINGS:
+            raise ValueError(f"setting must be one of {SETTINGS}, got {setting!r}")
+        if time_limit is not None and not time_limit > 0:
+            raise ValueError(f"time_limit must be > 0 seconds, got {time_limit}")
+        super().__init__(env, energy_aware=energy_aware, seed=seed, **kwargs)
+        self.setting = setting
+        self.time_limit = time_limit
+        self.last_plan: Optional[TourPlan] = None
+        self._plan_cache: Dict[bytes, TourPlan] = {}
+
+    def __repr__(self) -> str:
+        return f"TourPlanner(setting={self.setting!r}, energy_aware={self.energy_aware})"
+
+    def moves_per_charge(self) -> int:
+        """``L`` of the env the planner is bound to (unbounded when the battery is ignored)."""
+        if not self.energy_aware:
+            return 10**9
+        return moves_per_charge(self.max_energy, self.energy_per_move, self.min_energy)
+
+    def plan(self, view: View) -> TourPlan:
+        """The verified walk from the state in ``view`` (cached per state)."""
+        L = self.moves_per_charge()
+        left = int(np.floor((view.energy - self.min_energy) / self.energy_per_move + 1e-9))
+        start_moves = 0 if view.chargers[view.position] else int(np.clip(L - left, 0, L))
+        key = (np.packbits(view.free).tobytes() + np.packbits(view.chargers).tobytes()
+               + np.packbits(view.covered).tobytes() + bytes(str((view.position, start_moves)), "ascii"))
+        found = self._plan_cache.get(key)
+        if found is None:
+            seed = 0 if self.seed is None else self.seed
+            found = plan_tour(view.free, view.chargers, view.position, view.covered, min(L, 10**6), start_moves,
+                              self.setting, self.time_limit, seed)
+            self._plan_cache[key] = found
+        self.last_plan = found
+        return found
+
+    def start_plan(self, plan: EnvPlan, view: View) -> None:
+        plan.data["walk"] = self.plan(view).walk
+        plan.data["step"] = 1
+
+    def on_recharged(self, plan: EnvPlan, view: View) -> None:
+        self.start_plan(plan, view)
+
+    def next_action(self, plan: EnvPlan, view: View) -> int:
+        walk: List[Cell] = plan.data["walk"]
+        step: int = plan.data["step"]
+        if step > len(walk) - 1 or walk[step - 1] != view.position:
+            if not view.uncovered.any() and view.chargers[view.position]:
+                return self.finish_action(plan, view)
+            self.start_plan(plan, view)  # off the walk: plan again from here
+            walk, step = plan.data["walk"], 1
+            if len(walk) < 2:
+                return self.finish_action(plan, view)
+        plan.data["step"] = step + 1
+        return action_between(view.position, walk[step])

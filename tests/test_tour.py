@@ -1,0 +1,111 @@
+"""The tour planner: optimal on small maps (against a brute-force search), safe, and clear about infeasible maps."""
+
+from collections import deque
+
+import numpy as np
+import pytest
+
+from sb3_ecpp.envs import EnergyCoverageEnv, generate_map, parse_map
+from sb3_ecpp.evaluation import evaluate
+from sb3_ecpp.planners import PLANNERS, TourPlanner
+from sb3_ecpp.planners.tour import InfeasibleMapError, lower_bound, moves_per_charge, plan_tour, simulate_walk
+
+SMALL_MAPS = {
+    "two chargers, tight battery": ("B...\n.#..\n..#.\n...C", 18.0),
+    "one charger, a dead end": ("B..#\n.#..\n....\n#..#", 20.0),
+    "the paper's example": (None, 28.0),
+}
+
+
+def shortest_covering_walk(grid_map, moves: int) -> int:
+    """Breadth-first search over (cell, covered set, moves since the last charge): the exact optimum."""
+    free = grid_map.free
+    cells = [tuple(c) for c in np.argwhere(free)]
+    index = {c: i for i, c in enumerate(cells)}
+    home = grid_map.return_distance
+    full = (1 << len(cells)) - 1
+    start = (index[grid_map.base], 1 << index[grid_map.base], 0)
+    seen = {start}
+    queue = deque([(start, 0)])
+    while queue:
+        (i, mask, k), length = queue.popleft()
+        if mask == full and grid_map.chargers[cells[i]]:
+            return length
+        r, c = cells[i]
+        for nxt in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
+            if nxt not in index:
+                continue
+            k_next = 0 if grid_map.chargers[nxt] else k + 1
+            if k_next + home[nxt] > moves:  # an unsafe state
+                continue
+            state = (index[nxt], mask | (1 << index[nxt]), k_next)
+            if state not in seen:
+                seen.add(state)
+                queue.append((state, length + 1))
+    raise AssertionError("no safe covering walk")
+
+
+@pytest.mark.parametrize("name", sorted(SMALL_MAPS))
+def test_quality_walk_is_the_brute_force_optimum_and_the_bound_holds(name):
+    text, max_energy = SMALL_MAPS[name]
+    grid_map = parse_map(text) if text else EnergyCoverageEnv(map="paper_example").grid_map
+    moves = moves_per_charge(max_energy, 1.0, 10.0)
+    covered = np.zeros_like(grid_map.free)
+    covered[grid_map.base] = True
+    optimum = shortest_covering_walk(grid_map, moves)
+    plan = plan_tour(grid_map.free, grid_map.chargers, grid_map.base, covered, moves, setting="quality",
+                     time_limit=1.0)
+    assert plan.length == optimum
+    assert lower_bound(grid_map) <= optimum
+    check = simulate_walk(plan.walk, grid_map.free, grid_map.chargers, covered, moves)
+    assert check == {"length": optimum, "violations": 0, "complete": True, "ends_on_charger": True, "adjacent": True}
+
+
+def test_dead_ends_raise_the_lower_bound():
+    # dead ends off a corridor, each left through the way in: (1, 1) and (1, 3) one move each, and the pendant
+    # path (1, 5), (0, 5), (0, 4) three moves; the base's own dead end does not count
+    grid_map = parse_map("B.....\n#.#.#.\n######")
+    assert grid_map.n_free - 1 == 8
+    assert lower_bound(grid_map) == 8 + 1 + 1 + 3
+    assert shortest_covering_walk(grid_map, 90) == 16  # and back to the base, the only charger
+
+
+def test_an_infeasible_map_gets_a_clear_error_naming_the_cell():
+    with pytest.warns(UserWarning, match="cannot be covered without a safety violation"):
+        env = EnergyCoverageEnv(map="B.........\n", max_energy=24.0)  # the far end: 2 * 9 + 10 > 24
+    with pytest.raises(InfeasibleMapError, match=r"cannot be covered safely with 14 moves per charge.*\(0, 9\)"):
+        evaluate(TourPlanner(env), lambda: env, n_episodes=1)
+
+
+@pytest.mark.parametrize("max_energy", [100.0, 40.0])
+def test_tour_planner_covers_generated_maps_safely_and_no_longer_than_greedy(max_energy):
+    for seed in range(5):
+        grid_map = generate_map(15, seed=seed)
+        factory = lambda: EnergyCoverageEnv(map=grid_map, max_energy=max_energy)  # noqa: E731
+        tour = evaluate(TourPlanner(factory()), factory, n_episodes=1).episodes[0]
+        greedy = evaluate(PLANNERS["greedy"](factory()), factory, n_episodes=1).episodes[0]
+        assert tour["success"] == 1.0 and tour["violations"] == 0 and tour["stranded"] == 0
+        assert lower_bound(grid_map) <= tour["path_length"] <= greedy["path_length"]
+
+
+def test_tour_planner_replans_from_a_state_it_did_not_start_from():
+    env = EnergyCoverageEnv(map="map1", max_energy=40.0)
+    env.reset(seed=0)
+    for action in (1, 1, 3):  # a few moves by hand, then the planner takes over
+        env.step(action)
+    planner = TourPlanner(env)
+    start = True
+    while True:
+        action, _ = planner.predict(env.planner_observation(), episode_start=np.array([start]))
+        start = False
+        _, _, terminated, truncated, info = env.step(int(action))
+        if terminated or truncated:
+            break
+    assert info["success"] and info["violations"] == 0
+
+
+def test_bad_settings_are_refused():
+    with pytest.raises(ValueError, match="setting must be one of"):
+        TourPlanner(setting="best")
+    with pytest.raises(ValueError, match="time_limit must be > 0"):
+        TourPlanner(setting="quality", time_limit=0)
