@@ -285,7 +285,8 @@ class Planner:
         free = obs[OBSTACLES] < 0.5
         chargers = obs[CHARGERS] > 0.5
         position = tuple(int(v) for v in np.unravel_index(int(np.argmax(obs[ROBOT])), obs[ROBOT].shape))
-        energy = float(obs[ENERGY, 0, 0]) * self.max_energy if frame == 5 else plan.energy
+        # the plane holds e / E_max in float32: round the product so that whole energies decode exactly
+        energy = round(float(obs[ENERGY, 0, 0]) * self.max_energy, 3) if frame == 5 else plan.energy
         key = np.packbits(free).tobytes() + np.packbits(chargers).tobytes()
         distance = self._distance_cache.get(key)
         if distance is None:

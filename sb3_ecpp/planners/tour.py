@@ -8,7 +8,9 @@ the walk ends on a charger": with ``k`` moves since the last charge, ``k + D(p)`
 
 1. **The covering walk**: the shortest walk from the robot through every uncovered cell to a charger, with the
    battery ignored, as a shortest Hamiltonian path over the cells' path distances, solved by LKH
-   (Helsgaun's Lin-Kernighan heuristic, through ``elkai``).
+   (Helsgaun's Lin-Kernighan heuristic, through ``elkai``). Where the battery is very tight a walk made
+   for no battery cuts badly, so the order in which the greedy planner first visits the cells is cut too,
+   and the shorter kept: the tour is never longer than greedy's walk.
 2. **Safe sorties**: a dynamic program over that visit order, with the moves since the last charge as its
    state, inserts charger detours (one charger, or a chain of chargers one battery apart) between consecutive
    cells where the battery needs them, at the least added length.
@@ -27,7 +29,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from sb3_ecpp.envs.grid import Cell, GridMap, bfs_distances, descend
+from sb3_ecpp.envs.grid import MOVES, Cell, GridMap, bfs_distances, descend
 from sb3_ecpp.planners.base import EnvPlan, Planner, View, action_between
 
 #: The two time budgets of :class:`TourPlanner`: the covering walk cut into sorties, or that polished.
@@ -84,6 +86,8 @@ class Problem:
     hop: np.ndarray  # (chargers, chargers) shortest chain of charger-to-charger legs of at most L moves
     moves: int  # L
     start_moves: int  # moves since the last charge at the start (L minus what the battery has left)
+    fields: np.ndarray  # (nodes, n_rows, n_cols) path distance of every cell from each node
+    node_of: Dict[Cell, int]  # the node of each cell that is one
 
 
 def build_problem(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.ndarray, moves: int,
@@ -102,7 +106,8 @@ def build_problem(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: 
     hop = np.where(legs <= moves, legs, _INF)
     for k in range(len(charger_nodes)):  # Floyd-Warshall over legs one battery long
         hop = np.minimum(hop, hop[:, k : k + 1] + hop[k : k + 1, :])
-    return Problem(cells, len(targets), distance, charger_nodes, home, is_charger, hop, moves, start_moves)
+    return Problem(cells, len(targets), distance, charger_nodes, home, is_charger, hop, moves, start_moves, fields,
+                   {cell: i for i, cell in enumerate(cells)})
 
 
 def out_of_reach(problem: Problem) -> List[Cell]:
@@ -142,6 +147,41 @@ def covering_order(problem: Problem, runs: int = 1, relabel: Optional[np.random.
     if path[0] != 0:
         path = path[::-1]
     return [int(perm[i]) for i in path]
+
+
+def greedy_order(problem: Problem, free: np.ndarray, chargers: np.ndarray, covered: np.ndarray) -> List[int]:
+    """
+    The order in which :class:`~sb3_ecpp.planners.greedy.GreedyPlanner` first visits the targets, from a replay
+    of it in moves (a battery of ``L`` moves, no reserve: the same safety rule). Its split is never longer than
+    greedy's own walk, so the tour planner starts no worse than greedy.
+    """
+    from sb3_ecpp.planners.greedy import GreedyPlanner  # greedy builds on the same base; imported where used
+
+    L = problem.moves
+    planner = GreedyPlanner(max_energy=float(L), energy_per_move=1.0, min_energy=0.0, observation_mode="energy")
+    planes = np.zeros((5, *free.shape), dtype=np.float32)
+    planes[0], planes[1], planes[3] = ~free, chargers, covered
+    here = problem.cells[0]
+    energy = L if chargers[here] else L - problem.start_moves
+    planes[3][here] = 1.0
+    order, seen = [0], {0}
+    for step in range(20 * free.size):
+        if len(seen) == problem.n_targets + 1:
+            break
+        planes[2].fill(0.0)
+        planes[2][here] = 1.0
+        planes[4].fill(energy / L)
+        dr, dc = MOVES[int(planner.predict(planes, episode_start=np.array([step == 0]))[0])]
+        nxt = (here[0] + dr, here[1] + dc)
+        if not (0 <= nxt[0] < free.shape[0] and 0 <= nxt[1] < free.shape[1] and free[nxt]):
+            break  # greedy never bumps; stop rather than loop
+        here, energy = nxt, (L if chargers[nxt] else energy - 1)
+        planes[3][here] = 1.0
+        node = problem.node_of.get(here)
+        if node is not None and node <= problem.n_targets and node not in seen:
+            seen.add(node)
+            order.append(node)
+    return order
 
 
 # ---------------------------------------------------------------------- 2. safe sorties
@@ -241,18 +281,11 @@ def charger_chain(problem: Problem, first: int, last: int) -> List[int]:
 
 def expand_walk(problem: Problem, free: np.ndarray, order: Sequence[int], split: Split) -> List[Cell]:
     """The cells of the walk, start included: shortest paths between the order's cells and its chargers."""
-    fields: Dict[int, np.ndarray] = {}
-
-    def field(node: int) -> np.ndarray:
-        if node not in fields:
-            fields[node] = bfs_distances(free, [problem.cells[node]])
-        return fields[node]
-
     walk: List[Cell] = [problem.cells[order[0]]]
     for (a, b), detour in zip(zip(order[:-1], order[1:]), split.detours):
         stops = [] if detour is None else charger_chain(problem, *detour)
         for node in stops + [b]:
-            walk += descend(free, field(node), walk[-1])
+            walk += descend(free, problem.fields[node], walk[-1])
     chargers = [problem.cells[c] for c in problem.charger_nodes]
     walk += descend(free, bfs_distances(free, chargers), walk[-1])
     return walk
@@ -392,6 +425,10 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     order = covering_order(problem)
     covering = int(problem.distance[order[:-1], order[1:]].sum() + problem.home[order[-1]])
     split = split_into_sorties(problem, order)
+    greedy = greedy_order(problem, free, chargers, covered)
+    greedy_split = split_into_sorties(problem, greedy) if len(greedy) == problem.n_targets + 1 else None
+    if greedy_split is not None and (split is None or greedy_split.length < split.length):
+        order, split = greedy, greedy_split
     if split is None:
         raise InfeasibleMapError(f"no safe walk from {start} with {moves - start_moves} moves of charge left")
     restarts = 0
