@@ -16,8 +16,8 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.utils import FloatSchedule, get_parameters_by_name, polyak_update
 from torch.nn import functional as F
 
-from sb3_ecpp.demonstrations import Demonstrations
 from sb3_ecpp.discrete_sac.buffers import MaskableReplayBuffer
+from sb3_ecpp.discrete_sac.demonstrations import Demonstrations
 from sb3_ecpp.discrete_sac.policies import CnnPolicy, DiscreteSACPolicy, MlpPolicy, MultiInputPolicy
 
 SelfDiscreteSAC = TypeVar("SelfDiscreteSAC", bound="DiscreteSAC")

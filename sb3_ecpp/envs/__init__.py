@@ -52,3 +52,6 @@ __all__ = [
     "register_envs",
     "write_map",
 ]
+
+
+register_envs()  # the ids work after importing the envs alone, as after ``import sb3_ecpp``

@@ -268,9 +268,19 @@ class EnergyCoverageEnv(gym.Env):
 
         :param seed: Seeds the generator of random maps.
         :param options: ``{"map": ...}`` switches to another map of the same shape for this and
-            later episodes.
+            later episodes; ``{"max_energy": E}`` to another battery capacity (checked like the constructor's).
         """
         super().reset(seed=seed)
+        if options and "max_energy" in options:
+            max_energy = float(options["max_energy"])
+            if not (np.isfinite(max_energy) and max_energy >= 2 * self.energy_per_move + self.min_energy):
+                raise ValueError(
+                    f"options['max_energy'] must be finite and at least 2 * energy_per_move + min_energy = "
+                    f"{2 * self.energy_per_move + self.min_energy}, got {options['max_energy']!r}"
+                )
+            self.max_energy = max_energy
+            if not self.random_map and "map" not in options:
+                self._check_energy_feasible(self.grid_map)
         if options and "map" in options:
             new_map = load_map(options["map"])
             if new_map.shape != self.grid_map.shape:

@@ -7,6 +7,7 @@ from sb3_ecpp.planners.aco import ACOPlanner
 from sb3_ecpp.planners.base import Planner, UnboundPlannerError, View
 from sb3_ecpp.planners.boustrophedon import BoustrophedonPlanner
 from sb3_ecpp.planners.greedy import GreedyPlanner
+from sb3_ecpp.planners.learned import LearnedPlanner
 from sb3_ecpp.planners.pso import PSOPlanner
 from sb3_ecpp.planners.random_safe import RandomSafePlanner
 from sb3_ecpp.planners.rrt import RRTPlanner
@@ -25,5 +26,5 @@ PLANNERS: Dict[str, Callable[..., Planner]] = {
 
 __all__ = [
     "PLANNERS", "ACOPlanner", "PSOPlanner", "RRTPlanner", "BoustrophedonPlanner", "GreedyPlanner", "InfeasibleMapError",
-    "Planner", "RandomSafePlanner", "TourPlanner", "UnboundPlannerError", "View", "lower_bound",
+    "LearnedPlanner", "Planner", "RandomSafePlanner", "TourPlanner", "UnboundPlannerError", "View", "lower_bound",
 ]

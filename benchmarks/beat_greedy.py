@@ -1,0 +1,176 @@
+"""Does the learned planner beat the greedy planner where the battery binds? Every method on the same unseen fields.
+
+Methods: the learned planner (DiscreteSAC choosing the next cell, `sb3_ecpp.learned_planner`), the greedy planner,
+the tour planner's fast and quality settings, and the previous random-map DiscreteSAC recipe (egocentric window,
+moves; trained here with `benchmarks/generalization.py`'s recipe unless --previous points at a run).
+
+Fields: 50 unseen 15x15 maps (generator seeds 10000+, never drawn in training) and Maps 1-3, at E_max 100 and 40;
+10 unseen 30x30 fields with 3 chargers, and 50x50 / 100x100 fields, each with E_max = 2 * (largest return distance)
++ 10 + 8 so that the battery binds. One episode per field and method (every method is deterministic here).
+
+Usage: python benchmarks/beat_greedy.py --model MODEL.zip [--maps 50] [--large 10] [--sizes 50 100] [--fields 2]
+       python benchmarks/beat_greedy.py --model MODEL.zip --name beat_greedy_quick --maps 10 --large 2 --sizes
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import time
+from pathlib import Path
+from typing import Dict, List
+
+import numpy as np
+from tqdm import tqdm
+
+from _common import RESULTS, provenance, write_results
+from sb3_ecpp.envs import EnergyCoverageEnv, builtin_map, generate_map
+from sb3_ecpp.evaluation import evaluate
+from sb3_ecpp.planners import PLANNERS, LearnedPlanner, lower_bound
+
+RUNS = Path(__file__).resolve().parent / "runs"
+CHARGERS = {30: 3, 50: 6, 100: 12}
+#: Where the tour's all-pairs distances stop fitting this machine's time: no tour rows above this many cells.
+TOUR_MAX_CELLS = 3_000
+
+
+def binding_battery(grid_map) -> float:
+    return float(2 * grid_map.return_distance.max() + 10 + 8)
+
+
+def field_sets(n_maps: int, n_large: int, sizes: List[int], n_fields: int) -> Dict[str, list]:
+    """label -> [(grid_map, max_energy)]."""
+    sets: Dict[str, list] = {}
+    for max_energy in (40.0, 100.0):
+        maps, seed = [], 10_000
+        while len(maps) < n_maps:
+            grid_map = generate_map(15, seed=seed)
+            seed += 1
+            if not grid_map.energy_infeasible_cells(max_energy, 1.0, 10.0):
+                maps.append((grid_map, max_energy))
+        sets[f"{n_maps} unseen 15x15, E_max {max_energy:g}"] = maps
+        sets[f"Maps 1-3, E_max {max_energy:g}"] = [(builtin_map(m), max_energy) for m in ("map1", "map2", "map3")]
+    if n_large:
+        large = [generate_map(30, n_chargers=3, seed=20_000 + i) for i in range(n_large)]
+        sets[f"{n_large} unseen 30x30, 3 chargers, E_max binding"] = [(g, binding_battery(g)) for g in large]
+    for size in sizes:
+        fields = [generate_map(size, n_chargers=CHARGERS.get(size, 6), seed=30_000 + 100 * size + i)
+                  for i in range(n_fields)]
+        sets[f"{n_fields} {size}x{size}, {CHARGERS.get(size, 6)} chargers, E_max binding"] = [
+            (g, binding_battery(g)) for g in fields]
+    return sets
+
+
+def previous_recipe(path: Path, timesteps: int):
+    """The random-map DiscreteSAC of benchmarks/generalization.py (trained once into ``path``)."""
+    from sb3_ecpp.training import TrainedPolicy, train_model
+
+    if not (path / "model.zip").exists():
+        print(f"training the previous random-map recipe into {path} ({timesteps} steps) ...")
+        train_model("discrete_sac", dict(map="random"), timesteps, path, view="egocentric", extractor="mlp",
+                    eval_freq=5_000, eval_episodes=5)
+    return TrainedPolicy.load(path, device="cpu")
+
+
+def run_method(name: str, grid_map, max_energy: float, model, previous) -> dict:
+    factory = lambda: EnergyCoverageEnv(map=grid_map, max_energy=max_energy)  # noqa: E731
+    deterministic = True
+    if name == "learned":
+        method = LearnedPlanner(model, factory())
+    elif name == "previous_recipe":
+        method, factory, deterministic = previous.model, previous.env_factory(
+            dict(map=grid_map, max_energy=max_energy)), previous.deterministic
+    else:
+        method = PLANNERS[name](factory())
+    result = evaluate(method, factory, n_episodes=1, deterministic=deterministic)
+    return {**result.episodes[0], "plan_s": result.wall_time_s}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--model", required=True, help="the learned planner's model.zip")
+    parser.add_argument("--previous", default=str(RUNS / "generalization"),
+                        help="run folder of the previous random-map recipe (trained there if missing)")
+    parser.add_argument("--previous-timesteps", type=int, default=60_000)
+    parser.add_argument("--no-previous", action="store_true", help="leave the previous recipe out")
+    parser.add_argument("--maps", type=int, default=50)
+    parser.add_argument("--large", type=int, default=10, help="unseen 30x30 fields")
+    parser.add_argument("--sizes", type=int, nargs="*", default=[50, 100])
+    parser.add_argument("--fields", type=int, default=2, help="fields per larger size")
+    parser.add_argument("--name", default="beat_greedy")
+    args = parser.parse_args()
+
+    from sb3_ecpp.discrete_sac import DiscreteSAC
+
+    model = DiscreteSAC.load(args.model, device="cpu")
+    previous = None if args.no_previous else previous_recipe(Path(args.previous), args.previous_timesteps)
+    sets = field_sets(args.maps, args.large, args.sizes, args.fields)
+    raw: List[dict] = []
+    jobs = [(label, i, g, e) for label, fields in sets.items() for i, (g, e) in enumerate(fields)]
+    for label, index, grid_map, max_energy in tqdm(jobs, desc="fields"):
+        methods = ["learned", "greedy"]
+        if grid_map.n_free <= TOUR_MAX_CELLS:
+            methods.append("tour")
+        if grid_map.n_free <= 400:  # the quality setting's 20 s per plan, on 15x15 fields
+            methods.append("tour_quality")
+        if previous is not None:
+            methods.append("previous_recipe")
+        bound = lower_bound(grid_map)
+        for name in methods:
+            episode = run_method(name, grid_map, max_energy, model, previous)
+            raw.append(dict(set=label, field=index, cells=grid_map.n_free, E_max=max_energy, method=name,
+                            lower_bound=bound, **{k: episode[k] for k in ("coverage_pct", "violations", "stranded",
+                                                                        "success", "path_length", "plan_s")}))
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    with open(RESULTS / f"{args.name}_runs.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(raw[0]))
+        writer.writeheader()
+        writer.writerows(raw)
+    rows = summarize(raw)
+    columns = ["set", "method", "fields", "coverage_pct", "violations", "stranded", "success_pct", "path",
+               "vs_greedy", "vs_tour", "vs_tour_quality", "gap_to_bound_pct", "plan_s"]
+    notes = """
+One episode per field and method. `path`: mean moves; `vs_greedy`, `vs_tour`, `vs_tour_quality`: the mean over
+fields of the path divided by that method's path on the same field (only where both ran; `tour` is the fast
+setting, `tour_quality` 20 s of polishing); `gap_to_bound_pct`: mean of path / `lower_bound` - 1 (the bound ignores
+the battery). `plan_s`: wall time of the whole episode on one core, planning and stepping the env (the tour plans
+once at the start; greedy and the learned planner decide at every step or target). Coverage, violations and
+stranded are means over fields; a violation is a step that ends in an unsafe state. Per-field rows:
+`""" + f"{args.name}_runs.csv`."
+    path = write_results(args.name, "Learned planner against greedy and the tour planner", rows, columns, notes)
+    print(path.read_text())
+
+
+def summarize(raw: List[dict]) -> List[dict]:
+    by_field = {}
+    for r in raw:
+        by_field.setdefault((r["set"], r["field"]), {})[r["method"]] = r
+    rows = []
+    labels = list(dict.fromkeys(r["set"] for r in raw))
+    methods = list(dict.fromkeys(r["method"] for r in raw))
+    for label in labels:
+        fields = [v for (s, _), v in by_field.items() if s == label]
+        for method in methods:
+            mine = [f[method] for f in fields if method in f]
+            if not mine:
+                continue
+
+            def ratio(other: str) -> str:
+                pairs = [f[method]["path_length"] / f[other]["path_length"] for f in fields
+                         if method in f and other in f]
+                return f"{np.mean(pairs):.3f}" if pairs else ""
+
+            get = lambda key: np.array([m[key] for m in mine], dtype=float)  # noqa: E731
+            rows.append(dict(
+                set=label, method=method, fields=len(mine), coverage_pct=f"{get('coverage_pct').mean():.2f}",
+                violations=f"{get('violations').mean():.2f}", stranded=f"{get('stranded').mean():.2f}",
+                success_pct=f"{100 * get('success').mean():.0f}", path=f"{get('path_length').mean():.1f}",
+                vs_greedy=ratio("greedy"), vs_tour=ratio("tour"), vs_tour_quality=ratio("tour_quality"),
+                gap_to_bound_pct=f"{100 * np.mean(get('path_length') / get('lower_bound') - 1):.1f}",
+                plan_s=f"{get('plan_s').mean():.3f}",
+            ))
+    return rows
+
+
+if __name__ == "__main__":
+    main()

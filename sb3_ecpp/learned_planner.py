@@ -1,0 +1,270 @@
+"""
+The learned planner: DiscreteSAC choosing the next cell to cover (:class:`~sb3_ecpp.envs.targets.TargetChoice`),
+trained on random fields and batteries, started from the tour planner's walks.
+
+- :func:`make_target_env` builds the training and evaluation env: the coverage env, a battery drawn per episode
+  (:class:`RandomBattery`), the target-choice decision.
+- :class:`TourGuide` acts in that env by following the tour planner's walk (planning again wherever a
+  decision leaves it): the demonstrator. :func:`collect_tour_demonstrations` records its transitions.
+- :func:`train_learned_planner` clones the demonstrations into the actor, keeps a cloning term in the actor
+  loss, and goes on with Soft Actor-Critic on the shortening reward (``new cells - moves``) with masks.
+- :class:`sb3_ecpp.planners.LearnedPlanner` puts a trained model behind the planners' ``predict()``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+from sb3_ecpp.discrete_sac.demonstrations import Demonstrations
+from sb3_ecpp.envs import EnergyCoverageEnv
+from sb3_ecpp.envs.targets import TargetChoice
+from sb3_ecpp.planners.tour import plan_tour
+
+#: Batteries of the training episodes (``max_energy``, drawn uniformly): from binding hard to barely binding.
+TRAINING_BATTERIES = (35.0, 100.0)
+
+#: DiscreteSAC's settings for the target-choice decision (also in each trained model's ``config.yaml``).
+LEARNED_PLANNER_HYPERPARAMETERS: Dict[str, Any] = dict(
+    learning_rate=3e-4,
+    buffer_size=200_000,
+    learning_starts=2_000,
+    batch_size=256,
+    gamma=0.99,
+    tau=0.005,
+    train_freq=1,
+    gradient_steps=1,
+    target_entropy_ratio=0.1,
+    use_masking=True,
+    bc_coef=1.0,
+    policy_kwargs=dict(net_arch=[256, 256]),
+)
+
+
+class RandomBattery(gym.Wrapper):
+    """Draw the battery capacity of each episode uniformly from ``[low, high]`` (seeded by ``reset(seed=...)``)."""
+
+    def __init__(self, env: gym.Env, battery: Tuple[float, float] = TRAINING_BATTERIES) -> None:
+        super().__init__(env)
+        low, high = (float(v) for v in battery)
+        if not (np.isfinite(low) and np.isfinite(high) and 0 < low <= high):
+            raise ValueError(f"battery must be (low, high) with 0 < low <= high, got {battery!r}")
+        self.battery = (low, high)
+        self._rng = np.random.default_rng()
+
+    def reset(self, **kwargs: Any) -> Tuple[Any, Dict[str, Any]]:
+        options = dict(kwargs.pop("options", None) or {})
+        if kwargs.get("seed") is not None:
+            self._rng = np.random.default_rng(kwargs["seed"])
+        options.setdefault("max_energy", float(self._rng.uniform(*self.battery)))
+        return self.env.reset(options=options, **kwargs)
+
+
+def make_target_env(env_kwargs: Optional[Dict[str, Any]] = None, n_candidates: int = 8,
+                    battery: Optional[Tuple[float, float]] = None) -> gym.Env:
+    """
+    The target-choice env on ``EnergyCoverageEnv(**env_kwargs)`` (default: random 15 x 15 fields).
+
+    :param env_kwargs: keyword arguments of :class:`~sb3_ecpp.envs.EnergyCoverageEnv`
+    :param n_candidates: ``K`` of :class:`~sb3_ecpp.envs.targets.TargetChoice`
+    :param battery: draw ``max_energy`` per episode from this range (training); None keeps the env's
+    """
+    env: gym.Env = EnergyCoverageEnv(**{"map": "random", **(env_kwargs or {})})
+    if battery is not None:
+        env = RandomBattery(env, battery)
+    return TargetChoice(env, n_candidates=n_candidates)
+
+
+class TourGuide:
+    """
+    The demonstrator: in a :class:`TargetChoice` env, the choice that follows the tour planner's walk.
+
+    At each decision it looks at the walk up to the next cell it covers: if the walk recharges on the way, the
+    charger action; otherwise that cell (a candidate whenever the walk goes straight there). Where the wrapper's
+    path leaves the walk (another shortest path, or the nearest charger instead of the walk's), it plans the
+    tour again from the state reached.
+
+    :param env: the :class:`TargetChoice` env (the guide reads its state)
+    :param setting: the tour planner's setting
+    """
+
+    def __init__(self, env: TargetChoice, setting: str = "fast") -> None:
+        self.env = env
+        self.setting = setting
+        self.walk: Optional[List[int]] = None
+        self.index = 0
+        self.plans = 0
+
+    def reset(self) -> None:
+        self.walk = None
+
+    def _plan(self) -> None:
+        env = self.env
+        grid_map = env.unwrapped.grid_map
+        n_cols = grid_map.shape[1]
+        covered = np.frombuffer(bytes(env._covered), dtype=np.uint8).astype(bool).reshape(grid_map.shape)
+        plan = plan_tour(grid_map.free, grid_map.chargers, divmod(env._pos, n_cols), covered, env._chooser.moves,
+                         env._moves_used(), setting=self.setting)
+        self.walk = [r * n_cols + c for r, c in plan.walk]
+        self.index = 0
+        self.plans += 1
+
+    def act(self) -> int:
+        env = self.env
+        decision, chooser, covered = env._decision, env._chooser, env._covered
+        assert decision is not None, "reset the env first"
+        charger = chooser.n_candidates
+        if self.walk is None or self.index >= len(self.walk) or self.walk[self.index] != env._pos:
+            self._plan()
+        assert self.walk is not None
+        nxt = self.index + 1
+        while nxt < len(self.walk) and covered[self.walk[nxt]]:
+            nxt += 1
+        if nxt >= len(self.walk):  # nothing left to cover (the wrapper then drives home)
+            action = charger if decision.mask[charger] else int(np.flatnonzero(decision.mask)[0])
+        elif decision.mask[charger] and any(chooser.is_charger[c] for c in self.walk[self.index + 1 : nxt]):
+            action = charger
+        elif self.walk[nxt] in decision.targets:
+            action = decision.targets.index(self.walk[nxt])
+        else:
+            action = charger if decision.mask[charger] else int(np.flatnonzero(decision.mask)[0])
+        path = chooser.path(decision, action, env._pos, covered)
+        if path == self.walk[self.index + 1 : self.index + 1 + len(path)]:
+            self.index += len(path)
+        else:
+            self.walk = None  # left the walk: plan again at the next decision
+        return action
+
+
+def collect_tour_demonstrations(env_factory: Callable[[], gym.Env], n_episodes: int, seed: int = 0,
+                                setting: str = "fast", progress_bar: bool = False,
+                                learner: Any = None) -> Demonstrations:
+    """
+    Let :class:`TourGuide` drive ``n_episodes`` episodes of a :class:`TargetChoice` env and record them.
+
+    With a ``learner`` (a model with ``predict``) the learner drives and the guide only labels each decision
+    with the choice it would make there (DAgger: Ross et al., 2011): the states are the learner's own, which
+    behaviour cloning alone never shows it. Such transitions are for the cloning term only (their next state
+    follows the learner's action, not the label).
+
+    :param env_factory: makes the env as the model trains on it (:func:`make_target_env`)
+    :param n_episodes: episodes to record (episode ``i`` resets with ``seed + i``)
+    :param seed: seed of the first episode
+    :param setting: the tour planner's setting
+    :param progress_bar: show a progress bar over the episodes
+    :param learner: who acts, if not the guide
+    """
+    if n_episodes < 1:
+        raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
+    env = env_factory()
+    target_env = env
+    while not isinstance(target_env, TargetChoice):
+        if not hasattr(target_env, "env"):
+            raise TypeError(f"tour demonstrations need a TargetChoice env, got {type(env).__name__}")
+        target_env = target_env.env
+    guide = TourGuide(target_env, setting)
+    rows: Dict[str, List[Any]] = {k: [] for k in ("obs", "next_obs", "action", "reward", "done", "timeout", "mask",
+                                                  "next_mask")}
+    episodes = []
+    for episode in tqdm(range(n_episodes), desc="tour demonstrations", disable=not progress_bar):
+        obs, _ = env.reset(seed=seed + episode)
+        guide.reset()
+        done, info = False, {}
+        mask = target_env.action_masks()
+        while not done:
+            action = label = guide.act()
+            if learner is not None:
+                action = int(learner.predict(obs[None], deterministic=True, action_masks=mask[None])[0][0])
+            next_obs, reward, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+            next_mask = np.ones_like(mask) if done else target_env.action_masks()
+            for key, value in (("obs", obs), ("next_obs", next_obs), ("action", label), ("reward", reward),
+                               ("done", done), ("timeout", truncated and not terminated), ("mask", mask),
+                               ("next_mask", next_mask)):
+                rows[key].append(np.asarray(value))
+            obs, mask = next_obs, next_mask
+        episodes.append({key: float(info[key]) for key in ("coverage", "path_length", "violations", "stranded")})
+    env.close()
+    return Demonstrations(
+        observations=np.stack(rows["obs"]).astype(np.float32),
+        next_observations=np.stack(rows["next_obs"]).astype(np.float32),
+        actions=np.array(rows["action"], dtype=np.int64),
+        rewards=np.array(rows["reward"], dtype=np.float32),
+        dones=np.array(rows["done"], dtype=bool),
+        timeouts=np.array(rows["timeout"], dtype=bool),
+        action_masks=np.stack(rows["mask"]).astype(bool),
+        next_action_masks=np.stack(rows["next_mask"]).astype(bool),
+        episodes=episodes,
+    )
+
+
+def train_learned_planner(
+    timesteps: int,
+    out: Optional[Union[str, Path]] = None,
+    demonstrations: Union[int, Demonstrations] = 200,
+    pretrain_steps: int = 5_000,
+    n_candidates: int = 8,
+    env_kwargs: Optional[Dict[str, Any]] = None,
+    battery: Tuple[float, float] = TRAINING_BATTERIES,
+    seed: int = 0,
+    hyperparameters: Optional[Dict[str, Any]] = None,
+    progress_bar: bool = False,
+    verbose: int = 0,
+):
+    """
+    Train the learned planner: clone the tour guide's choices, then Soft Actor-Critic with a cloning term.
+
+    :param timesteps: decisions of RL after the cloning (0: the cloned policy alone)
+    :param out: folder for ``model.zip`` and ``config.yaml`` (None: nothing written)
+    :param demonstrations: tour-guide episodes to record (seeds ``10**6 + i``, never an evaluation seed), or
+        recorded ones
+    :param pretrain_steps: behaviour-cloning steps of the actor before RL
+    :param n_candidates: ``K``
+    :param env_kwargs: the training fields (default: random 15 x 15)
+    :param battery: ``max_energy`` range of the training episodes
+    :param seed: seed of the model and of the training env
+    :param hyperparameters: overrides of :data:`LEARNED_PLANNER_HYPERPARAMETERS`
+    :return: the model
+    """
+    from sb3_ecpp.discrete_sac import DiscreteSAC
+
+    if timesteps < 0:
+        raise ValueError(f"timesteps must be >= 0, got {timesteps}")
+    settings = {**LEARNED_PLANNER_HYPERPARAMETERS, **(hyperparameters or {})}
+    factory = lambda: make_target_env(env_kwargs, n_candidates, battery)  # noqa: E731
+    begin = time.perf_counter()
+    if isinstance(demonstrations, int):
+        demonstrations = collect_tour_demonstrations(factory, demonstrations, seed=10**6 + 1000 * seed,
+                                                     progress_bar=progress_bar) if demonstrations else None
+    demo_seconds = time.perf_counter() - begin
+    env = factory()
+    env.reset(seed=seed)
+    model = DiscreteSAC("MlpPolicy", env, seed=seed, verbose=verbose, **settings)
+    if demonstrations is not None:
+        model.add_demonstrations(demonstrations)
+        if pretrain_steps:
+            model.pretrain_actor(pretrain_steps)
+    train_begin = time.perf_counter()
+    if timesteps:
+        model.learn(timesteps, progress_bar=progress_bar)
+    config = dict(
+        kind="learned_planner", n_candidates=n_candidates, env_kwargs=env_kwargs or {}, battery=list(battery),
+        timesteps=timesteps, seed=seed, pretrain_steps=pretrain_steps,
+        demonstrations=len(demonstrations.episodes) if demonstrations is not None else 0,
+        demonstration_seconds=round(demo_seconds, 1), train_seconds=round(time.perf_counter() - train_begin, 1),
+        hyperparameters={k: v for k, v in settings.items()},
+    )
+    if out is not None:
+        import yaml
+
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        model.save(out / "model.zip")
+        (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+    model.learned_planner_config = config
+    return model

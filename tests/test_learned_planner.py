@@ -1,0 +1,118 @@
+"""The target-choice decision, its tour demonstrator, and a trained choice policy behind the planners' predict()."""
+
+import numpy as np
+import pytest
+
+from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
+from sb3_ecpp.envs.targets import TargetChoice
+from sb3_ecpp.evaluation import evaluate
+from sb3_ecpp.learned_planner import TourGuide, collect_tour_demonstrations, make_target_env, train_learned_planner
+from sb3_ecpp.planners import GreedyPlanner, LearnedPlanner
+from sb3_ecpp.planners.tour import moves_per_charge, plan_tour
+
+
+def run_episode(env, choose, seed=0):
+    obs, info = env.reset(seed=seed)
+    while True:
+        assert env.observation_space.contains(obs)
+        obs, _, terminated, truncated, info = env.step(choose(obs, env.action_masks()))
+        if terminated or truncated:
+            return info
+
+
+def nearest_else_charger(obs, mask):
+    return int(np.flatnonzero(mask)[0])
+
+
+@pytest.mark.parametrize("map_name", ["map1", "map2", "map3"])
+@pytest.mark.parametrize("max_energy", [100.0, 40.0])
+def test_always_the_first_candidate_is_the_greedy_planner(map_name, max_energy):
+    env = TargetChoice(EnergyCoverageEnv(map=map_name, max_energy=max_energy))
+    info = run_episode(env, nearest_else_charger)
+    factory = lambda: EnergyCoverageEnv(map=map_name, max_energy=max_energy)  # noqa: E731
+    greedy = evaluate(GreedyPlanner(factory()), factory, n_episodes=1).episodes[0]
+    assert info["success"] and info["path_length"] == greedy["path_length"]
+
+
+def test_any_masked_choice_is_safe_and_the_return_is_the_path_saved():
+    rng = np.random.default_rng(0)
+    for seed in range(6):
+        env = make_target_env({"max_energy": 40.0})
+        obs, _ = env.reset(seed=seed)
+        total = 0.0
+        while True:
+            mask = env.action_masks()
+            obs, reward, terminated, truncated, info = env.step(int(rng.choice(np.flatnonzero(mask))))
+            total += reward
+            if terminated or truncated:
+                break
+        assert info["violations"] == 0 and not info["stranded"]
+        if info["success"]:
+            assert total == info["reachable_cells"] - 1 - info["path_length"]
+
+
+def test_a_choice_outside_the_mask_is_refused():
+    env = TargetChoice(EnergyCoverageEnv(map="map1"))
+    env.reset(seed=0)
+    mask = env.action_masks()
+    assert not mask[-1]  # on the base, with cells in reach: no charger action
+    with pytest.raises(ValueError, match="is not allowed here"):
+        env.step(len(mask) - 1)
+
+
+@pytest.mark.parametrize("max_energy", [100.0, 40.0])
+def test_the_tour_guide_follows_the_tour_within_two_percent(max_energy):
+    for seed in range(3):
+        env = make_target_env({"max_energy": max_energy})
+        env.reset(seed=seed)
+        grid_map = env.unwrapped.grid_map
+        covered = np.zeros_like(grid_map.free)
+        covered[grid_map.base] = True
+        tour = plan_tour(grid_map.free, grid_map.chargers, grid_map.base, covered,
+                         moves_per_charge(max_energy, 1.0, 10.0))
+        guide = TourGuide(env)
+        info = run_episode(env, lambda obs, mask: guide.act(), seed=seed)
+        assert info["success"] and info["violations"] == 0
+        assert info["path_length"] <= 1.02 * tour.length
+
+
+@pytest.fixture(scope="module")
+def cloned_model(tmp_path_factory):
+    out = tmp_path_factory.mktemp("learned")
+    demos = collect_tour_demonstrations(lambda: make_target_env({"max_energy": 40.0}), 3, seed=5)
+    assert [e["violations"] for e in demos.episodes] == [0.0, 0.0, 0.0]
+    model = train_learned_planner(0, out=out, demonstrations=demos, pretrain_steps=300)
+    return model, out
+
+
+def test_a_trained_choice_policy_plans_safely_behind_predict(cloned_model):
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    model, out = cloned_model
+    assert (out / "model.zip").exists() and (out / "config.yaml").exists()
+    factory = lambda: EnergyCoverageEnv(map="map3", max_energy=40.0)  # noqa: E731
+    planner = LearnedPlanner(out / "model.zip", factory())
+    episode = evaluate(planner, factory, n_episodes=1).episodes[0]
+    assert episode["success"] == 1.0 and episode["violations"] == 0 and episode["stranded"] == 0
+    env = factory()
+    rewards, _ = evaluate_policy(LearnedPlanner(model, env), env, n_eval_episodes=1)
+    assert np.isfinite(rewards)
+
+
+def test_the_learned_planner_and_its_env_make_the_same_walk(cloned_model):
+    model, _ = cloned_model
+    grid_map = generate_map(15, seed=3)
+    env = TargetChoice(EnergyCoverageEnv(map=grid_map, max_energy=40.0))
+    info = run_episode(env, lambda obs, mask: int(model.predict(obs[None], deterministic=True,
+                                                                 action_masks=mask[None])[0][0]))
+    factory = lambda: EnergyCoverageEnv(map=grid_map, max_energy=40.0)  # noqa: E731
+    episode = evaluate(LearnedPlanner(model, factory()), factory, n_episodes=1).episodes[0]
+    assert episode["path_length"] == info["path_length"]
+
+
+def test_a_model_of_another_env_is_refused():
+    from sb3_ecpp.discrete_sac import DiscreteSAC
+
+    model = DiscreteSAC("MlpPolicy", EnergyCoverageEnv(map="map1"))  # Discrete(4) moves, not choices
+    with pytest.raises(ValueError, match="not trained on a TargetChoice env"):
+        LearnedPlanner(model, EnergyCoverageEnv(map="map1"), n_candidates=8)
