@@ -79,6 +79,8 @@ battery, so where the battery binds the gap is partly the bound's. `best_known`:
 issue that asked for this planner. `plan_s`: wall time of one plan on one core; `greedy_s`: the greedy planner's
 whole episode. `peak_rss_gb`: the process's peak memory so far (cumulative over the rows above it). Quality
 setting: LKH restarts on relabelled cells for at most {args.quality_seconds:g} s, or until the lower bound.
+Not run on 100x100 fields (about 8 000 free cells): the all-pairs distances alone hold 64 million entries and
+LKH reads them as a text matrix; at 50x50 one fast plan already takes 0.5-1 minute.
 """
     path = write_results("tour_planner", "Tour planner: fast and quality settings against greedy and the bound",
                          rows, columns, notes)
