@@ -88,7 +88,7 @@ def run_method(name: str, grid_map, max_energy: float, model, previous) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--model", required=True, help="the learned planner's model.zip")
+    parser.add_argument("--model", help="the learned planner's model.zip (required unless --plot-only)")
     parser.add_argument("--previous", default=str(RUNS / "generalization"),
                         help="run folder of the previous random-map recipe (trained there if missing)")
     parser.add_argument("--previous-timesteps", type=int, default=60_000)
@@ -97,11 +97,23 @@ def main() -> None:
     parser.add_argument("--large", type=int, default=10, help="unseen 30x30 fields")
     parser.add_argument("--sizes", type=int, nargs="*", default=[50, 100])
     parser.add_argument("--fields", type=int, default=2, help="fields per larger size")
+    parser.add_argument("--quality-fields", type=int, default=10,
+                        help="unseen 15x15 fields per battery that the tour's quality setting plans (default 10)")
     parser.add_argument("--name", default="beat_greedy")
+    parser.add_argument("--plot-only", action="store_true", help="redraw the picture from NAME_runs.csv")
     args = parser.parse_args()
+    if args.plot_only:
+        with open(RESULTS / f"{args.name}_runs.csv") as f:
+            plot_frontier(list(csv.DictReader(f)), RESULTS / f"{args.name}.png")
+        return
+
+    import torch
 
     from sb3_ecpp.discrete_sac import DiscreteSAC
 
+    torch.set_num_threads(1)  # one core, as every timing here; two threads spin when the other core is busy
+    if not args.model:
+        parser.error("--model is required: the learned planner's model.zip")
     model = DiscreteSAC.load(args.model, device="cpu")
     previous = None if args.no_previous else previous_recipe(Path(args.previous), args.previous_timesteps)
     sets = field_sets(args.maps, args.large, args.sizes, args.fields)
@@ -111,8 +123,8 @@ def main() -> None:
         methods = ["learned", "greedy"]
         if grid_map.n_free <= TOUR_MAX_CELLS:
             methods.append("tour")
-        if grid_map.n_free <= 400:  # the quality setting's 20 s per plan, on 15x15 fields
-            methods.append("tour_quality")
+        if label.startswith("Maps") or (grid_map.n_free <= 400 and index < args.quality_fields):
+            methods.append("tour_quality")  # 20 s per plan: Maps 1-3 and the first unseen fields only
         if previous is not None:
             methods.append("previous_recipe")
         bound = lower_bound(grid_map)
@@ -132,13 +144,48 @@ def main() -> None:
     notes = """
 One episode per field and method. `path`: mean moves; `vs_greedy`, `vs_tour`, `vs_tour_quality`: the mean over
 fields of the path divided by that method's path on the same field (only where both ran; `tour` is the fast
-setting, `tour_quality` 20 s of polishing); `gap_to_bound_pct`: mean of path / `lower_bound` - 1 (the bound ignores
+setting, `tour_quality` 20 s of polishing, run on Maps 1-3 and the first unseen 15x15 fields only); `gap_to_bound_pct`: mean of path / `lower_bound` - 1 (the bound ignores
 the battery). `plan_s`: wall time of the whole episode on one core, planning and stepping the env (the tour plans
 once at the start; greedy and the learned planner decide at every step or target). Coverage, violations and
 stranded are means over fields; a violation is a step that ends in an unsafe state. Per-field rows:
 `""" + f"{args.name}_runs.csv`."
     path = write_results(args.name, "Learned planner against greedy and the tour planner", rows, columns, notes)
+    plot_frontier(raw, RESULTS / f"{args.name}.png")
     print(path.read_text())
+
+
+def plot_frontier(raw: List[dict], filename: Path) -> None:
+    """One panel per field size: mean path / lower bound against mean planning time, one point per method."""
+    import matplotlib.pyplot as plt
+
+    from matplotlib.ticker import NullFormatter
+
+    labels = list(dict.fromkeys(r["set"] for r in raw))
+    columns = min(4, len(labels))
+    rows = (len(labels) + columns - 1) // columns
+    figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.8 * rows), squeeze=False)
+    for ax in axes.flat[len(labels):]:
+        ax.set_visible(False)
+    colours = {"learned": "tab:red", "greedy": "tab:blue", "tour": "tab:green", "tour_quality": "darkgreen",
+               "previous_recipe": "tab:gray"}
+    for ax, label in zip(axes.flat, labels):
+        for method, colour in colours.items():
+            mine = [r for r in raw if r["set"] == label and r["method"] == method]
+            if not mine:
+                continue
+            ratio = np.mean([float(r["path_length"]) / float(r["lower_bound"]) for r in mine])
+            seconds = np.mean([float(r["plan_s"]) for r in mine])
+            ax.scatter(seconds, ratio, color=colour, s=40, label=method)
+            ax.annotate(method, (seconds, ratio), fontsize=7, xytext=(3, 3), textcoords="offset points")
+        ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.margins(x=0.3, y=0.15)
+        ax.set_title(label, fontsize=8)
+        ax.set_xlabel("seconds per field (one core)")
+        ax.set_ylabel("path / lower bound")
+    figure.tight_layout()
+    figure.savefig(filename, dpi=110)
+    plt.close(figure)
 
 
 def summarize(raw: List[dict]) -> List[dict]:

@@ -94,8 +94,8 @@ COMPARE = [
     ("md", """
 # Comparing methods
 
-Every planner and a trained model go through the same `evaluate()`: the comparison table, bar plots of
-coverage and violations, and the paths side by side."""),
+Every planner and a trained model go through the same `evaluate()`: the comparison table, the path against the
+proven lower bound and the recharges, and the paths side by side."""),
     ("params", """
 TOTAL_TIMESTEPS = 3_000  # DiscreteSAC training steps
 EPISODES = 5             # evaluation episodes per planner
@@ -107,8 +107,8 @@ import matplotlib.pyplot as plt
 import pandas as pd
 
 import sb3_ecpp
-from sb3_ecpp.planners import PLANNERS
-from sb3_ecpp.comparison import comparison_rows
+from sb3_ecpp.planners import PLANNERS, lower_bound
+from sb3_ecpp.comparison import COMPARED_PLANNERS, comparison_rows
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.envs.render import draw_episode
 from sb3_ecpp.evaluation import evaluate
@@ -118,20 +118,24 @@ model, config = train_model("discrete_sac", {"map": MAP}, TOTAL_TIMESTEPS, seed=
 trained = TrainedPolicy(model, config)
 # each method with the env it reads and whether it acts greedily (DiscreteSAC samples its policy)
 methods = {"discrete_sac": (model, trained.env_factory({"map": MAP}), trained.deterministic)}
-for name in ["rrt", "aco", "pso", "greedy", "boustrophedon"]:
+for name in COMPARED_PLANNERS:  # tour_quality polishes its walk for 20 s
     methods[name] = (PLANNERS[name](EnergyCoverageEnv(map=MAP), seed=SEED), lambda: EnergyCoverageEnv(map=MAP), True)
 results = {name: evaluate(method, factory, n_episodes=EPISODES, seed=SEED, deterministic=deterministic)
            for name, (method, factory, deterministic) in methods.items()}"""),
     ("code", """
-rows = comparison_rows(results, MAP)
+rows = comparison_rows(results, MAP, lower_bound(EnergyCoverageEnv(map=MAP).grid_map))
 table = pd.DataFrame(rows).set_index("method")
-table[["coverage_pct", "violations", "stranded", "path_length", "path_ratio", "recharges", "paper_coverage_violations"]]"""),
+table[["coverage_pct", "violations", "stranded", "path_length", "gap_to_bound_pct", "recharges", "paper_coverage_violations"]]"""),
     ("code", """
+# what differs between methods: the path against the lower bound, and the recharges
 fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4))
-left.bar(table.index, table["coverage_pct_mean"], yerr=table["coverage_pct_ci95"].fillna(0), color="tab:green")
-left.set_ylabel("coverage %")
-right.bar(table.index, table["violations_mean"], color="tab:red")
-right.set_ylabel("violations per episode")
+left.bar(table.index, table["path_length_mean"] / table["lower_bound"], color="tab:blue")
+left.set_ylabel("path / lower bound")
+left.set_ylim(0.95, None)
+right.bar(table.index, table["recharges_mean"], color="tab:green")
+right.set_ylabel("recharges per episode")
+for ax in (left, right):
+    ax.tick_params(axis="x", rotation=45)
 plt.show()"""),
     ("code", """
 fig, axes = plt.subplots(1, len(methods), figsize=(3 * len(methods), 3.4))

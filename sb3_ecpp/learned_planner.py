@@ -203,11 +203,21 @@ def collect_tour_demonstrations(env_factory: Callable[[], gym.Env], n_episodes: 
     )
 
 
+def concatenate_demonstrations(parts: Sequence[Demonstrations]) -> Demonstrations:
+    """One set of demonstrations from several, in order."""
+    join = lambda name: np.concatenate([getattr(p, name) for p in parts])  # noqa: E731
+    return Demonstrations(join("observations"), join("next_observations"), join("actions"), join("rewards"),
+                          join("dones"), join("timeouts"), join("action_masks"), join("next_action_masks"),
+                          [e for p in parts for e in p.episodes])
+
+
 def train_learned_planner(
     timesteps: int,
     out: Optional[Union[str, Path]] = None,
-    demonstrations: Union[int, Demonstrations] = 200,
-    pretrain_steps: int = 5_000,
+    demonstrations: Union[int, Demonstrations] = 400,
+    pretrain_steps: int = 20_000,
+    dagger_rounds: int = 0,
+    dagger_episodes: int = 40,
     n_candidates: int = 8,
     env_kwargs: Optional[Dict[str, Any]] = None,
     battery: Tuple[float, float] = TRAINING_BATTERIES,
@@ -223,7 +233,9 @@ def train_learned_planner(
     :param out: folder for ``model.zip`` and ``config.yaml`` (None: nothing written)
     :param demonstrations: tour-guide episodes to record (seeds ``10**6 + i``, never an evaluation seed), or
         recorded ones
-    :param pretrain_steps: behaviour-cloning steps of the actor before RL
+    :param pretrain_steps: behaviour-cloning steps of the actor before RL (and after each DAgger round)
+    :param dagger_rounds: rounds of DAgger after the cloning: the model drives ``dagger_episodes`` episodes, the
+        tour guide labels its decisions, and the actor is cloned again on everything labelled so far
     :param n_candidates: ``K``
     :param env_kwargs: the training fields (default: random 15 x 15)
     :param battery: ``max_energy`` range of the training episodes
@@ -249,12 +261,19 @@ def train_learned_planner(
         model.add_demonstrations(demonstrations)
         if pretrain_steps:
             model.pretrain_actor(pretrain_steps)
+        for round_ in range(dagger_rounds):
+            labelled = collect_tour_demonstrations(factory, dagger_episodes, seed=2 * 10**6 + 1000 * round_ + seed,
+                                                   progress_bar=progress_bar, learner=model)
+            demonstrations = concatenate_demonstrations([demonstrations, labelled])
+            model.add_demonstrations(demonstrations, to_replay_buffer=False)
+            model.pretrain_actor(pretrain_steps)
     train_begin = time.perf_counter()
     if timesteps:
         model.learn(timesteps, progress_bar=progress_bar)
     config = dict(
         kind="learned_planner", n_candidates=n_candidates, env_kwargs=env_kwargs or {}, battery=list(battery),
-        timesteps=timesteps, seed=seed, pretrain_steps=pretrain_steps,
+        timesteps=timesteps, seed=seed, pretrain_steps=pretrain_steps, dagger_rounds=dagger_rounds,
+        dagger_episodes=dagger_episodes,
         demonstrations=len(demonstrations.episodes) if demonstrations is not None else 0,
         demonstration_seconds=round(demo_seconds, 1), train_seconds=round(time.perf_counter() - train_begin, 1),
         hyperparameters={k: v for k, v in settings.items()},

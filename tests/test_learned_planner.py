@@ -116,3 +116,30 @@ def test_a_model_of_another_env_is_refused():
     model = DiscreteSAC("MlpPolicy", EnergyCoverageEnv(map="map1"))  # Discrete(4) moves, not choices
     with pytest.raises(ValueError, match="not trained on a TargetChoice env"):
         LearnedPlanner(model, EnergyCoverageEnv(map="map1"), n_candidates=8)
+
+
+def test_reset_option_max_energy_and_the_random_battery():
+    from sb3_ecpp.learned_planner import RandomBattery
+
+    env = EnergyCoverageEnv(map="map1")
+    _, info = env.reset(options={"max_energy": 40.0})
+    assert env.max_energy == 40.0 and info["energy"] == 40.0
+    with pytest.raises(ValueError, match=r"options\['max_energy'\] must be finite"):
+        env.reset(options={"max_energy": float("nan")})
+    batteries = RandomBattery(EnergyCoverageEnv(map="random"), (35.0, 100.0))
+    drawn = [batteries.reset(seed=s)[1]["energy"] for s in (0, 1, 0)]
+    assert drawn[0] == drawn[2] != drawn[1] and all(35.0 <= e <= 100.0 for e in drawn)
+    with pytest.raises(ValueError, match="battery must be"):
+        RandomBattery(EnergyCoverageEnv(map="map1"), (50.0, 40.0))
+
+
+def test_the_shipped_policy_plans_without_training():
+    from sb3_ecpp import pretrained
+
+    assert pretrained.names() == ["learned-planner-v1"]
+    assert pretrained.config("learned-planner-v1")["n_candidates"] == 8
+    factory = lambda: EnergyCoverageEnv(map="map2", max_energy=40.0)  # noqa: E731
+    episode = evaluate(LearnedPlanner("learned-planner-v1", factory()), factory, n_episodes=1).episodes[0]
+    assert episode["success"] == 1.0 and episode["violations"] == 0 and episode["stranded"] == 0
+    with pytest.raises(ValueError, match="no shipped policy 'nope'; shipped: learned-planner-v1"):
+        pretrained.load("nope")

@@ -9,6 +9,7 @@ import numpy as np
 from sb3_ecpp.envs.targets import TargetChooser, action_between
 from sb3_ecpp.planners.base import EnvPlan, Planner, View
 from sb3_ecpp.planners.tour import moves_per_charge
+from sb3_ecpp.pretrained import SHIPPED
 
 
 class LearnedPlanner(Planner):
@@ -21,8 +22,8 @@ class LearnedPlanner(Planner):
     ``predict``; once everything is covered it goes to the nearest charger. Every choice keeps the reserve, so the
     planner never breaks it, whatever the model does.
 
-    :param model: the trained model (anything with SB3's ``predict(obs, action_masks=...)``), or the path of a
-        DiscreteSAC ``.zip``
+    :param model: the trained model (anything with SB3's ``predict(obs, action_masks=...)``), the path of a
+        DiscreteSAC ``.zip``, or the name of a shipped policy (``"learned-planner-v1"``, :mod:`sb3_ecpp.pretrained`)
     :param env: the env it acts on (see :class:`~sb3_ecpp.planners.base.Planner`)
     :param n_candidates: ``K`` the model was trained with (default: read from its action space)
     :param deterministic: take the most probable choice (False: sample it)
@@ -32,7 +33,11 @@ class LearnedPlanner(Planner):
     def __init__(self, model: Any, env: Any = None, n_candidates: Optional[int] = None, deterministic: bool = True,
                  **kwargs: Any) -> None:
         super().__init__(env, **kwargs)
-        if isinstance(model, (str, bytes)) or hasattr(model, "__fspath__"):
+        if isinstance(model, str) and model in SHIPPED:
+            from sb3_ecpp.pretrained import load
+
+            model = load(model)
+        elif isinstance(model, str) or hasattr(model, "__fspath__"):
             from sb3_ecpp.discrete_sac import DiscreteSAC
 
             model = DiscreteSAC.load(model, device="cpu")

@@ -12,7 +12,7 @@ history: 1
 paper: false
 shield: false
 view: egocentric
-train_seconds: 434.7
+train_seconds: 1309.8
 deterministic_eval: false
 demonstrations:
   episodes: 1
