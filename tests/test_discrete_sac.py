@@ -308,8 +308,10 @@ def test_maskable_buffer_n_step_returns_and_masks():
     np.testing.assert_array_equal(samples.next_observations.squeeze(1).numpy(), [3, 3, 3, 5, 5])
     np.testing.assert_array_equal(samples.action_masks[:, 1].numpy(), [True, False, True, False, True])
     np.testing.assert_array_equal(samples.next_action_masks[:, 1].numpy(), [False, False, False, True, True])
-    with pytest.raises(RuntimeError, match="set_masks"):
-        buffer.add(np.array([[0]]), np.array([[1]]), np.array([[0]]), np.array([0.0]), np.array([False]), [{}])
+    # an add() without masks (learning with use_masking=False for a while) stores every action as valid
+    buffer.add(np.array([[0]]), np.array([[1]]), np.array([[0]]), np.array([0.0]), np.array([False]), [{}])
+    assert buffer.action_masks[(buffer.pos - 1) % buffer.buffer_size].all()
+    assert buffer.next_action_masks[(buffer.pos - 1) % buffer.buffer_size].all()
 
 
 def test_compressed_observations_halve_the_buffer_and_sample_float32():
@@ -334,3 +336,68 @@ def test_compressed_observations_halve_the_buffer_and_sample_float32():
                         replay_buffer_kwargs={"compress_observations": True}, policy_kwargs=dict(net_arch=[16]))
     model.learn(60)
     assert model.replay_buffer.observations.dtype == np.float16
+
+
+# ---------------------------------------------------------------- SB3's contracts (issue: DiscreteSAC first-class)
+@pytest.mark.parametrize("how", ["load_kwarg", "custom_objects"])
+def test_a_new_learning_rate_reaches_critics_and_temperature(tmp_path, how):
+    model = small_model(learning_rate=1e-3, learning_starts=0)
+    model.learn(20)
+    model.save(tmp_path / "m.zip")
+    kwargs = {"learning_rate": 5e-5} if how == "load_kwarg" else {"custom_objects": {"learning_rate": 5e-5}}
+    loaded = DiscreteSAC.load(tmp_path / "m.zip", env=model.env, **kwargs)
+    loaded.learn(20, reset_num_timesteps=False)
+    for optimizer in (loaded.actor.optimizer, loaded.critic.optimizer, loaded.ent_coef_optimizer):
+        assert optimizer.param_groups[0]["lr"] == pytest.approx(5e-5)
+    loaded.lr_schedule = lambda progress: 7e-5  # a new schedule is followed too
+    loaded.learn(20, reset_num_timesteps=False)
+    assert loaded.critic.optimizer.param_groups[0]["lr"] == pytest.approx(7e-5)
+    assert loaded.ent_coef_optimizer.param_groups[0]["lr"] == pytest.approx(7e-5)
+
+
+def test_predict_explains_the_gym_reset_tuple_and_refuses_bad_masks_and_nan():
+    model = small_model()
+    env = gym.make("CartPole-v1")
+    reset = env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"tuple \(observation, info\)"):
+        model.predict(reset)
+    obs = reset[0]
+    with pytest.raises(ValueError, match="NaN or infinite"):
+        model.predict(np.full_like(obs, np.nan))
+    with pytest.raises(ValueError, match=r"action_masks must have shape .* n_actions = 2, got \(3,\)"):
+        model.predict(obs, action_masks=np.ones(3, dtype=bool))
+    with pytest.raises(ValueError, match="allow no action"):
+        model.predict(obs, action_masks=np.zeros(2, dtype=bool))
+
+
+def test_learning_without_masks_on_a_masked_model_stores_every_action_as_valid():
+    from sb3_ecpp.envs import EnergyCoverageEnv
+
+    model = DiscreteSAC("MlpPolicy", EnergyCoverageEnv(map="paper_example", max_energy=28.0), use_masking=True,
+                        learning_starts=10, policy_kwargs=dict(net_arch=[16]), seed=0)
+    model.learn(30, use_masking=False)
+    assert model.replay_buffer.action_masks[:30].all()
+    model.learn(30, use_masking=True, reset_num_timesteps=False)
+    assert not model.replay_buffer.action_masks[30:60].all()  # the env's masks again
+
+
+def test_masks_on_subproc_envs_without_action_masks_are_refused_cleanly():
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    venv = make_vec_env("CartPole-v1", n_envs=2, vec_env_cls=SubprocVecEnv)
+    try:
+        model = DiscreteSAC("MlpPolicy", venv, use_masking=True)
+        with pytest.raises(ValueError, match="needs envs with an action_masks"):
+            model.learn(10)
+        assert venv.env_method("reset")  # the workers are still alive
+    finally:
+        venv.close()
+
+
+def test_a_user_given_masked_buffer_gets_the_algorithms_n_steps_and_gamma():
+    from sb3_ecpp.discrete_sac.buffers import MaskableReplayBuffer
+    from sb3_ecpp.envs import EnergyCoverageEnv
+
+    model = DiscreteSAC("MlpPolicy", EnergyCoverageEnv(map="map1"), replay_buffer_class=MaskableReplayBuffer,
+                        n_steps=3, gamma=0.9, use_masking=True)
+    assert (model.replay_buffer.n_steps, model.replay_buffer.gamma) == (3, 0.9)

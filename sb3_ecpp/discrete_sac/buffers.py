@@ -28,7 +28,8 @@ class MaskableReplayBuffer(ReplayBuffer):
     the next state, with optional n-step returns.
 
     The algorithm hands the masks over with :meth:`set_masks` right before SB3 calls :meth:`add`
-    (the base ``add`` signature has no place for them).
+    (the base ``add`` signature has no place for them); an :meth:`add` without them (a model that learns with
+    ``use_masking=False`` for a while) stores every action as valid.
 
     :param buffer_size: Max number of transitions per env
     :param observation_space: Observation space
@@ -77,9 +78,10 @@ class MaskableReplayBuffer(ReplayBuffer):
         self._pending_masks = (action_masks, next_action_masks)
 
     def add(self, obs, next_obs, action, reward, done, infos: List[Dict[str, Any]]) -> None:  # type: ignore[override]
-        if self._pending_masks is None:
-            raise RuntimeError("MaskableReplayBuffer.add() needs set_masks() first")
-        self.action_masks[self.pos], self.next_action_masks[self.pos] = self._pending_masks
+        if self._pending_masks is None:  # no masks given: every action counts as valid
+            self.action_masks[self.pos] = self.next_action_masks[self.pos] = True
+        else:
+            self.action_masks[self.pos], self.next_action_masks[self.pos] = self._pending_masks
         self._pending_masks = None
         super().add(obs, next_obs, action, reward, done, infos)
 

@@ -183,8 +183,9 @@ class DiscreteSAC(OffPolicyAlgorithm):
         )
         if not 0.0 < target_entropy_ratio <= 1.0:
             raise ValueError(f"target_entropy_ratio must lie in (0, 1], got {target_entropy_ratio}")
-        self.critic_learning_rate = learning_rate if critic_learning_rate is None else critic_learning_rate
-        self.ent_coef_learning_rate = learning_rate if ent_coef_learning_rate is None else ent_coef_learning_rate
+        # None: follow learning_rate, also when it is changed later (load(..., learning_rate=x), a new lr_schedule)
+        self.critic_learning_rate = critic_learning_rate
+        self.ent_coef_learning_rate = ent_coef_learning_rate
         self.ent_coef = ent_coef
         self.target_entropy = target_entropy
         self.target_entropy_ratio = target_entropy_ratio
@@ -204,6 +205,8 @@ class DiscreteSAC(OffPolicyAlgorithm):
     def _setup_model(self) -> None:
         if self.use_masking and self.replay_buffer_class is None:
             self.replay_buffer_class = MaskableReplayBuffer
+        if self.replay_buffer_class is not None and issubclass(self.replay_buffer_class, MaskableReplayBuffer):
+            # our buffer computes the n-step returns, with the algorithm's n_steps and gamma
             self.replay_buffer_kwargs = {"n_steps": self.n_steps, "gamma": self.gamma, **self.replay_buffer_kwargs}
         # Our buffer computes n-step returns itself; hide n_steps from SB3, which would warn and ignore it
         n_steps = self.n_steps
@@ -212,8 +215,6 @@ class DiscreteSAC(OffPolicyAlgorithm):
         super()._setup_model()
         self.n_steps = n_steps
         self._create_aliases()
-        self.critic_lr_schedule = FloatSchedule(self.critic_learning_rate)
-        self.ent_coef_lr_schedule = FloatSchedule(self.ent_coef_learning_rate)
         self.critic.optimizer.param_groups[0]["lr"] = self.critic_lr_schedule(1)
         # Running mean and running var of batch norm layers are copied, not averaged
         self.batch_norm_stats = get_parameters_by_name(self.critic, ["running_"])
@@ -242,6 +243,16 @@ class DiscreteSAC(OffPolicyAlgorithm):
         self.critic_target = self.policy.critic_target
 
     # ------------------------------------------------------------------ learning rates
+    @property
+    def critic_lr_schedule(self) -> Schedule:
+        """The critics' schedule: ``critic_learning_rate``, or the actor's ``lr_schedule`` when that is None."""
+        return self.lr_schedule if self.critic_learning_rate is None else FloatSchedule(self.critic_learning_rate)
+
+    @property
+    def ent_coef_lr_schedule(self) -> Schedule:
+        """The temperature's schedule: ``ent_coef_learning_rate``, or ``lr_schedule`` when that is None."""
+        return self.lr_schedule if self.ent_coef_learning_rate is None else FloatSchedule(self.ent_coef_learning_rate)
+
     def _update_learning_rate(self, optimizers: Any) -> None:
         """Set each optimizer's learning rate from its own schedule at the current progress."""
         progress = self._current_progress_remaining
@@ -448,6 +459,12 @@ class DiscreteSAC(OffPolicyAlgorithm):
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
 
     def _setup_learn(self, *args: Any, **kwargs: Any) -> Tuple[int, BaseCallback]:
+        # ask before stepping: a SubprocVecEnv worker asked for a method it lacks dies instead of raising
+        if self.use_masking and self.env is not None and not self.env.has_attr("action_masks"):
+            raise ValueError(
+                "use_masking=True needs envs with an action_masks() method (e.g. EnergyCoverageEnv); "
+                "these have none: construct the model with use_masking=False"
+            )
         result = super()._setup_learn(*args, **kwargs)
         self._last_action_masks = None  # the env may have been reset
         return result

@@ -297,12 +297,27 @@ class DiscreteSACPolicy(BasePolicy):
         :param action_masks: boolean array (n_actions,) or (n_envs, n_actions), True where allowed
         :return: the actions and ``None``
         """
+        if isinstance(observation, tuple) and len(observation) == 2 and isinstance(observation[1], dict):
+            raise ValueError(
+                "predict() got a tuple (observation, info): that is what a Gymnasium env's reset() returns, while an "
+                "SB3 VecEnv's reset() returns the observation alone. Pass the observation: obs, info = env.reset(); "
+                "model.predict(obs)"
+            )
         self.set_training_mode(False)
         obs_tensor, vectorized_env = self.obs_to_tensor(observation)
+        for tensor in (obs_tensor.values() if isinstance(obs_tensor, dict) else [obs_tensor]):
+            if not th.isfinite(tensor).all():
+                raise ValueError("predict() got an observation with NaN or infinite values")
         masks = None
         if action_masks is not None:
-            masks = th.as_tensor(np.asarray(action_masks, dtype=bool), device=self.device)
-            masks = masks.reshape(-1, int(self.action_space.n))
+            n_actions = int(self.action_space.n)
+            array = np.asarray(action_masks, dtype=bool)
+            if array.size % n_actions or array.shape[-1] != n_actions:
+                raise ValueError(f"action_masks must have shape (n_actions,) or (n_envs, n_actions) with "
+                                 f"n_actions = {n_actions}, got {array.shape}")
+            if not array.reshape(-1, n_actions).any(axis=1).all():
+                raise ValueError("action_masks allow no action for some observation: every mask needs a True entry")
+            masks = th.as_tensor(array, device=self.device).reshape(-1, n_actions)
         with th.no_grad():
             actions = self._predict(obs_tensor, deterministic=deterministic, action_masks=masks)
         actions = actions.cpu().numpy().reshape((-1, *self.action_space.shape))
