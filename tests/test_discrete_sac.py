@@ -401,3 +401,19 @@ def test_a_user_given_masked_buffer_gets_the_algorithms_n_steps_and_gamma():
     model = DiscreteSAC("MlpPolicy", EnergyCoverageEnv(map="map1"), replay_buffer_class=MaskableReplayBuffer,
                         n_steps=3, gamma=0.9, use_masking=True)
     assert (model.replay_buffer.n_steps, model.replay_buffer.gamma) == (3, 0.9)
+
+
+def test_truncated_transitions_bootstrap_over_the_final_states_valid_actions():
+    from sb3_ecpp.envs import EnergyCoverageEnv
+
+    env = EnergyCoverageEnv(map="map1", max_steps=1)  # every step truncates, one move from the corner base
+    env.reset(seed=0)
+    _, _, terminated, truncated, info = env.step(3)
+    assert truncated and not terminated
+    np.testing.assert_array_equal(info["action_masks"], env.action_masks())
+    model = DiscreteSAC("MlpPolicy", EnergyCoverageEnv(map="map1", max_steps=1), use_masking=True, learning_starts=50,
+                        policy_kwargs=dict(net_arch=[16]), seed=0)
+    model.learn(20)
+    stored = model.replay_buffer.next_action_masks[:20, 0]
+    assert model.replay_buffer.timeouts[:20].all()
+    assert not stored.all(axis=1).any()  # never all-True: from (0, 1) or (1, 0) one move is off the grid

@@ -151,8 +151,10 @@ def test_info_keys_at_every_step_and_end():
     done = False
     while not done:
         _, _, terminated, truncated, info = env.step(env.action_space.sample())
-        assert set(info) == INFO_KEYS
         done = terminated or truncated
+        # a truncation also reports the final state's valid moves
+        assert set(info) == (INFO_KEYS | {"action_masks"} if truncated else INFO_KEYS)
+    assert truncated
 
 
 def test_observation_planes():

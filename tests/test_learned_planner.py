@@ -143,3 +143,16 @@ def test_the_shipped_policy_plans_without_training():
     assert episode["success"] == 1.0 and episode["violations"] == 0 and episode["stranded"] == 0
     with pytest.raises(ValueError, match="no shipped policy 'nope'; shipped: learned-planner-v1"):
         pretrained.load("nope")
+
+
+def test_a_truncated_choice_episode_reports_its_final_choices_and_then_needs_a_reset():
+    import gymnasium
+
+    env = TargetChoice(EnergyCoverageEnv(map="map1", max_steps=3))
+    env.reset(seed=0)
+    _, _, terminated, truncated, info = env.step(0)  # three moves or fewer: not yet truncated
+    while not truncated:
+        _, _, terminated, truncated, info = env.step(0)
+    assert not terminated and info["action_masks"].shape == (9,) and info["action_masks"].any()
+    with pytest.raises(gymnasium.error.ResetNeeded):
+        env.step(0)

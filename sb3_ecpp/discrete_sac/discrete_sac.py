@@ -449,10 +449,15 @@ class DiscreteSAC(OffPolicyAlgorithm):
     def _store_transition(self, replay_buffer, buffer_action, new_obs, reward, dones, infos) -> None:  # type: ignore[override]
         if self.use_masking:
             new_masks = self._env_action_masks()
-            # After an auto-reset the env reports the masks of the new episode's first state; the true next
-            # state of a finished episode is only bootstrapped after a truncation, where every action is allowed.
+            # After an auto-reset the env reports the masks of the new episode's first state. The next state of a
+            # finished episode is bootstrapped only after a truncation: over the valid actions the env reports in
+            # info["action_masks"], else over every action.
             next_masks = new_masks.copy()
-            next_masks[np.asarray(dones, dtype=bool)] = True
+            n_actions = int(self.action_space.n)
+            for i in np.flatnonzero(np.asarray(dones, dtype=bool)):
+                final = infos[i].get("action_masks")
+                final = None if final is None else np.asarray(final, dtype=bool).reshape(-1)
+                next_masks[i] = final if final is not None and final.shape == (n_actions,) and final.any() else True
             assert self._last_action_masks is not None
             replay_buffer.set_masks(self._last_action_masks, next_masks)  # type: ignore[attr-defined]
             self._last_action_masks = new_masks

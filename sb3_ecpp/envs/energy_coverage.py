@@ -83,7 +83,9 @@ class EnergyCoverageEnv(gym.Env):
     ``reachable_cells``, ``energy``, ``violations`` (steps that ended in an unsafe state so far),
     ``stranded``, ``success`` (and SB3's ``is_success``), ``collisions``, ``recharges``,
     ``path_length`` (moves made), ``energy_used``, ``mission_time`` (steps plus charging time,
-    at ``charge_rate`` units per step) and ``safe`` (whether the current state is safe).
+    at ``charge_rate`` units per step) and ``safe`` (whether the current state is safe). A truncated step's
+    ``info`` also holds ``action_masks``, the valid moves of the final state (a vectorised env resets before
+    they can be asked for).
 
     ## Arguments
 
@@ -375,7 +377,10 @@ class EnergyCoverageEnv(gym.Env):
         self._episode_return += reward
         if self.render_mode == "human":
             self.render()
-        return obs.copy(), reward, terminated, truncated, self._info()
+        info = self._info()
+        if truncated:  # a VecEnv resets right away: keep the final state's valid moves for the bootstrap
+            info["action_masks"] = self.action_masks()
+        return obs.copy(), reward, terminated, truncated, info
 
     def _frontier_field(self) -> List[int]:
         """Path distance of every cell to the nearest uncovered cell (then to a charger); fills plane 5."""

@@ -317,6 +317,7 @@ class TargetChoice(gym.Wrapper):
         self.observation_space = spaces.Box(-1.0, 1.0, shape=(size,), dtype=np.float32)
         self.action_space = spaces.Discrete(n_candidates + 1)
         self._decision: Optional[Decision] = None
+        self._ended = False
 
     def _moves_used(self) -> int:
         world = self.env.unwrapped
@@ -340,6 +341,7 @@ class TargetChoice(gym.Wrapper):
         self._decision = self._chooser.decide(self._pos, 0, self._covered, 1)
         info["decisions"] = 0
         self._decisions = 0
+        self._ended = False
         self._info = info
         return self._decision.observation.copy(), info
 
@@ -350,8 +352,8 @@ class TargetChoice(gym.Wrapper):
         return self._decision.mask.copy()
 
     def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
-        if self._decision is None:
-            raise gym.error.ResetNeeded("call reset() before step()")
+        if self._decision is None or self._ended:
+            raise gym.error.ResetNeeded("the episode has ended (or not begun): call reset() before step()")
         action = int(action)
         path = self._chooser.path(self._decision, action, self._pos, self._covered)
         if not path:  # on a charger with nothing left in reach (a field the battery cannot cover): give up
@@ -363,14 +365,18 @@ class TargetChoice(gym.Wrapper):
             more, terminated, truncated, info = self._walk(self._chooser.path_home(self._pos, self._covered))
             reward += more
         self._decisions += 1
-        info["decisions"] = self._decisions
-        if terminated or truncated:
+        self._ended = terminated or truncated
+        info = dict(info, decisions=self._decisions)
+        info.pop("action_masks", None)  # the inner env's moves, not this wrapper's choices
+        if terminated:
             observation = np.zeros(self.observation_space.shape, dtype=np.float32)
             self._decision = None
-        else:
+        else:  # after a truncation too: the final state is bootstrapped from its real observation and mask
             self._decision = self._chooser.decide(self._pos, self._moves_used(), self._covered, self._n_covered,
                                                   self._heading)
             observation = self._decision.observation.copy()
+            if truncated:
+                info["action_masks"] = self._decision.mask.copy()
         return observation, reward, terminated, truncated, info
 
     def _walk(self, path: List[int]) -> Tuple[float, bool, bool, Dict[str, Any]]:
