@@ -47,7 +47,8 @@ class CoverageAttentionLSTMExtractor(BaseFeaturesExtractor):
     size kept) -> ReLU -> multi-head self-attention over the cells (``n_heads`` heads, learned positional
     encoding, residual) -> conv ``kernel_size`` (``conv_channels`` -> ``conv_channels``) -> ReLU -> 2x2
     max-pool -> flatten; an LSTM with ``lstm_hidden`` units then runs over the frames, oldest first, and its
-    last output is the features (``features_dim = lstm_hidden``). With ``history=1`` the LSTM sees one step.
+    last output is the features (``features_dim = lstm_hidden``). With ``history=1`` the LSTM sees one step, from a
+    zero state, so its recurrent weights are frozen (they would never receive a gradient).
 
     ``attention="pooled"`` is the faster variant for CPUs: the 2x2 max-pool moves before the attention,
     which then runs over a quarter of the cells (49 instead of 225 on 15x15, about 20x fewer attention
@@ -67,6 +68,7 @@ class CoverageAttentionLSTMExtractor(BaseFeaturesExtractor):
     :param n_heads: Attention heads (paper: 4)
     :param lstm_hidden: LSTM hidden units, also the features dimension (paper: 128)
     :param attention: ``"full"`` (paper, every cell) or ``"pooled"`` (faster)
+    :param features_dim: SB3's name for the output size; sets ``lstm_hidden``
     """
 
     def __init__(
@@ -79,7 +81,13 @@ class CoverageAttentionLSTMExtractor(BaseFeaturesExtractor):
         n_heads: int = 4,
         lstm_hidden: int = 128,
         attention: str = "full",
+        features_dim: Optional[int] = None,
     ):
+        if features_dim is not None:  # SB3's name for the output size: the LSTM's hidden units here
+            if lstm_hidden not in (128, features_dim):
+                raise ValueError(f"features_dim={features_dim} and lstm_hidden={lstm_hidden} name the same size; "
+                                 "give one of them")
+            lstm_hidden = int(features_dim)
         if not isinstance(observation_space, gym.spaces.Box) or len(observation_space.shape) != 3:
             raise ValueError(
                 f"CoverageAttentionLSTMExtractor needs a channels-first (C, H, W) Box observation, got {observation_space}"
@@ -110,6 +118,9 @@ class CoverageAttentionLSTMExtractor(BaseFeaturesExtractor):
         attended_cells = height * width if attention == "full" else pooled_cells
         self.attention = SpatialSelfAttention(conv_channels, attended_cells, n_heads)
         self.lstm = nn.LSTM(conv_channels * pooled_cells, lstm_hidden, batch_first=True)
+        if history == 1:
+            # one step from a zero state: the recurrent weights multiply zeros and never get a gradient
+            self.lstm.weight_hh_l0.requires_grad_(False)
 
     def frame_features(self, frames: th.Tensor) -> th.Tensor:
         """Spatial features of single frames: (N, frame_channels, H, W) -> (N, conv_channels * H/2 * W/2)."""

@@ -107,7 +107,7 @@ def hyperparameters(algo: str, extractor: str = "mlp", history: int = 1, paper: 
     mlp = extractor == "mlp"
     if algo == "discrete_sac":
         settings: Dict[str, Any] = dict(
-            policy="MlpPolicy" if mlp else "CnnPolicy",
+            policy="MlpPolicy" if mlp else "CoveragePolicy",
             policy_kwargs=dict(net_arch=[256, 256]) if mlp else dict(features_extractor_kwargs=extractor_kwargs,
                                                                      net_arch=[128]),
             **PAPER_HYPERPARAMETERS,

@@ -78,9 +78,9 @@ def _env(history):
 
 
 @pytest.mark.parametrize("attention, history", [("full", 1), ("pooled", 4)])
-def test_discrete_sac_cnn_policy_trains_and_reloads(tmp_path, attention, history):
+def test_discrete_sac_coverage_policy_trains_and_reloads(tmp_path, attention, history):
     kwargs = dict(features_extractor_kwargs=dict(attention=attention, history=history), net_arch=[64])
-    model = DiscreteSAC("CnnPolicy", _env(history), learning_starts=440, batch_size=16, buffer_size=1_000,
+    model = DiscreteSAC("CoveragePolicy", _env(history), learning_starts=440, batch_size=16, buffer_size=1_000,
                         policy_kwargs=kwargs, use_masking=True, seed=0)
     assert isinstance(model.actor.features_extractor, CoverageAttentionLSTMExtractor)
     model.learn(500)
@@ -110,3 +110,19 @@ def test_maskable_ppo_trains_and_reloads_with_the_extractor(tmp_path):
     model.save(tmp_path / "ppo.zip")
     loaded = MaskablePPO.load(tmp_path / "ppo.zip")
     assert isinstance(loaded.policy.features_extractor, CoverageAttentionLSTMExtractor)
+
+
+def test_cnn_policy_is_sb3s_and_the_papers_extractor_has_its_own_name():
+    from stable_baselines3.common.torch_layers import NatureCNN
+
+    from stable_baselines3.common.envs import FakeImageEnv  # an image env without box2d or Atari
+
+    images = FakeImageEnv(screen_height=40, screen_width=40, n_channels=1, discrete=True)
+    model = DiscreteSAC("CnnPolicy", images, buffer_size=100)
+    assert isinstance(model.actor.features_extractor, NatureCNN) and model.policy.normalize_images
+    coverage = DiscreteSAC("CoveragePolicy", _env(1), buffer_size=100,
+                           policy_kwargs=dict(features_extractor_kwargs=dict(features_dim=64, attention="pooled")))
+    extractor = coverage.actor.features_extractor
+    assert isinstance(extractor, CoverageAttentionLSTMExtractor) and extractor.features_dim == 64
+    assert not coverage.policy.normalize_images
+    assert not extractor.lstm.weight_hh_l0.requires_grad  # history 1: one step from a zero state

@@ -23,7 +23,7 @@ def test_egocentric_recipe_settings():
 
 def test_paper_settings_are_table_1():
     settings = hyperparameters("discrete_sac", extractor="paper", paper=True, view="global")
-    assert settings["policy"] == "CnnPolicy"
+    assert settings["policy"] == "CoveragePolicy"
     assert settings["policy_kwargs"]["features_extractor_kwargs"]["attention"] == "full"
     for key, value in PAPER_HYPERPARAMETERS.items():
         assert settings[key] == value, key

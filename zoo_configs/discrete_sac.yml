@@ -4,7 +4,7 @@
 
 sb3_ecpp/EnergyCoverage-Map1-v0:
   n_timesteps: !!float 2e5
-  policy: 'CnnPolicy'
+  policy: 'CoveragePolicy'
   learning_rate: !!float 3e-4
   critic_learning_rate: !!float 3e-3
   ent_coef_learning_rate: !!float 1e-3
@@ -21,7 +21,7 @@ sb3_ecpp/EnergyCoverage-Map1-v0:
 
 sb3_ecpp/EnergyCoverage-Map2-v0:
   n_timesteps: !!float 3e5
-  policy: 'CnnPolicy'
+  policy: 'CoveragePolicy'
   learning_rate: !!float 3e-4
   critic_learning_rate: !!float 3e-3
   ent_coef_learning_rate: !!float 1e-3
@@ -38,7 +38,7 @@ sb3_ecpp/EnergyCoverage-Map2-v0:
 
 sb3_ecpp/EnergyCoverage-Map3-v0:
   n_timesteps: !!float 3e5
-  policy: 'CnnPolicy'
+  policy: 'CoveragePolicy'
   learning_rate: !!float 3e-4
   critic_learning_rate: !!float 3e-3
   ent_coef_learning_rate: !!float 1e-3
@@ -55,7 +55,7 @@ sb3_ecpp/EnergyCoverage-Map3-v0:
 
 sb3_ecpp/EnergyCoverage-v0:
   n_timesteps: !!float 1e6
-  policy: 'CnnPolicy'
+  policy: 'CoveragePolicy'
   learning_rate: !!float 3e-4
   critic_learning_rate: !!float 3e-3
   ent_coef_learning_rate: !!float 1e-3

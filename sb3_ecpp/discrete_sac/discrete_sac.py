@@ -18,7 +18,7 @@ from torch.nn import functional as F
 
 from sb3_ecpp.discrete_sac.buffers import MaskableReplayBuffer
 from sb3_ecpp.discrete_sac.demonstrations import Demonstrations
-from sb3_ecpp.discrete_sac.policies import CnnPolicy, DiscreteSACPolicy, MlpPolicy, MultiInputPolicy
+from sb3_ecpp.discrete_sac.policies import CnnPolicy, CoveragePolicy, DiscreteSACPolicy, MlpPolicy, MultiInputPolicy
 
 SelfDiscreteSAC = TypeVar("SelfDiscreteSAC", bound="DiscreteSAC")
 
@@ -71,7 +71,8 @@ class DiscreteSAC(OffPolicyAlgorithm):
     a sampled action. With ``use_masking=True`` the env's ``action_masks()`` restrict the policy, its
     entropy, the entropy target and the soft target to the valid actions.
 
-    :param policy: The policy model to use (MlpPolicy, CnnPolicy, MultiInputPolicy, ...)
+    :param policy: The policy model to use (MlpPolicy, CnnPolicy (SB3's NatureCNN), MultiInputPolicy, or
+        CoveragePolicy, the paper's extractor for coverage grids)
     :param env: The environment to learn from (if registered in Gym, can be str)
     :param learning_rate: learning rate of the actor, a constant or a function of the remaining progress
         (from 1 to 0)
@@ -117,6 +118,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
     policy_aliases: ClassVar[Dict[str, Type[BasePolicy]]] = {
         "MlpPolicy": MlpPolicy,
         "CnnPolicy": CnnPolicy,
+        "CoveragePolicy": CoveragePolicy,
         "MultiInputPolicy": MultiInputPolicy,
     }
     policy: DiscreteSACPolicy
