@@ -19,23 +19,56 @@ from sb3_ecpp.training import DEMONSTRATION_DEFAULTS, RANDOM_MAP_DEMONSTRATIONS,
 COMPARE_TIMESTEPS = 30_000
 
 
+def _number(kind: type, low: Optional[float] = None, strict: bool = False, name: str = ""):
+    """An argparse type: a finite ``kind`` (int or float) at least ``low`` (above it when ``strict``)."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {'an integer' if kind is int else 'a number'}, got {text!r}")
+        if not np.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+        if low is not None and (value <= low if strict else value < low):
+            raise argparse.ArgumentTypeError(f"must be {'>' if strict else '>='} {low:g}, got {text!r}")
+        return value
+
+    parse.__name__ = name or kind.__name__
+    return parse
+
+
+POSITIVE_INT = _number(int, 0, strict=True, name="positive integer")
+COUNT = _number(int, 0, name="non-negative integer")
+POSITIVE = _number(float, 0, strict=True, name="positive number")
+NON_NEGATIVE = _number(float, 0, name="non-negative number")
+FINITE = _number(float, name="number")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with errors on one line, pointing at ``--help`` instead of printing the usage."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def _add_env_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map", default="map1",
                         help="built-in map (map1, map2, map3, paper_example), a map file, or 'random' (default: map1)")
-    parser.add_argument("--max-energy", type=float, default=100.0, help="battery capacity E_max (default: 100)")
-    parser.add_argument("--min-energy", type=float, default=10.0, help="reserve e_min kept for the way back (default: 10)")
+    parser.add_argument("--max-energy", type=POSITIVE, default=100.0, help="battery capacity E_max (default: 100)")
+    parser.add_argument("--min-energy", type=NON_NEGATIVE, default=10.0, help="reserve e_min kept for the way back (default: 10)")
     parser.add_argument("--observation-mode", choices=["energy", "paper", "frontier"], default=None,
                         help="'paper': the paper's 4 planes; 'energy' adds the battery plane; 'frontier' adds a plane "
                              "of distances to the nearest uncovered cell too (default: the view's choice -- frontier "
                              "for the egocentric view, energy otherwise)")
-    parser.add_argument("--frontier-shaping", type=float, default=0.0,
+    parser.add_argument("--frontier-shaping", type=FINITE, default=0.0,
                         help="weight of the potential-based shaping toward uncovered cells; 0 is the paper's reward "
                              "(default: 0)")
-    parser.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    parser.add_argument("--seed", type=COUNT, default=0, help="random seed (default: 0)")
 
 
 def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> None:
-    parser.add_argument("--timesteps", type=int, default=timesteps, help=f"training env steps (default: {timesteps})")
+    parser.add_argument("--timesteps", type=POSITIVE_INT, default=timesteps,
+                        help=f"training env steps (default: {timesteps})")
     parser.add_argument("--view", choices=["egocentric", "global"], default=None,
                         help="what the policy sees: 'egocentric' a 9x9 window centred on the robot, 'global' the "
                              "whole field as in the paper (default: egocentric; global with --paper-settings)")
@@ -43,24 +76,24 @@ def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> 
                         help="features extractor: 'paper' (conv + attention over every cell + conv + LSTM), 'fast' "
                              "(attention over the pooled map, about 5x faster on a CPU) or 'mlp' (none) "
                              "(default: mlp; paper with --paper-settings)")
-    parser.add_argument("--eval-freq", type=int, default=2_000,
+    parser.add_argument("--eval-freq", type=COUNT, default=2_000,
                         help="steps between checkpoint evaluations; the best checkpoint is kept (0: the final "
                              "weights) (default: 2000)")
     parser.add_argument("--deterministic", action="store_true",
                         help="evaluate DiscreteSAC with its most likely action instead of sampling its policy")
-    parser.add_argument("--demonstrations", type=int, default=None,
+    parser.add_argument("--demonstrations", type=COUNT, default=None,
                         help="DiscreteSAC: episodes of the energy-aware greedy planner on the training map to start "
                              "from -- put in the replay buffer, cloned by the actor before training and kept in its "
                              "loss (see --bc-coef); 0 learns from the agent's own experience only (default: "
                              f"{DEMONSTRATION_DEFAULTS['demonstrations']}, {RANDOM_MAP_DEMONSTRATIONS} with --map random, "
                              "one map each; 0 with --paper-settings or another --algo)")
-    parser.add_argument("--pretrain-steps", type=int, default=DEMONSTRATION_DEFAULTS["pretrain_steps"],
+    parser.add_argument("--pretrain-steps", type=COUNT, default=DEMONSTRATION_DEFAULTS["pretrain_steps"],
                         help="behaviour-cloning steps of the actor on the demonstrations before training "
                              f"(default: {DEMONSTRATION_DEFAULTS['pretrain_steps']})")
-    parser.add_argument("--bc-coef", type=float, default=DEMONSTRATION_DEFAULTS["bc_coef"],
+    parser.add_argument("--bc-coef", type=NON_NEGATIVE, default=DEMONSTRATION_DEFAULTS["bc_coef"],
                         help="weight of the behaviour-cloning term in DiscreteSAC's actor loss while it trains "
                              f"(default: {DEMONSTRATION_DEFAULTS['bc_coef']:g})")
-    parser.add_argument("--history", type=int, default=1, help="frames the extractor's LSTM sees (default: 1)")
+    parser.add_argument("--history", type=POSITIVE_INT, default=1, help="frames the extractor's LSTM sees (default: 1)")
     parser.add_argument("--paper-settings", action="store_true",
                         help="the paper's system: DiscreteSAC with its Table 1 settings (no masks, one-step "
                              "returns), the whole field in its 4 planes, its extractor")
@@ -273,20 +306,22 @@ def tune(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="sb3-ecpp",
         description="Energy-aware coverage path planning with Stable-Baselines3: environments, DiscreteSAC, planners. "
-                    "Without a command, runs 'compare' on Map 1.",
+                    "Without a command, runs 'compare' on Map 1. Errors are one line; add --debug for the "
+                    "traceback.",
     )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     p = sub.add_parser("compare", help="train DiscreteSAC, evaluate it and every planner, compare with the paper",
                        description=compare.__doc__)
     _add_env_arguments(p)
     _add_training_arguments(p, COMPARE_TIMESTEPS)
-    p.add_argument("--episodes", type=int, default=20, help="evaluation episodes per planner (default: 20)")
-    p.add_argument("--sac-episodes", type=int, default=5, help="evaluation episodes of DiscreteSAC (default: 5)")
+    p.add_argument("--episodes", type=POSITIVE_INT, default=20, help="evaluation episodes per planner (default: 20)")
+    p.add_argument("--sac-episodes", type=POSITIVE_INT, default=5, help="evaluation episodes of DiscreteSAC (default: 5)")
     p.add_argument("--out", default="ecpp_output/compare", help="output folder (default: ecpp_output/compare)")
+    p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
     p.set_defaults(func=compare)
 
     p = sub.add_parser("train", help="train an agent on a map", description=train.__doc__)
@@ -294,15 +329,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="algorithm (default: discrete_sac); dqn, qrdqn and ppo train behind a SafetyShield")
     _add_env_arguments(p)
     _add_training_arguments(p, 30_000)
-    p.add_argument("--eval-episodes", type=int, default=5, help="evaluation episodes after training (default: 5)")
+    p.add_argument("--eval-episodes", type=POSITIVE_INT, default=5, help="evaluation episodes after training (default: 5)")
     p.add_argument("--out", default="ecpp_output/train", help="output folder (default: ecpp_output/train)")
+    p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
     p.set_defaults(func=train)
 
     p = sub.add_parser("evaluate", help="evaluate a planner or a trained model", description=evaluate_command.__doc__)
     p.add_argument("--method", default="greedy",
                    help="rrt, pso, aco, greedy, boustrophedon, random_safe, or a model .zip / run folder (default: greedy)")
     _add_env_arguments(p)
-    p.add_argument("--episodes", type=int, default=20, help="episodes (default: 20)")
+    p.add_argument("--episodes", type=POSITIVE_INT, default=20, help="episodes (default: 20)")
     p.add_argument("--device", default="auto", help="torch device for models (default: auto)")
     p.set_defaults(func=evaluate_command)
 
@@ -312,18 +348,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--storage", default=None,
                    help="sqlite:///file.db, postgresql://..., or a journal file path ending in .log "
                         "(default: OUT/study.db)")
-    p.add_argument("--n-trials", type=int, default=20, help="trials to run in this process (default: 20)")
-    p.add_argument("--n-jobs", type=int, default=1, help="parallel trials in this process (default: 1)")
-    p.add_argument("--timeout", type=float, default=None,
+    p.add_argument("--n-trials", type=POSITIVE_INT, default=20, help="trials to run in this process (default: 20)")
+    p.add_argument("--n-jobs", type=POSITIVE_INT, default=1, help="parallel trials in this process (default: 1)")
+    p.add_argument("--timeout", type=POSITIVE, default=None,
                    help="stop starting new trials after this many seconds (default: none)")
-    p.add_argument("--timesteps", type=int, default=20_000, help="training steps per trial (default: 20000)")
-    p.add_argument("--eval-episodes", type=int, default=3, help="evaluation episodes (default: 3)")
-    p.add_argument("--n-evaluations", type=int, default=4, help="evaluations per trial, for pruning (default: 4)")
+    p.add_argument("--timesteps", type=POSITIVE_INT, default=20_000, help="training steps per trial (default: 20000)")
+    p.add_argument("--eval-episodes", type=POSITIVE_INT, default=3, help="evaluation episodes (default: 3)")
+    p.add_argument("--n-evaluations", type=POSITIVE_INT, default=4, help="evaluations per trial, for pruning (default: 4)")
     p.add_argument("--tune-algorithm", action="store_true",
                    help="also tune learning rates, gamma, tau and the target-entropy ratio")
     p.add_argument("--multi-objective", action="store_true",
                    help="maximise coverage and minimise violations; report the Pareto front")
-    p.add_argument("--max-violations", type=float, default=0.0,
+    p.add_argument("--max-violations", type=NON_NEGATIVE, default=0.0,
                    help="constraint: mean violations per episode allowed (default: 0)")
     p.add_argument("--algo-overrides", default="{}", help="JSON of fixed DiscreteSAC settings (default: {})")
     p.add_argument("--out", default="ecpp_output/tune", help="output folder (default: ecpp_output/tune)")
@@ -336,17 +372,60 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_out(args: argparse.Namespace) -> None:
+    """Refuse an ``--out`` that cannot be written, or that holds another run's results, before any work."""
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} is a file, not a folder")
+    if getattr(args, "overwrite", True) is False and out.is_dir() and any(out.iterdir()):
+        raise ValueError(f"--out {out} already holds results; pass --overwrite to replace them, or choose another "
+                         "--out")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".sb3-ecpp-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as error:
+        raise ValueError(f"--out {out} cannot be written: {error.strerror or error}") from None
+
+
+def _check_device(args: argparse.Namespace) -> None:
+    device = getattr(args, "device", "auto")
+    if device == "auto":
+        return
+    import torch
+
+    try:
+        torch.device(device)
+    except (RuntimeError, ValueError):
+        raise ValueError(f"--device {device!r} is not a torch device; use auto, cpu or cuda") from None
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise ValueError(f"--device {device}: no CUDA device here; use auto or cpu")
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
+    if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help", "--debug"):
         argv = ["compare"] + argv
+    debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
     args = parser.parse_args(argv)
     _resolve_paper_settings(args)
     try:
+        _check_device(args)
+        if getattr(args, "out", None) is not None and args.func is not demo:
+            _check_out(args)
         return args.func(args)
-    except (ValueError, FileNotFoundError) as error:
-        parser.exit(2, f"sb3-ecpp: error: {error}\n")
+    except KeyboardInterrupt:
+        parser.exit(130, "sb3-ecpp: interrupted\n")
+    except Exception as error:  # one line for the user; the traceback with --debug
+        if debug:
+            raise
+        message = str(error) or type(error).__name__
+        if not isinstance(error, (ValueError, FileNotFoundError, TypeError)):
+            message = f"{type(error).__name__}: {message}"
+        parser.exit(2, f"sb3-ecpp: error: {message.splitlines()[0]} (run with --debug for the traceback)\n")
     return 0
 
 

@@ -18,7 +18,8 @@ def test_cli_explains_bad_input(tmp_path, capsys):
     assert "neither a built-in map" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["demo", "--max-energy", "0", "--out", str(tmp_path)])
-    assert "max_energy (E_max) must be > 0" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "argument --max-energy: must be > 0, got '0'" in err and len(err.strip().splitlines()) == 1
 
 
 def test_help_lists_the_commands(capsys):
@@ -89,3 +90,56 @@ def test_demonstrations_for_an_algorithm_without_them_are_explained(tmp_path, ca
         main(["train", "--algo", "dqn", "--demonstrations", "1", "--timesteps", "10", "--out", str(tmp_path)])
     assert exit_info.value.code == 2
     assert "discrete_sac only" in capsys.readouterr().err
+
+
+BAD_VALUES = [
+    (["train", "--timesteps", "-5"], "argument --timesteps: must be > 0"),
+    (["train", "--history", "0"], "argument --history: must be > 0"),
+    (["train", "--eval-freq", "-1"], "argument --eval-freq: must be >= 0"),
+    (["train", "--max-energy", "inf"], "argument --max-energy: must be finite"),
+    (["train", "--bc-coef", "nan"], "argument --bc-coef: must be finite"),
+    (["compare", "--episodes", "0"], "argument --episodes: must be > 0"),
+    (["tune", "--n-trials", "-1"], "argument --n-trials: must be > 0"),
+    (["tune", "--timeout", "-1"], "argument --timeout: must be > 0"),
+    (["evaluate", "--episodes", "two"], "argument --episodes: expected an integer, got 'two'"),
+]
+
+
+@pytest.mark.parametrize("argv, message", BAD_VALUES, ids=[" ".join(a) for a, _ in BAD_VALUES])
+def test_bad_values_are_refused_before_any_work_naming_the_flag(argv, message, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and message in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_an_out_folder_is_checked_before_training_and_never_overwritten_silently(tmp_path, capsys):
+    a_file = tmp_path / "file.txt"
+    a_file.write_text("not a folder")
+    cases = [
+        (["train", "--out", str(a_file)], "is a file, not a folder"),
+        (["train", "--out", str(a_file / "run")], "cannot be written"),
+        (["train", "--device", "nope", "--out", str(tmp_path / "d")], "--device 'nope' is not a torch device"),
+    ]
+    full = tmp_path / "full"
+    full.mkdir()
+    (full / "model.zip").write_text("an earlier run")
+    cases.append((["compare", "--out", str(full)], "already holds results; pass --overwrite"))
+    for argv, message in cases:
+        with pytest.raises(SystemExit) as exit_info:
+            main(argv + ["--timesteps", "10"])
+        err = capsys.readouterr().err
+        assert exit_info.value.code == 2 and message in err and len(err.strip().splitlines()) == 1, err
+    assert (full / "model.zip").read_text() == "an earlier run"
+
+
+def test_a_foreign_model_file_is_one_line_and_debug_shows_the_traceback(tmp_path, capsys):
+    bad = tmp_path / "model.zip"
+    bad.write_bytes(b"not a zip at all")
+    with pytest.raises(SystemExit) as exit_info:
+        main(["evaluate", "--method", str(bad), "--episodes", "1"])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and "Traceback" not in err and "--debug" in err
+    with pytest.raises(Exception):
+        main(["evaluate", "--method", str(bad), "--episodes", "1", "--debug"])
