@@ -348,3 +348,40 @@ def test_next_position_and_is_covered():
     assert env.position == expected and env.is_covered(expected)
     with pytest.raises(ValueError, match="action must be"):
         env.next_position(4)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(safety_reward=(0.5,)), r"safety_reward must be \(safe, unsafe\) \(2 numbers\)"),
+    (dict(coverage_reward=(1.0,)), r"coverage_reward must be \(new cell, revisit\)"),
+    (dict(reward_weights=(1.0, float("nan"), 0.7)), r"reward_weights\[1\] must be finite"),
+    (dict(frontier_shaping=float("inf")), "frontier_shaping must be finite"),
+    (dict(shaping_gamma=float("nan")), "shaping_gamma must be finite"),
+    (dict(stranded_penalty=float("nan")), "stranded_penalty must be finite"),
+    (dict(max_steps=float("nan")), "max_steps must be a positive integer"),
+    (dict(max_energy="100"), "max_energy must be a number, got '100'"),
+    (dict(max_energy=float("inf")), "max_energy must be finite"),
+])
+def test_bad_constructor_arguments_are_named(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        EnergyCoverageEnv(map="map1", **kwargs)
+
+
+def test_step_before_reset_after_the_end_and_with_non_integer_actions_is_refused():
+    import gymnasium
+
+    env = EnergyCoverageEnv(map="map1")
+    with pytest.raises(gymnasium.error.ResetNeeded, match="reset"):
+        env.step(0)
+    env.reset(seed=0)
+    for action in (2.5, "1", True, np.array([1, 2])):
+        with pytest.raises(ValueError, match="action must be an integer"):
+            env.step(action)
+    env.step(np.array([1]))  # a one-element integer array, as a VecEnv hands over
+    env.step(np.int64(3))
+    stranding = EnergyCoverageEnv(map="B...C\n", max_energy=4.0, min_energy=0.0)
+    stranding.reset(seed=0)
+    for action in (3, 3, 2, 3):  # back and forth between the chargers, never on one, until the battery is empty
+        _, _, terminated, _, info = stranding.step(action)
+    assert terminated and info["stranded"]
+    with pytest.raises(gymnasium.error.ResetNeeded, match="ended"):
+        stranding.step(3)

@@ -20,6 +20,37 @@ ACTION_NAMES = ("up", "down", "left", "right")
 RANDOM_MAP = "random"
 
 
+def _finite(name: str, value: Any) -> float:
+    """``value`` as a finite float, or a ValueError naming the argument."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(float(value)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return float(value)
+
+
+def _finite_pair(name: str, values: Any, length: int, meaning: str) -> Tuple[float, ...]:
+    """``values`` as ``length`` finite floats, or a ValueError naming the argument and what it holds."""
+    try:
+        items = list(values)
+    except TypeError:
+        raise ValueError(f"{name} must be {meaning}, got {values!r}") from None
+    if len(items) != length:
+        raise ValueError(f"{name} must be {meaning} ({length} numbers), got {values!r}")
+    return tuple(_finite(f"{name}[{i}]", v) for i, v in enumerate(items))
+
+
+def _action_index(action: Any) -> int:
+    """An action 0-3 from an int, a numpy integer or a one-element integer array; anything else is refused."""
+    array = np.asarray(action)
+    if array.size != 1 or not np.issubdtype(array.dtype, np.integer):  # 2.5, "1", True are not moves
+        raise ValueError(f"action must be an integer 0 (up), 1 (down), 2 (left) or 3 (right), got {action!r}")
+    value = int(array.reshape(-1)[0])
+    if not 0 <= value < 4:
+        raise ValueError(f"action must be 0 (up), 1 (down), 2 (left) or 3 (right), got {value}")
+    return value
+
+
 class EnergyCoverageEnv(gym.Env):
     """
     Energy-aware coverage path planning on a grid field.
@@ -149,6 +180,18 @@ class EnergyCoverageEnv(gym.Env):
         render_mode: Optional[str] = None,
     ) -> None:
         super().__init__()
+        max_energy = _finite("max_energy", max_energy)
+        energy_per_move = _finite("energy_per_move", energy_per_move)
+        min_energy = _finite("min_energy", min_energy)
+        charge_rate = _finite("charge_rate", charge_rate)
+        stranded_penalty = _finite("stranded_penalty", stranded_penalty)
+        frontier_shaping = _finite("frontier_shaping", frontier_shaping)
+        shaping_gamma = _finite("shaping_gamma", shaping_gamma)
+        reward_weights = _finite_pair("reward_weights", reward_weights, 3, "(psi1, psi2, psi3)")
+        coverage_reward = _finite_pair("coverage_reward", coverage_reward, 2, "(new cell, revisit)")
+        safety_reward = _finite_pair("safety_reward", safety_reward, 2, "(safe, unsafe)")
+        if max_steps is not None and (isinstance(max_steps, bool) or not float(max_steps).is_integer()):
+            raise ValueError(f"max_steps must be a positive integer or None, got {max_steps!r}")
         if not max_energy > 0:
             raise ValueError(f"max_energy (E_max) must be > 0, got {max_energy}")
         if not energy_per_move > 0:
@@ -162,8 +205,6 @@ class EnergyCoverageEnv(gym.Env):
                 f"max_energy={max_energy} is too small to leave a charger safely: it must be at least "
                 f"2 * energy_per_move + min_energy = {2 * energy_per_move + min_energy}"
             )
-        if len(reward_weights) != 3:
-            raise ValueError(f"reward_weights must be (psi1, psi2, psi3), got {reward_weights!r}")
         if observation_mode not in OBSERVATION_MODES:
             raise ValueError(f"observation_mode must be one of {list(OBSERVATION_MODES)}, got {observation_mode!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -189,7 +230,7 @@ class EnergyCoverageEnv(gym.Env):
         self._frontier_plane = observation_mode == "frontier"
         self._needs_frontier = self._frontier_plane or self.frontier_shaping != 0.0
         self.render_mode = render_mode
-        self._max_steps_arg = max_steps
+        self._max_steps_arg = None if max_steps is None else int(max_steps)
         self._generator_kwargs = dict(
             size=int(map_size), obstacle_density=obstacle_density, n_chargers=n_chargers, layout=layout
         )
@@ -320,9 +361,11 @@ class EnergyCoverageEnv(gym.Env):
         return self._obs.copy(), self._info()
 
     def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
-        action = int(action)
-        if not 0 <= action < 4:
-            raise ValueError(f"action must be 0 (up), 1 (down), 2 (left) or 3 (right), got {action}")
+        if not hasattr(self, "_pos"):
+            raise gym.error.ResetNeeded("call reset() before step()")
+        if self._stranded or self._success:
+            raise gym.error.ResetNeeded("the episode has ended (success or stranded): call reset() before step()")
+        action = _action_index(action)
         pos = previous = self._pos
         nxt = self._next_cell[4 * pos + action]
         eta = self.energy_per_move
