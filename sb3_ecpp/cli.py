@@ -1,4 +1,4 @@
-"""The ``sb3-ecpp`` command line: demo, train, evaluate, compare."""
+"""The ``sb3-ecpp`` command line: compare, plan, train, evaluate, tune, demo."""
 
 from __future__ import annotations
 
@@ -237,6 +237,48 @@ def evaluate_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def plan(args: argparse.Namespace) -> int:
+    """Plan one mission on a field: waypoints (CSV), a picture of the route and a summary, with no training."""
+    from sb3_ecpp.envs import EnergyCoverageEnv, plot_episode
+    from sb3_ecpp.planners import PLANNERS, LearnedPlanner
+    from sb3_ecpp.routes import plan_route, write_waypoints
+
+    if not args.cell_size > 0:
+        raise ValueError(f"--cell-size must be > 0 metres, got {args.cell_size}")
+    env = EnergyCoverageEnv(map=args.field, max_energy=args.max_energy, min_energy=args.min_energy)
+    if args.planner == "learned":
+        planner = LearnedPlanner("learned-planner-v1", env)
+    elif args.planner in PLANNERS:
+        planner = PLANNERS[args.planner](env, seed=args.seed)
+    elif Path(args.planner).exists():
+        planner = LearnedPlanner(args.planner, env)
+    else:
+        raise ValueError(f"--planner {args.planner!r} is neither learned, a planner ({', '.join(PLANNERS)}) nor a "
+                         "model file")
+    route = plan_route(planner, env, seed=args.seed, progress_bar=True)
+    out = Path(args.out)
+    write_waypoints(route, out / "waypoints.csv", args.cell_size)
+    info = route.info
+    plot_episode(env.grid_map, route.cells, str(out / "route.png"), covered=env.covered,
+                 recharge_points=env.recharge_points,
+                 title=f"{args.planner} on {env.grid_map.name or args.field}: {route.moves} moves, "
+                       f"{info['recharges']} recharges")
+    rows = [
+        ("coverage", f"{100 * info['coverage']:.1f} % ({info['cells_covered']}/{info['reachable_cells']} cells)"),
+        ("success", info["success"]), ("violations", info["violations"]), ("stranded", info["stranded"]),
+        ("length", f"{route.moves * args.cell_size:g} m ({route.moves} moves)"),
+        ("energy used", f"{info['energy_used']:g}"), ("recharges", info["recharges"]),
+        ("mission time", f"{info['mission_time']} steps (moves and charging)"),
+        ("planning time", f"{route.planning_seconds:.2f} s"),
+    ]
+    summary = [f"{args.planner} on {args.field} (E_max {env.max_energy:g}, cells of {args.cell_size:g} m):"]
+    summary += [f"  {key:14s} {value}" for key, value in rows]
+    (out / "summary.txt").write_text("\n".join(summary) + "\n")
+    print("\n".join(summary))
+    print(f"Written: {out / 'waypoints.csv'}, {out / 'route.png'}, {out / 'summary.txt'}")
+    return 0 if info["success"] else 1
+
+
 def compare(args: argparse.Namespace) -> int:
     """Train DiscreteSAC on a map, evaluate it and every planner with the same code, compare with the paper."""
     from sb3_ecpp.planners import PLANNERS
@@ -323,6 +365,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="ecpp_output/compare", help="output folder (default: ecpp_output/compare)")
     p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
     p.set_defaults(func=compare)
+
+    p = sub.add_parser("plan", help="plan a mission on a field: waypoints, route picture, summary",
+                       description=plan.__doc__)
+    p.add_argument("field", nargs="?", default="map1",
+                   help="a built-in map (map1, map2, map3, paper_example) or a map file (default: map1)")
+    p.add_argument("--planner", default="tour",
+                   help="tour, tour_quality, greedy, learned (the shipped policy, no training), another planner, or "
+                        "a learned planner's model .zip (default: tour)")
+    p.add_argument("--max-energy", type=POSITIVE, default=100.0, help="battery capacity E_max (default: 100)")
+    p.add_argument("--min-energy", type=NON_NEGATIVE, default=10.0, help="reserve e_min (default: 10)")
+    p.add_argument("--cell-size", type=POSITIVE, default=1.0, help="cell width in metres (default: 1)")
+    p.add_argument("--seed", type=COUNT, default=0, help="random seed (default: 0)")
+    p.add_argument("--out", default="ecpp_output/plan", help="output folder (default: ecpp_output/plan)")
+    p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
+    p.set_defaults(func=plan)
 
     p = sub.add_parser("train", help="train an agent on a map", description=train.__doc__)
     p.add_argument("--algo", default="discrete_sac", choices=["discrete_sac", "dqn", "qrdqn", "ppo", "maskable_ppo"],

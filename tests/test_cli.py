@@ -143,3 +143,24 @@ def test_a_foreign_model_file_is_one_line_and_debug_shows_the_traceback(tmp_path
     assert exit_info.value.code == 2 and "Traceback" not in err and "--debug" in err
     with pytest.raises(Exception):
         main(["evaluate", "--method", str(bad), "--episodes", "1", "--debug"])
+
+
+@pytest.mark.parametrize("planner", ["tour", "learned"])
+def test_plan_writes_waypoints_a_route_picture_and_a_summary(tmp_path, capsys, planner):
+    import csv
+
+    from sb3_ecpp.envs import builtin_map
+
+    out = tmp_path / planner
+    assert main(["plan", "map2", "--planner", planner, "--max-energy", "40", "--cell-size", "2", "--out",
+                 str(out)]) == 0
+    assert "coverage       100.0 %" in capsys.readouterr().out
+    assert (out / "route.png").read_bytes()[:4] == b"\x89PNG" and (out / "summary.txt").exists()
+    rows = list(csv.DictReader(open(out / "waypoints.csv")))
+    grid_map = builtin_map("map2")
+    cells = [(int(r["row"]), int(r["col"])) for r in rows]
+    assert rows[0]["event"] == "start" and rows[-1]["event"] == "end" and grid_map.chargers[cells[-1]]
+    assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in zip(cells, cells[1:]))  # one cell apart
+    assert all(grid_map.chargers[c] for c, r in zip(cells, rows) if r["event"] == "recharge")
+    assert all(grid_map.free[c] for c in cells)
+    assert float(rows[1]["x_m"]) - float(rows[0]["x_m"]) in (0.0, 2.0, -2.0)  # cells of 2 m
