@@ -191,9 +191,18 @@ def train(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     _tensorboard_hint(args.tensorboard_log)
-    model, config = train_model(args.algo, _env_kwargs(args), args.timesteps, out, **_training_kwargs(args))
+    if args.resume:
+        from sb3_ecpp.training import resume_training
+
+        model, config = resume_training(out, device=args.device, progress_bar=True,
+                                        tensorboard_log=args.tensorboard_log)
+        args.algo, args.timesteps = config["algo"], config["timesteps"]
+        env_kwargs = config["arguments"]["env_kwargs"]
+    else:
+        model, config = train_model(args.algo, _env_kwargs(args), args.timesteps, out, **_training_kwargs(args))
+        env_kwargs = _env_kwargs(args)
     trained = TrainedPolicy(model, config)
-    factory = trained.env_factory(_env_kwargs(args))
+    factory = trained.env_factory(env_kwargs)
     world, info = greedy_rollout(model, factory, seed=args.seed, deterministic=trained.deterministic)
     plot_episode(world.grid_map, world.trajectory, str(out / "path.png"), covered=world.covered,
                  recharge_points=world.recharge_points,
@@ -389,6 +398,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-episodes", type=POSITIVE_INT, default=5, help="evaluation episodes after training (default: 5)")
     p.add_argument("--out", default="ecpp_output/train", help="output folder (default: ecpp_output/train)")
     p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
+    p.add_argument("--resume", metavar="DIR", default=None,
+                   help="continue the interrupted run in DIR (its --out) to its total steps, with its own settings")
     p.set_defaults(func=train)
 
     p = sub.add_parser("evaluate", help="evaluate a planner or a trained model", description=evaluate_command.__doc__)
@@ -471,12 +482,16 @@ def main(argv: Optional[List[str]] = None) -> int:
     _resolve_paper_settings(args)
     try:
         _check_device(args)
-        if getattr(args, "out", None) is not None and args.func is not demo:
+        if getattr(args, "resume", None):
+            args.out = args.resume  # the run's own folder, which holds its results so far
+        elif getattr(args, "out", None) is not None and args.func is not demo:
             _check_out(args)
         return args.func(args)
     except KeyboardInterrupt:
         parser.exit(130, "sb3-ecpp: interrupted\n")
     except Exception as error:  # one line for the user; the traceback with --debug
+        if type(error).__name__ == "TrainingInterrupted":  # saved; the message says how to resume
+            parser.exit(130, f"sb3-ecpp: {error}\n")
         if debug:
             raise
         message = str(error) or type(error).__name__

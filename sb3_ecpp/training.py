@@ -13,6 +13,7 @@ import yaml
 from sb3_contrib import MaskablePPO, QRDQN
 from stable_baselines3 import DQN, PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import Monitor
 
@@ -160,9 +161,16 @@ def train_model(
     deterministic_eval: Optional[bool] = None,
     demonstrations: int = 0,
     pretrain_steps: int = 0,
+    _resume: bool = False,
 ) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
     """
     Train ``algo`` on one env with the recipe's settings; save ``model.zip`` and ``config.yaml`` in ``out``.
+
+    Nothing is lost when ``out`` is given: ``config.yaml`` is written first (``status: running`` and the arguments
+    of this call), the best checkpoint goes to ``out/checkpoints/best_model.zip`` the moment it is found, and every
+    ``eval_freq`` steps (2 000 without evaluations) the latest weights, the replay buffer and the selection state go
+    to ``out/checkpoints/latest*``. Ctrl-C or SIGTERM saves them too and raises :class:`TrainingInterrupted`;
+    :func:`resume_training` continues the run to its total steps.
 
     Algorithms that cannot read action masks (DQN, QR-DQN, PPO) train behind a :class:`SafetyShield`.
     With ``eval_freq > 0`` the policy is evaluated every ``eval_freq`` steps on a separate env
@@ -190,6 +198,17 @@ def train_model(
         raise ValueError("pretrain_steps > 0 needs demonstrations >= 1")
     if deterministic_eval is None:
         deterministic_eval = algo != "discrete_sac"
+    arguments = dict(algo=algo, env_kwargs=_plain(env_kwargs), timesteps=timesteps, seed=seed, extractor=extractor,
+                     history=history, paper=paper, overrides=_plain(overrides or {}), view=view, eval_freq=eval_freq,
+                     eval_episodes=eval_episodes, deterministic_eval=deterministic_eval,
+                     demonstrations=demonstrations, pretrain_steps=pretrain_steps)
+    checkpoint_dir = None if out is None else Path(out) / CHECKPOINTS
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        if not _resume:
+            (out / "config.yaml").write_text(yaml.safe_dump(dict(status="running", arguments=arguments),
+                                                            sort_keys=False))
     settings = hyperparameters(algo, extractor, history, paper, view)
     settings.update(overrides or {})
     shield = algo not in MASK_AWARE and not paper
@@ -198,34 +217,66 @@ def train_model(
     policy = settings.pop("policy")
     model = ALGORITHMS[algo](policy, env, seed=seed, tensorboard_log=tensorboard_log, device=device, verbose=verbose,
                              **settings)
+    state: Dict[str, Any] = {}
+    if _resume:
+        assert checkpoint_dir is not None
+        state = yaml.safe_load((checkpoint_dir / "latest.yaml").read_text())
+        model = ALGORITHMS[algo].load(checkpoint_dir / "latest.zip", env=env, device=device,
+                                      tensorboard_log=tensorboard_log)
+        if hasattr(model, "load_replay_buffer") and (checkpoint_dir / "latest_replay_buffer.pkl").exists():
+            model.load_replay_buffer(checkpoint_dir / "latest_replay_buffer.pkl")
     demo_summary = None
     if demonstrations > 0:
         assert isinstance(model, DiscreteSAC)
         demos = collect_demonstrations(factory, demonstrations, seed=seed + 20_000)
-        model.add_demonstrations(demos)
+        # on resume they are in the saved replay buffer already; the cloning term needs them again
+        model.add_demonstrations(demos, to_replay_buffer=not _resume)
         demo_summary = dict(episodes=demonstrations, transitions=len(demos), pretrain_steps=pretrain_steps,
                             coverage_pct=100.0 * float(np.mean([e["coverage"] for e in demos.episodes])),
                             path_length=float(np.mean([e["path_length"] for e in demos.episodes])))
-        if pretrain_steps > 0:
+        if pretrain_steps > 0 and not _resume:
             demo_summary["pretrain_loss"] = model.pretrain_actor(pretrain_steps)
+        elif _resume:
+            demo_summary["pretrain_loss"] = state.get("pretrain_loss")
     callbacks: List[Any] = [CoverageMetricsCallback(), *(extra_callbacks or [])]
     checkpoints = None
     if eval_freq > 0:
         eval_env = make_vec_env(factory, n_envs=1, seed=seed + 10_000)
         checkpoints = CoverageEvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=eval_freq,
-                                           deterministic=deterministic_eval, verbose=0)
+                                           deterministic=deterministic_eval, verbose=0,
+                                           best_model_save_path=None if checkpoint_dir is None else str(checkpoint_dir))
+        if state.get("best_step") is not None:  # the selection goes on where it stopped
+            checkpoints.best_score = (state["best_coverage_pct"], state["best_return"])
+            checkpoints.best_timestep = state["best_step"]
+            best = ALGORITHMS[algo].load(checkpoint_dir / "best_model.zip", device=device)  # type: ignore[operator]
+            checkpoints.best_parameters = best.get_parameters()
         callbacks.append(checkpoints)
-    start = time.time()
-    model.learn(timesteps, callback=callbacks, progress_bar=progress_bar,
-                tb_log_name=algo if algo != "discrete_sac" else "DiscreteSAC")
+    latest = None
+    if checkpoint_dir is not None:
+        extra = dict(demonstrations=demo_summary and demo_summary.get("pretrain_loss"))
+        latest = LatestCheckpoint(checkpoint_dir, eval_freq or 2_000, checkpoints, extra)
+        callbacks.append(latest)
+    start = time.time() - float(state.get("train_seconds", 0.0))
+    if latest is not None:
+        latest.started = start
+    try:
+        with _sigterm_as_interrupt():
+            model.learn(timesteps - model.num_timesteps, callback=callbacks, progress_bar=progress_bar,
+                        reset_num_timesteps=not _resume, tb_log_name=algo if algo != "discrete_sac" else "DiscreteSAC")
+    except KeyboardInterrupt:
+        if latest is None:
+            raise
+        latest.save(time.time() - start)
+        (out / "config.yaml").write_text(yaml.safe_dump(dict(  # type: ignore[operator]
+            status="interrupted", step=int(model.num_timesteps), arguments=arguments), sort_keys=False))
+        raise TrainingInterrupted(out, int(model.num_timesteps), timesteps) from None
     train_seconds = round(time.time() - start, 1)
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
     if checkpoints is not None and checkpoints.best_parameters is not None:
         if out is not None:
             model.save(out / "last_model.zip")  # the final weights, before the best checkpoint replaces them
         model.set_parameters(checkpoints.best_parameters, exact_match=True)
-    config = dict(algo=algo, env_kwargs=_plain(env_kwargs), timesteps=timesteps, seed=seed, extractor=extractor,
+    config = dict(status="complete", arguments=arguments,
+                  algo=algo, env_kwargs=_plain(env_kwargs), timesteps=timesteps, seed=seed, extractor=extractor,
                   history=history, paper=paper, shield=shield, view=view, train_seconds=train_seconds,
                   deterministic_eval=deterministic_eval, demonstrations=demo_summary,
                   hyperparameters=_plain({"policy": policy, **settings}))
@@ -241,6 +292,95 @@ def train_model(
         model.save(out / "model.zip")
         (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     return model, config
+
+
+#: Where a run keeps its checkpoints: ``best_model.zip`` and ``latest.zip`` / ``latest_replay_buffer.pkl`` / ``latest.yaml``.
+CHECKPOINTS = "checkpoints"
+
+
+class TrainingInterrupted(Exception):
+    """Training stopped by Ctrl-C or SIGTERM; the latest checkpoint is on disk and :func:`resume_training` goes on."""
+
+    def __init__(self, out: Path, step: int, timesteps: int):
+        self.out, self.step, self.timesteps = out, step, timesteps
+        super().__init__(f"training interrupted at step {step} of {timesteps}; everything is saved in {out}. "
+                         f"Resume with: sb3-ecpp train --resume {out}")
+
+
+class LatestCheckpoint(BaseCallback):
+    """Every ``every`` steps: the latest weights, the replay buffer and the checkpoint selection state, on disk."""
+
+    def __init__(self, folder: Path, every: int, selection: Optional[CoverageEvalCallback] = None,
+                 extra: Optional[Dict[str, Any]] = None):
+        super().__init__()
+        self.folder, self.every, self.selection, self.extra = Path(folder), int(every), selection, extra or {}
+        self.started = time.time()
+
+    def _on_step(self) -> bool:
+        if self.n_calls % self.every == 0:
+            self.save(time.time() - self.started)
+        return True
+
+    def save(self, train_seconds: float) -> None:
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.model.save(self.folder / "latest.zip")
+        if hasattr(self.model, "save_replay_buffer"):
+            self.model.save_replay_buffer(self.folder / "latest_replay_buffer.pkl")
+        state: Dict[str, Any] = dict(step=int(self.model.num_timesteps), train_seconds=round(train_seconds, 1),
+                                     pretrain_loss=self.extra.get("demonstrations"))
+        if self.selection is not None and self.selection.best_timestep is not None:
+            state.update(best_step=int(self.selection.best_timestep),
+                         best_coverage_pct=float(self.selection.best_score[0]),
+                         best_return=float(self.selection.best_score[1]))
+        (self.folder / "latest.yaml").write_text(yaml.safe_dump(state, sort_keys=False))
+
+
+class _sigterm_as_interrupt:
+    """While training, SIGTERM behaves like Ctrl-C (so that the run is saved); the old handler comes back after."""
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        self._previous = None
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+        return self
+
+    def __exit__(self, *exc):
+        import signal
+
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)
+        return False
+
+
+def resume_training(out: Path, device: str = "auto", progress_bar: bool = False,
+                    tensorboard_log: Optional[str] = None) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
+    """
+    Continue an interrupted :func:`train_model` run in ``out`` to its total steps, from its latest checkpoint.
+
+    The weights, optimisers, replay buffer, step count and best checkpoint so far are restored; the random
+    generators' states are not (SB3 does not save them), so the continuation is not bit-identical to an
+    uninterrupted run.
+    """
+    out = Path(out)
+    config_file = out / "config.yaml"
+    if not config_file.exists():
+        raise FileNotFoundError(f"--resume {out}: no config.yaml there; is it the --out of a train run?")
+    try:
+        config = yaml.safe_load(config_file.read_text()) or {}
+    except yaml.YAMLError as error:
+        raise ValueError(f"--resume {out}: config.yaml is not valid YAML ({error})") from None
+    if not isinstance(config, dict) or "arguments" not in config:
+        raise ValueError(f"--resume {out}: config.yaml holds no run arguments (written by an older version?)")
+    if config.get("status") == "complete":
+        raise ValueError(f"--resume {out}: that run is complete ({config['arguments']['timesteps']} steps)")
+    if not (out / CHECKPOINTS / "latest.zip").exists():
+        raise FileNotFoundError(f"--resume {out}: no checkpoint yet (the run stopped before its first one); "
+                                "start it again")
+    return train_model(**config["arguments"], out=out, device=device, progress_bar=progress_bar,
+                       tensorboard_log=tensorboard_log, _resume=True)
 
 
 class TrainedPolicy:

@@ -164,3 +164,38 @@ def test_plan_writes_waypoints_a_route_picture_and_a_summary(tmp_path, capsys, p
     assert all(grid_map.chargers[c] for c, r in zip(cells, rows) if r["event"] == "recharge")
     assert all(grid_map.free[c] for c in cells)
     assert float(rows[1]["x_m"]) - float(rows[0]["x_m"]) in (0.0, 2.0, -2.0)  # cells of 2 m
+
+
+def test_train_interrupted_after_its_first_checkpoint_keeps_it_and_resumes(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    command = [sys.executable, "-m", "sb3_ecpp.cli", "train", "--map", "paper_example", "--timesteps", "3000",
+               "--eval-freq", "300", "--eval-episodes", "1", "--out", str(out)]
+    worker = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              env={**os.environ, "OMP_NUM_THREADS": "1"})
+    latest = out / "checkpoints" / "latest.yaml"
+    deadline = time.time() + 240
+    while not latest.exists() and worker.poll() is None and time.time() < deadline:
+        time.sleep(0.2)
+    assert latest.exists(), worker.communicate()[1][-2000:]
+    worker.send_signal(signal.SIGINT)
+    _, err = worker.communicate(timeout=120)
+    assert worker.returncode == 130, err[-2000:]
+    assert "Resume with: sb3-ecpp train --resume" in err and "Traceback" not in err
+    config = yaml.safe_load((out / "config.yaml").read_text())
+    assert config["status"] == "interrupted" and 300 <= config["step"] < 3000
+    assert (out / "checkpoints" / "best_model.zip").exists() and (out / "checkpoints" / "latest.zip").exists()
+    done = subprocess.run([sys.executable, "-m", "sb3_ecpp.cli", "train", "--resume", str(out)],
+                          capture_output=True, text=True, timeout=400)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "Trained discrete_sac for 3000 steps" in done.stdout
+    config = yaml.safe_load((out / "config.yaml").read_text())
+    assert config["status"] == "complete" and (out / "model.zip").exists()
+    again = subprocess.run([sys.executable, "-m", "sb3_ecpp.cli", "train", "--resume", str(out)],
+                           capture_output=True, text=True, timeout=60)
+    assert again.returncode == 2 and "that run is complete" in again.stderr
