@@ -130,3 +130,15 @@ def test_generator_rejects_bad_arguments():
         generate_map(15, layout="grid")
     with pytest.raises(ValueError, match="obstacle_density"):
         generate_map(15, obstacle_density=0.9)
+
+
+def test_map_files_in_utf8_with_a_bom_are_read_and_other_encodings_named(tmp_path):
+    from sb3_ecpp.envs import read_map
+
+    with_bom = tmp_path / "bom.txt"
+    with_bom.write_bytes("\ufeffB..\n.#C\n".encode("utf-8"))
+    assert read_map(with_bom).shape == (2, 3)
+    latin = tmp_path / "latin.txt"
+    latin.write_bytes("; champ \xe9t\xe9\nB..\n..C\n".encode("latin-1"))
+    with pytest.raises(MapError, match=r"latin.txt is not UTF-8 text"):
+        read_map(latin)

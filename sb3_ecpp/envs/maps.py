@@ -97,11 +97,15 @@ def format_map(grid_map: GridMap) -> str:
 
 
 def read_map(path: Union[str, os.PathLike]) -> GridMap:
-    """Read a map file; the map is named after the file."""
+    """Read a map file (UTF-8, with or without a byte-order mark); the map is named after the file."""
     path = Path(path)
     if not path.is_file():
         raise MapError(f"map file not found: {path}")
-    return parse_map(path.read_text(), name=path.stem)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as error:
+        raise MapError(f"map file {path} is not UTF-8 text (byte {error.start}: {error.reason})") from None
+    return parse_map(text, name=path.stem)
 
 
 def write_map(grid_map: GridMap, path: Union[str, os.PathLike]) -> None:
