@@ -9,12 +9,11 @@ Usage: python benchmarks/baselines.py [--runs 20] [--maps 50] [--max-energy 100 
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 from tqdm import tqdm
 
-from _common import fmt, RESULTS, write_results
+from _common import fmt, write_results
 from sb3_ecpp.planners import PLANNERS
 from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
 from sb3_ecpp.evaluation import evaluate

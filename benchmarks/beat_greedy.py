@@ -16,14 +16,13 @@ from __future__ import annotations
 
 import argparse
 import csv
-import time
 from pathlib import Path
 from typing import Dict, List
 
 import numpy as np
 from tqdm import tqdm
 
-from _common import RESULTS, provenance, write_results
+from _common import RESULTS, write_results
 from sb3_ecpp.envs import EnergyCoverageEnv, builtin_map, generate_map
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.planners import PLANNERS, LearnedPlanner, lower_bound

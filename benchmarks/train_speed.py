@@ -21,7 +21,6 @@ import subprocess
 import sys
 import time
 
-import numpy as np
 import torch as th
 
 from _common import write_results

@@ -8,13 +8,13 @@ transitions in the replay buffer and keeps them for a behaviour-cloning term (``
 
 from __future__ import annotations
 
-from typing import Callable, Dict, List, Optional
+from typing import Callable, Optional
 
 import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
-from sb3_ecpp.discrete_sac.demonstrations import Demonstrations
+from sb3_ecpp.discrete_sac.demonstrations import DemonstrationRecorder, Demonstrations
 from sb3_ecpp.planners import GreedyPlanner
 from sb3_ecpp.planners.base import Planner
 
@@ -48,9 +48,7 @@ def collect_demonstrations(
         planner = GreedyPlanner(world, observation_mode="energy")
     else:
         planner.check_env(world)  # it must plan for this env's battery
-    rows: Dict[str, List[np.ndarray]] = {key: [] for key in ("obs", "next_obs", "action", "reward", "done", "timeout",
-                                                             "mask", "next_mask")}
-    episodes = []
+    recorder = DemonstrationRecorder()
     for episode in tqdm(range(n_episodes), desc="demonstrations", disable=not progress_bar):
         obs, _ = env.reset(seed=seed + episode)
         planner.reset()
@@ -62,21 +60,8 @@ def collect_demonstrations(
             next_obs, reward, terminated, truncated, info = env.step(action)
             done = terminated or truncated
             next_mask = np.ones_like(mask) if terminated else world.action_masks()
-            for key, value in (("obs", obs), ("next_obs", next_obs), ("action", action), ("reward", reward),
-                               ("done", done), ("timeout", truncated and not terminated),
-                               ("mask", mask), ("next_mask", next_mask)):
-                rows[key].append(np.asarray(value))
+            recorder.add(obs, next_obs, action, reward, terminated, truncated, mask, next_mask)
             obs, mask = next_obs, next_mask
-        episodes.append({key: float(info[key]) for key in ("coverage", "path_length", "violations", "stranded")})
+        recorder.end_episode({key: float(info[key]) for key in ("coverage", "path_length", "violations", "stranded")})
     env.close()
-    return Demonstrations(
-        observations=np.stack(rows["obs"]).astype(np.float32),
-        next_observations=np.stack(rows["next_obs"]).astype(np.float32),
-        actions=np.array(rows["action"], dtype=np.int64),
-        rewards=np.array(rows["reward"], dtype=np.float32),
-        dones=np.array(rows["done"], dtype=bool),
-        timeouts=np.array(rows["timeout"], dtype=bool),
-        action_masks=np.stack(rows["mask"]).astype(bool),
-        next_action_masks=np.stack(rows["next_mask"]).astype(bool),
-        episodes=episodes,
-    )
+    return recorder.build()

@@ -21,7 +21,7 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
-from sb3_ecpp.discrete_sac.demonstrations import Demonstrations
+from sb3_ecpp.discrete_sac.demonstrations import DemonstrationRecorder, Demonstrations
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.envs.targets import TargetChoice
 from sb3_ecpp.planners.tour import plan_tour
@@ -168,9 +168,7 @@ def collect_tour_demonstrations(env_factory: Callable[[], gym.Env], n_episodes: 
             raise TypeError(f"tour demonstrations need a TargetChoice env, got {type(env).__name__}")
         target_env = target_env.env
     guide = TourGuide(target_env, setting)
-    rows: Dict[str, List[Any]] = {k: [] for k in ("obs", "next_obs", "action", "reward", "done", "timeout", "mask",
-                                                  "next_mask")}
-    episodes = []
+    recorder = DemonstrationRecorder()
     for episode in tqdm(range(n_episodes), desc="tour demonstrations", disable=not progress_bar):
         obs, _ = env.reset(seed=seed + episode)
         guide.reset()
@@ -182,25 +180,15 @@ def collect_tour_demonstrations(env_factory: Callable[[], gym.Env], n_episodes: 
                 action = int(learner.predict(obs[None], deterministic=True, action_masks=mask[None])[0][0])
             next_obs, reward, terminated, truncated, info = env.step(action)
             done = terminated or truncated
-            next_mask = np.ones_like(mask) if done else target_env.action_masks()
-            for key, value in (("obs", obs), ("next_obs", next_obs), ("action", label), ("reward", reward),
-                               ("done", done), ("timeout", truncated and not terminated), ("mask", mask),
-                               ("next_mask", next_mask)):
-                rows[key].append(np.asarray(value))
+            if terminated:
+                next_mask = np.ones_like(mask)
+            else:  # after a truncation the wrapper reports the final choices in info
+                next_mask = info["action_masks"] if truncated else target_env.action_masks()
+            recorder.add(obs, next_obs, label, reward, terminated, truncated, mask, next_mask)
             obs, mask = next_obs, next_mask
-        episodes.append({key: float(info[key]) for key in ("coverage", "path_length", "violations", "stranded")})
+        recorder.end_episode({key: float(info[key]) for key in ("coverage", "path_length", "violations", "stranded")})
     env.close()
-    return Demonstrations(
-        observations=np.stack(rows["obs"]).astype(np.float32),
-        next_observations=np.stack(rows["next_obs"]).astype(np.float32),
-        actions=np.array(rows["action"], dtype=np.int64),
-        rewards=np.array(rows["reward"], dtype=np.float32),
-        dones=np.array(rows["done"], dtype=bool),
-        timeouts=np.array(rows["timeout"], dtype=bool),
-        action_masks=np.stack(rows["mask"]).astype(bool),
-        next_action_masks=np.stack(rows["next_mask"]).astype(bool),
-        episodes=episodes,
-    )
+    return recorder.build()
 
 
 def concatenate_demonstrations(parts: Sequence[Demonstrations]) -> Demonstrations:

@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Union
 
-import numpy as np
 import optuna
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback

@@ -11,7 +11,6 @@ from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.envs import IdentityEnv
 from stable_baselines3.common.evaluation import evaluate_policy
-from stable_baselines3.common.logger import configure
 
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.discrete_sac import PAPER_HYPERPARAMETERS

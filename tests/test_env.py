@@ -10,7 +10,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import SubprocVecEnv
 
 import sb3_ecpp  # noqa: F401  (registers the envs)
-from sb3_ecpp.envs import ENV_IDS, EnergyCoverageEnv, MapError, builtin_map, format_map, parse_map
+from sb3_ecpp.envs import ENV_IDS, EnergyCoverageEnv, MapError, builtin_map, format_map
 
 UP, DOWN, LEFT, RIGHT = range(4)
 INFO_KEYS = {

@@ -31,3 +31,39 @@ class Demonstrations:
 
     def __len__(self) -> int:
         return len(self.actions)
+
+
+class DemonstrationRecorder:
+    """Collects transitions one step at a time, whoever acts, and builds :class:`Demonstrations` from them."""
+
+    _KEYS = ("obs", "next_obs", "action", "reward", "done", "timeout", "mask", "next_mask")
+
+    def __init__(self) -> None:
+        self._rows: Dict[str, List[np.ndarray]] = {key: [] for key in self._KEYS}
+        self.episodes: List[Dict[str, float]] = []
+
+    def add(self, obs: np.ndarray, next_obs: np.ndarray, action: int, reward: float, terminated: bool,
+            truncated: bool, mask: np.ndarray, next_mask: np.ndarray) -> None:
+        """One transition; ``next_mask`` is the next state's valid actions (all True after a termination)."""
+        values = (obs, next_obs, action, reward, terminated or truncated, truncated and not terminated, mask,
+                  next_mask)
+        for key, value in zip(self._KEYS, values):
+            self._rows[key].append(np.asarray(value))
+
+    def end_episode(self, summary: Dict[str, float]) -> None:
+        """Close an episode with what it achieved (kept in :attr:`Demonstrations.episodes`)."""
+        self.episodes.append(dict(summary))
+
+    def build(self) -> Demonstrations:
+        rows = self._rows
+        return Demonstrations(
+            observations=np.stack(rows["obs"]).astype(np.float32),
+            next_observations=np.stack(rows["next_obs"]).astype(np.float32),
+            actions=np.array(rows["action"], dtype=np.int64),
+            rewards=np.array(rows["reward"], dtype=np.float32),
+            dones=np.array(rows["done"], dtype=bool),
+            timeouts=np.array(rows["timeout"], dtype=bool),
+            action_masks=np.stack(rows["mask"]).astype(bool),
+            next_action_masks=np.stack(rows["next_mask"]).astype(bool),
+            episodes=self.episodes,
+        )

@@ -111,7 +111,7 @@ class TargetChooser:
         The ``K`` nearest uncovered cells whose trip keeps the way home within the charge (``moves_used + d +
         D(c) <= L``), their features, and where the charger action leads.
         """
-        L, home, free = self.moves, self.home, self.free
+        L, home = self.moves, self.home
         budget = L - moves_used
         dist = {position: 0}
         parents: Dict[int, int] = {}
