@@ -416,3 +416,42 @@ def test_truncated_transitions_bootstrap_over_the_final_states_valid_actions():
     stored = model.replay_buffer.next_action_masks[:20, 0]
     assert model.replay_buffer.timeouts[:20].all()
     assert not stored.all(axis=1).any()  # never all-True: from (0, 1) or (1, 0) one move is off the grid
+
+
+class DictGridWithMasks(gym.Env):
+    """A Dict-observation env with action masks: walk on a line, only moves that stay on it are allowed."""
+
+    def __init__(self):
+        self.observation_space = spaces.Dict({"position": spaces.Box(0, 1, (5,)), "steps": spaces.Box(0, 1, (1,))})
+        self.action_space = spaces.Discrete(3)  # left, stay, right
+        self.invalid_taken = 0
+
+    def _obs(self):
+        return {"position": np.eye(5, dtype=np.float32)[self.pos], "steps": np.array([self.t / 20], np.float32)}
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.pos, self.t = 2, 0
+        return self._obs(), {}
+
+    def action_masks(self):
+        return np.array([self.pos > 0, True, self.pos < 4])
+
+    def step(self, action):
+        self.invalid_taken += int(not self.action_masks()[action])
+        self.pos = int(np.clip(self.pos + int(action) - 1, 0, 4))
+        self.t += 1
+        return self._obs(), float(self.pos == 4), self.pos == 4, self.t >= 20, {}
+
+
+def test_masks_with_dict_observations():
+    from sb3_ecpp.discrete_sac.buffers import MaskableDictReplayBuffer
+
+    model = DiscreteSAC("MultiInputPolicy", DictGridWithMasks(), use_masking=True, learning_starts=50,
+                        policy_kwargs=dict(net_arch=[16]), seed=0)
+    assert isinstance(model.replay_buffer, MaskableDictReplayBuffer)
+    model.learn(300)
+    assert model.env.envs[0].unwrapped.invalid_taken == 0
+    assert not model.replay_buffer.action_masks[:300, 0].all()  # the walls were recorded
+    with pytest.raises(ValueError, match="n-step returns with action masks need Box observations"):
+        DiscreteSAC("MultiInputPolicy", DictGridWithMasks(), use_masking=True, n_steps=3)

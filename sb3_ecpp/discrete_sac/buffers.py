@@ -1,4 +1,4 @@
-"""A replay buffer that also stores the action masks of each transition's state and next state."""
+"""Replay buffers that also store the action masks of each transition's state and next state."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from typing import Any, Dict, List, NamedTuple, Optional
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.buffers import DictReplayBuffer, ReplayBuffer
 from stable_baselines3.common.vec_env import VecNormalize
 
 
@@ -22,7 +22,86 @@ class MaskableReplayBufferSamples(NamedTuple):
     next_action_masks: th.Tensor
 
 
-class MaskableReplayBuffer(ReplayBuffer):
+def _init_masks(buffer: Any, action_space: spaces.Discrete) -> None:
+    n_actions = int(action_space.n)
+    buffer.action_masks = np.ones((buffer.buffer_size, buffer.n_envs, n_actions), dtype=bool)
+    buffer.next_action_masks = np.ones((buffer.buffer_size, buffer.n_envs, n_actions), dtype=bool)
+    buffer._pending_masks = None
+
+
+def _store_masks(buffer: Any) -> None:
+    """Write the masks given by ``set_masks`` at the slot the coming ``add`` fills (all True when none were)."""
+    if buffer._pending_masks is None:
+        buffer.action_masks[buffer.pos] = buffer.next_action_masks[buffer.pos] = True
+    else:
+        buffer.action_masks[buffer.pos], buffer.next_action_masks[buffer.pos] = buffer._pending_masks
+    buffer._pending_masks = None
+
+
+class _MasksBeforeAdd:
+    """The masks side channel of both masked buffers: :meth:`set_masks`, then SB3's ``add``."""
+
+    def set_masks(self, action_masks: np.ndarray, next_action_masks: np.ndarray) -> None:
+        """Masks of the next :meth:`add`: (n_envs, n_actions) for the states and for the next states."""
+        self._pending_masks = (action_masks, next_action_masks)
+
+    def add(self, obs, next_obs, action, reward, done, infos: List[Dict[str, Any]]) -> None:  # type: ignore[override]
+        _store_masks(self)
+        super().add(obs, next_obs, action, reward, done, infos)
+
+
+class MaskableDictReplayBufferSamples(NamedTuple):
+    observations: Dict[str, th.Tensor]
+    actions: th.Tensor
+    next_observations: Dict[str, th.Tensor]
+    dones: th.Tensor
+    rewards: th.Tensor
+    discounts: Optional[th.Tensor]
+    action_masks: th.Tensor
+    next_action_masks: th.Tensor
+
+
+class MaskableDictReplayBuffer(_MasksBeforeAdd, DictReplayBuffer):
+    """
+    SB3's ``DictReplayBuffer`` (``Dict`` observations) with the action masks of each state and next state, handed
+    over by :meth:`set_masks` as in :class:`MaskableReplayBuffer`; one-step returns.
+
+    :param n_steps: must be 1 (n-step returns with masks need ``Box`` observations)
+    :param gamma: unused with one-step returns (the algorithm discounts)
+    """
+
+    def __init__(self, buffer_size: int, observation_space: spaces.Dict, action_space: spaces.Discrete,
+                 device: Any = "auto", n_envs: int = 1, optimize_memory_usage: bool = False,
+                 handle_timeout_termination: bool = True, n_steps: int = 1, gamma: float = 0.99):
+        if n_steps != 1:
+            raise ValueError(f"n_steps={n_steps}: n-step returns with action masks need Box observations; "
+                             "use n_steps=1 with Dict observations")
+        if not isinstance(action_space, spaces.Discrete):
+            raise ValueError(f"action masks need a Discrete action space, got {action_space}")
+        super().__init__(buffer_size, observation_space, action_space, device, n_envs, optimize_memory_usage,
+                         handle_timeout_termination)
+        _init_masks(self, action_space)
+
+
+    def _get_samples(self, batch_inds: np.ndarray,  # type: ignore[override]
+                     env: Optional[VecNormalize] = None) -> MaskableDictReplayBufferSamples:
+        env_inds = np.random.randint(0, self.n_envs, size=len(batch_inds))
+        obs = self._normalize_obs({k: v[batch_inds, env_inds] for k, v in self.observations.items()}, env)
+        next_obs = self._normalize_obs({k: v[batch_inds, env_inds] for k, v in self.next_observations.items()}, env)
+        dones = self.dones[batch_inds, env_inds] * (1 - self.timeouts[batch_inds, env_inds])
+        return MaskableDictReplayBufferSamples(
+            observations={k: self.to_torch(v) for k, v in obs.items()},  # type: ignore[union-attr]
+            actions=self.to_torch(self.actions[batch_inds, env_inds]),
+            next_observations={k: self.to_torch(v) for k, v in next_obs.items()},  # type: ignore[union-attr]
+            dones=self.to_torch(dones.reshape(-1, 1)),
+            rewards=self.to_torch(self._normalize_reward(self.rewards[batch_inds, env_inds].reshape(-1, 1), env)),
+            discounts=None,
+            action_masks=th.as_tensor(self.action_masks[batch_inds, env_inds], device=self.device),
+            next_action_masks=th.as_tensor(self.next_action_masks[batch_inds, env_inds], device=self.device),
+        )
+
+
+class MaskableReplayBuffer(_MasksBeforeAdd, ReplayBuffer):
     """
     Replay buffer for ``Discrete`` actions that keeps, per transition, the valid actions of the state and of
     the next state, with optional n-step returns.
@@ -65,25 +144,11 @@ class MaskableReplayBuffer(ReplayBuffer):
         self.n_steps = n_steps
         self.gamma = gamma
         self.compress_observations = compress_observations
+        _init_masks(self, action_space)
         if compress_observations and self.observations.dtype == np.float32:
             self.observations = self.observations.astype(np.float16)
             self.next_observations = self.next_observations.astype(np.float16)
-        n_actions = int(action_space.n)
-        self.action_masks = np.ones((self.buffer_size, self.n_envs, n_actions), dtype=bool)
-        self.next_action_masks = np.ones((self.buffer_size, self.n_envs, n_actions), dtype=bool)
-        self._pending_masks: Optional[tuple] = None
 
-    def set_masks(self, action_masks: np.ndarray, next_action_masks: np.ndarray) -> None:
-        """Masks of the next :meth:`add`: (n_envs, n_actions) for the states and for the next states."""
-        self._pending_masks = (action_masks, next_action_masks)
-
-    def add(self, obs, next_obs, action, reward, done, infos: List[Dict[str, Any]]) -> None:  # type: ignore[override]
-        if self._pending_masks is None:  # no masks given: every action counts as valid
-            self.action_masks[self.pos] = self.next_action_masks[self.pos] = True
-        else:
-            self.action_masks[self.pos], self.next_action_masks[self.pos] = self._pending_masks
-        self._pending_masks = None
-        super().add(obs, next_obs, action, reward, done, infos)
 
     @staticmethod
     def _float(array: np.ndarray) -> np.ndarray:
@@ -116,3 +181,6 @@ class MaskableReplayBuffer(ReplayBuffer):
             action_masks=th.as_tensor(self.action_masks[batch_inds, env_inds], device=self.device),
             next_action_masks=th.as_tensor(self.next_action_masks[last_inds, env_inds], device=self.device),
         )
+
+
+MASKED_BUFFERS = (MaskableReplayBuffer, MaskableDictReplayBuffer)

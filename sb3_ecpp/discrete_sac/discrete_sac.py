@@ -16,7 +16,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.utils import FloatSchedule, get_parameters_by_name, polyak_update
 from torch.nn import functional as F
 
-from sb3_ecpp.discrete_sac.buffers import MaskableReplayBuffer
+from sb3_ecpp.discrete_sac.buffers import MASKED_BUFFERS, MaskableDictReplayBuffer, MaskableReplayBuffer
 from sb3_ecpp.discrete_sac.demonstrations import Demonstrations
 from sb3_ecpp.discrete_sac.policies import CnnPolicy, CoveragePolicy, DiscreteSACPolicy, MlpPolicy, MultiInputPolicy
 
@@ -206,13 +206,14 @@ class DiscreteSAC(OffPolicyAlgorithm):
 
     def _setup_model(self) -> None:
         if self.use_masking and self.replay_buffer_class is None:
-            self.replay_buffer_class = MaskableReplayBuffer
-        if self.replay_buffer_class is not None and issubclass(self.replay_buffer_class, MaskableReplayBuffer):
+            dict_obs = isinstance(self.observation_space, spaces.Dict)
+            self.replay_buffer_class = MaskableDictReplayBuffer if dict_obs else MaskableReplayBuffer
+        if self.replay_buffer_class is not None and issubclass(self.replay_buffer_class, MASKED_BUFFERS):
             # our buffer computes the n-step returns, with the algorithm's n_steps and gamma
             self.replay_buffer_kwargs = {"n_steps": self.n_steps, "gamma": self.gamma, **self.replay_buffer_kwargs}
         # Our buffer computes n-step returns itself; hide n_steps from SB3, which would warn and ignore it
         n_steps = self.n_steps
-        if self.replay_buffer_class is not None and issubclass(self.replay_buffer_class, MaskableReplayBuffer):
+        if self.replay_buffer_class is not None and issubclass(self.replay_buffer_class, MASKED_BUFFERS):
             self.n_steps = 1
         super()._setup_model()
         self.n_steps = n_steps
@@ -381,7 +382,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
         assert self.replay_buffer is not None
         if self.replay_buffer.n_envs != 1:
             raise ValueError("demonstrations can be added to the replay buffer of a single training env only")
-        masked = isinstance(self.replay_buffer, MaskableReplayBuffer)
+        masked = isinstance(self.replay_buffer, MASKED_BUFFERS)
         demo = demonstrations
         for i in range(len(demo)):
             if masked:
@@ -520,7 +521,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
         :return: the trained model
         """
         if use_masking is not None and use_masking != self.use_masking:
-            if use_masking and not isinstance(self.replay_buffer, MaskableReplayBuffer):
+            if use_masking and not isinstance(self.replay_buffer, MASKED_BUFFERS):
                 raise ValueError("learn(use_masking=True) needs a model constructed with use_masking=True, "
                                  "whose replay buffer stores the action masks")
             self.use_masking = use_masking
