@@ -337,11 +337,19 @@ def tune(args: argparse.Namespace) -> int:
     """Tune the reward weights psi (and optionally DiscreteSAC's settings) with Optuna; resumable by study name."""
     import json
 
+    from sb3_ecpp.envs import EnergyCoverageEnv
     from sb3_ecpp.tuning import TuningConfig, run_study
 
+    EnergyCoverageEnv(**_env_kwargs(args))  # a bad map or battery fails here, not once per trial
+    try:
+        overrides = json.loads(args.algo_overrides)
+    except json.JSONDecodeError as error:
+        raise ValueError(f"--algo-overrides is not JSON: {error}") from None
+    if not isinstance(overrides, dict):
+        raise ValueError(f"--algo-overrides must be a JSON object of DiscreteSAC settings, got {args.algo_overrides}")
     config = TuningConfig(env_kwargs=_env_kwargs(args), timesteps=args.timesteps, eval_episodes=args.eval_episodes,
                           n_evaluations=args.n_evaluations, seed=args.seed, tune_algorithm=args.tune_algorithm,
-                          max_violations=args.max_violations, algo_overrides=json.loads(args.algo_overrides))
+                          max_violations=args.max_violations, algo_overrides=overrides)
     study = run_study(args.study_name, args.storage, args.n_trials, config, out=args.out,
                       multi_objective=args.multi_objective, n_jobs=args.n_jobs, timeout=args.timeout)
     done = [t for t in study.trials if t.state.name == "COMPLETE"]
@@ -353,6 +361,11 @@ def tune(args: argparse.Namespace) -> int:
     elif done:
         print(f"  best so far: {study.best_trial.params} -> coverage {study.best_value:.1f} %")
     print(f"Dashboard: optuna-dashboard {args.storage or 'sqlite:///' + str(Path(args.out).resolve() / 'study.db')}")
+    if not done:
+        failed = [t for t in study.trials if t.state.name == "FAIL"]
+        reason = failed[-1].system_attrs.get("fail_reason") if failed else None
+        raise ValueError(f"no trial of study {study.study_name!r} completed ({len(failed)} failed"
+                         + (f"; the last: {reason}" if reason else "") + ")")
     return 0
 
 

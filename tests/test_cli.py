@@ -199,3 +199,14 @@ def test_train_interrupted_after_its_first_checkpoint_keeps_it_and_resumes(tmp_p
     again = subprocess.run([sys.executable, "-m", "sb3_ecpp.cli", "train", "--resume", str(out)],
                            capture_output=True, text=True, timeout=60)
     assert again.returncode == 2 and "that run is complete" in again.stderr
+
+
+def test_tune_checks_the_map_and_the_overrides_before_any_trial(tmp_path, capsys):
+    for argv, message in ((["--map", "nope"], "neither a built-in map"),
+                          (["--algo-overrides", "{nope"], "--algo-overrides is not JSON"),
+                          (["--algo-overrides", "[1]"], "must be a JSON object")):
+        with pytest.raises(SystemExit) as exit_info:
+            main(["tune", "--n-trials", "1", "--timesteps", "200", "--out", str(tmp_path / "t")] + argv)
+        err = capsys.readouterr().err
+        assert exit_info.value.code == 2 and message in err and "Traceback" not in err
+    assert not (tmp_path / "t" / "study.db").exists()  # refused before a study was made
