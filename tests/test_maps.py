@@ -142,3 +142,25 @@ def test_map_files_in_utf8_with_a_bom_are_read_and_other_encodings_named(tmp_pat
     latin.write_bytes("; champ \xe9t\xe9\nB..\n..C\n".encode("latin-1"))
     with pytest.raises(MapError, match=r"latin.txt is not UTF-8 text"):
         read_map(latin)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    (dict(obstacle_density=(0.1, float("nan"))), "obstacle_density must be finite numbers"),
+    (dict(obstacle_density=(0.3, 0.1)), r"obstacle_density must lie in \[0, 0.6\) \(a range low <= high\)"),
+    (dict(n_chargers=(5, 2)), r"n_chargers must be at least 1 \(a range low <= high\)"),
+    (dict(n_chargers=2.5), "n_chargers must be integers"),
+    (dict(size=5.5), "size must be an integer"),
+    (dict(size=1_000), "size must be at least 5 and at most 400"),
+])
+def test_generator_arguments_are_checked_and_named(kwargs, message):
+    from sb3_ecpp.envs import generate_map
+
+    with pytest.raises(ValueError, match=message):
+        generate_map(**{"size": 15, **kwargs})
+
+
+def test_a_random_env_too_large_to_generate_is_refused_at_construction():
+    from sb3_ecpp.envs import EnergyCoverageEnv
+
+    with pytest.raises(ValueError, match="at most 400"):
+        EnergyCoverageEnv(map="random", map_size=1_000)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import List, Optional, Sequence, Union
+from typing import Any, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -66,6 +66,25 @@ def _farthest_point_chargers(free: np.ndarray, first: Cell, n: int, candidates: 
     return chosen
 
 
+#: The largest side :func:`generate_map` makes: the generation time grows about 8x per doubling of the side
+#: (a few seconds at 400 on this project's CPU), so larger fields are refused rather than left to hang.
+MAX_SIZE = 400
+
+
+def _range(name: str, value: Any, kind: type) -> Tuple[Any, Any]:
+    """``(low, high)`` of a number or a two-number range, each finite and of ``kind``, or a ValueError naming it."""
+    items = list(value) if np.ndim(value) == 1 else [value, value]
+    if len(items) != 2:
+        raise ValueError(f"{name} must be a number or a (low, high) range, got {value!r}")
+    out = []
+    for item in items:
+        ok = isinstance(item, (int, float, np.integer, np.floating)) and not isinstance(item, bool)
+        if not ok or not np.isfinite(item) or (kind is int and float(item) != int(item)):
+            raise ValueError(f"{name} must be {'integers' if kind is int else 'finite numbers'}, got {value!r}")
+        out.append(kind(item))
+    return out[0], out[1]
+
+
 def generate_map(
     size: int = 15,
     obstacle_density: Union[float, Sequence[float]] = (0.10, 0.20),
@@ -93,23 +112,21 @@ def generate_map(
     :param seed: Seed or ``numpy.random.Generator``.
     :return: A valid :class:`GridMap`.
     """
-    if size < _MIN_SIZE:
-        raise ValueError(f"size must be at least {_MIN_SIZE}, got {size}")
+    if isinstance(size, bool) or not isinstance(size, (int, np.integer)):
+        raise ValueError(f"size must be an integer, got {size!r}")
+    if not _MIN_SIZE <= size <= MAX_SIZE:
+        raise ValueError(f"size must be at least {_MIN_SIZE} and at most {MAX_SIZE}, got {size}")
     if layout not in LAYOUTS:
         raise ValueError(f"unknown charger layout {layout!r}; choose one of {', '.join(LAYOUTS)}")
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    if np.ndim(obstacle_density) == 1:
-        low, high = obstacle_density  # type: ignore[misc]
-        density = float(rng.uniform(low, high))
-    else:
-        density = float(obstacle_density)  # type: ignore[arg-type]
-    if not 0.0 <= density < 0.6:
-        raise ValueError(f"obstacle_density must lie in [0, 0.6), got {density}")
-    if np.ndim(n_chargers) == 1:
-        low_n, high_n = n_chargers  # type: ignore[misc]
-        count = int(rng.integers(low_n, high_n + 1))
-    else:
-        count = int(n_chargers)  # type: ignore[arg-type]
+    low, high = _range("obstacle_density", obstacle_density, float)
+    if not 0.0 <= low <= high < 0.6:
+        raise ValueError(f"obstacle_density must lie in [0, 0.6) (a range low <= high), got {obstacle_density!r}")
+    density = float(rng.uniform(low, high)) if np.ndim(obstacle_density) == 1 else low  # a range is drawn from
+    low_n, high_n = _range("n_chargers", n_chargers, int)
+    if not 1 <= low_n <= high_n:
+        raise ValueError(f"n_chargers must be at least 1 (a range low <= high), got {n_chargers!r}")
+    count = int(rng.integers(low_n, high_n + 1)) if np.ndim(n_chargers) == 1 else low_n
     if count < 1:
         raise ValueError(f"n_chargers must be at least 1, got {count}")
     if layout == "sparse":
