@@ -253,8 +253,8 @@ def train_model(
         callbacks.append(checkpoints)
     latest = None
     if checkpoint_dir is not None:
-        extra = dict(demonstrations=demo_summary and demo_summary.get("pretrain_loss"))
-        latest = LatestCheckpoint(checkpoint_dir, eval_freq or 2_000, checkpoints, extra)
+        latest = LatestCheckpoint(checkpoint_dir, eval_freq or 2_000, checkpoints,
+                                  pretrain_loss=demo_summary and demo_summary.get("pretrain_loss"))
         callbacks.append(latest)
     start = time.time() - float(state.get("train_seconds", 0.0))
     if latest is not None:
@@ -311,9 +311,9 @@ class LatestCheckpoint(BaseCallback):
     """Every ``every`` steps: the latest weights, the replay buffer and the checkpoint selection state, on disk."""
 
     def __init__(self, folder: Path, every: int, selection: Optional[CoverageEvalCallback] = None,
-                 extra: Optional[Dict[str, Any]] = None):
+                 pretrain_loss: Optional[float] = None):
         super().__init__()
-        self.folder, self.every, self.selection, self.extra = Path(folder), int(every), selection, extra or {}
+        self.folder, self.every, self.selection, self.pretrain_loss = Path(folder), int(every), selection, pretrain_loss
         self.started = time.time()
 
     def _on_step(self) -> bool:
@@ -327,7 +327,7 @@ class LatestCheckpoint(BaseCallback):
         if hasattr(self.model, "save_replay_buffer"):
             self.model.save_replay_buffer(self.folder / "latest_replay_buffer.pkl")
         state: Dict[str, Any] = dict(step=int(self.model.num_timesteps), train_seconds=round(train_seconds, 1),
-                                     pretrain_loss=self.extra.get("demonstrations"))
+                                     pretrain_loss=self.pretrain_loss)
         if self.selection is not None and self.selection.best_timestep is not None:
             state.update(best_step=int(self.selection.best_timestep),
                          best_coverage_pct=float(self.selection.best_score[0]),

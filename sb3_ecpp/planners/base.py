@@ -400,7 +400,7 @@ def _unwrap(env: Any) -> Any:
             pass
 
         attrs = _Attrs()
-        for name in ("max_energy", "energy_per_move", "min_energy", "observation_mode"):
+        for name in (*ENERGY_PARAMETERS, "observation_mode"):
             setattr(attrs, name, env.get_attr(name, indices=[0])[0])
         return attrs
     return getattr(env, "unwrapped", env)

@@ -393,7 +393,7 @@ class TourPlan:
     planning_time_s: float
 
 
-def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.ndarray, moves: int,
+def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.ndarray, moves: Optional[int],
               start_moves: int = 0, setting: str = "fast", time_limit: Optional[float] = None,
               seed: int = 0) -> TourPlan:
     """
@@ -403,7 +403,7 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     :param chargers: bool grid of chargers
     :param start: the robot's cell
     :param covered: bool grid of the cells already covered
-    :param moves: ``L``, the most moves between two charger visits (:func:`moves_per_charge`)
+    :param moves: ``L``, the most moves between two charger visits (:func:`moves_per_charge`); None: no battery
     :param start_moves: moves already used since the last charge
     :param setting: ``"fast"`` (one covering walk, cut into sorties) or ``"quality"`` (polished until
         ``time_limit``)
@@ -414,7 +414,8 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     if setting not in SETTINGS:
         raise ValueError(f"setting must be one of {SETTINGS}, got {setting!r}")
     begin = time.perf_counter()
-    problem = build_problem(free, chargers, start, covered, moves, start_moves)
+    no_battery = moves is None
+    problem = build_problem(free, chargers, start, covered, 10**9 if no_battery else moves, start_moves)
     far = out_of_reach(problem)
     if far:
         shown = ", ".join(str(c) for c in far[:10])
@@ -424,8 +425,10 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
         )
     order = covering_order(problem)
     covering = int(problem.distance[order[:-1], order[1:]].sum() + problem.home[order[-1]])
+    if no_battery:  # the walk so far never exceeds the covering walk: the DP needs no larger state
+        problem.moves = covering
     split = split_into_sorties(problem, order)
-    greedy = greedy_order(problem, free, chargers, covered)
+    greedy = [] if no_battery else greedy_order(problem, free, chargers, covered)
     greedy_split = split_into_sorties(problem, greedy) if len(greedy) == problem.n_targets + 1 else None
     if greedy_split is not None and (split is None or greedy_split.length < split.length):
         order, split = greedy, greedy_split
@@ -439,7 +442,7 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
         bound = lower_bound(GridMap(~free, chargers & free, start)) if at_start else 0
         order, split, restarts = polish(problem, order, split, deadline, np.random.default_rng(seed), bound)
     walk = expand_walk(problem, free, order, split)
-    check = simulate_walk(walk, free, chargers, covered, moves, start_moves)
+    check = simulate_walk(walk, free, chargers, covered, problem.moves, start_moves)
     if not (check["violations"] == 0 and check["complete"] and check["ends_on_charger"] and check["adjacent"]):
         raise RuntimeError(f"the planned walk failed its own check {check}: a bug in sb3_ecpp.planners.tour")
     return TourPlan(walk, len(walk) - 1, covering, restarts, time.perf_counter() - begin)
@@ -497,23 +500,23 @@ class TourPlanner(Planner):
     def __repr__(self) -> str:
         return f"TourPlanner(setting={self.setting!r}, energy_aware={self.energy_aware})"
 
-    def moves_per_charge(self) -> int:
-        """``L`` of the env the planner is bound to (unbounded when the battery is ignored)."""
+    def moves_per_charge(self) -> Optional[int]:
+        """``L`` of the env the planner is bound to (None when the battery is ignored)."""
         if not self.energy_aware:
-            return 10**9
+            return None
         return moves_per_charge(self.max_energy, self.energy_per_move, self.min_energy)
 
     def plan(self, view: View) -> TourPlan:
         """The verified walk from the state in ``view`` (cached per state)."""
         L = self.moves_per_charge()
         left = int(np.floor((view.energy - self.min_energy) / self.energy_per_move + 1e-9))
-        start_moves = 0 if view.chargers[view.position] else int(np.clip(L - left, 0, L))
+        start_moves = 0 if view.chargers[view.position] or L is None else int(np.clip(L - left, 0, L))
         key = (np.packbits(view.free).tobytes() + np.packbits(view.chargers).tobytes()
                + np.packbits(view.covered).tobytes() + bytes(str((view.position, start_moves)), "ascii"))
         found = self._plan_cache.get(key)
         if found is None:
             seed = 0 if self.seed is None else self.seed
-            found = plan_tour(view.free, view.chargers, view.position, view.covered, min(L, 10**6), start_moves,
+            found = plan_tour(view.free, view.chargers, view.position, view.covered, L, start_moves,
                               self.setting, self.time_limit, seed)
             self._plan_cache[key] = found
         self.last_plan = found
