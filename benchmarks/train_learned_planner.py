@@ -4,7 +4,12 @@ Recipe (`sb3_ecpp.learned_planner.train_learned_planner`): tour-guide episodes o
 drawn from [35, 100] per episode, behaviour cloning of the actor, DAgger rounds (the model drives, the tour guide
 labels), then optionally Soft Actor-Critic on the shortening reward with the cloning term kept.
 
+With ``--large-demonstrations N`` the cloning also sees N tour-guide episodes on larger fields (``--large-size``,
+``--large-chargers``, a battery drawn from ``--large-battery``); those are recorded in chunks of 10 episodes under
+``OUT/demonstrations/`` as they go, so a stopped run picks up where it was.
+
 Usage: python benchmarks/train_learned_planner.py [--demonstrations 800] [--dagger-rounds 1] [--timesteps 0]
+       python benchmarks/train_learned_planner.py --large-demonstrations 150 --out runs/learned_planner_mixed
        python benchmarks/train_learned_planner.py --ship-only --ship learned-planner-v1   # into the package
 """
 
@@ -18,7 +23,13 @@ from pathlib import Path
 import torch
 
 from _common import provenance
-from sb3_ecpp.learned_planner import train_learned_planner
+from sb3_ecpp.discrete_sac import Demonstrations
+from sb3_ecpp.learned_planner import (
+    collect_tour_demonstrations,
+    concatenate_demonstrations,
+    make_target_env,
+    train_learned_planner,
+)
 
 RUNS = Path(__file__).resolve().parent / "runs"
 PRETRAINED = Path(__file__).resolve().parent.parent / "sb3_ecpp" / "pretrained"
@@ -37,6 +48,22 @@ def ship(run: Path, name: str) -> Path:
     return PRETRAINED / f"{name}.zip"
 
 
+def recorded_in_chunks(folder: Path, label: str, env_kwargs: dict, battery, n_episodes: int, seed: int,
+                       chunk: int = 10) -> Demonstrations:
+    """Tour-guide episodes recorded ``chunk`` at a time into ``folder`` (chunks already there are reused)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    factory = lambda: make_target_env(env_kwargs, 8, tuple(battery))  # noqa: E731
+    parts = []
+    for start in range(0, n_episodes, chunk):
+        path = folder / f"{label}_{start:05d}.npz"
+        if not path.exists():
+            part = collect_tour_demonstrations(factory, min(chunk, n_episodes - start), seed=seed + start)
+            part.save(path)
+            print(f"{path.name}: {len(part.episodes)} episodes, {len(part)} decisions", flush=True)
+        parts.append(Demonstrations.load(path))
+    return concatenate_demonstrations(parts)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--demonstrations", type=int, default=800, help="tour-guide episodes (default 800)")
@@ -44,6 +71,11 @@ def main() -> None:
     parser.add_argument("--dagger-rounds", type=int, default=1)
     parser.add_argument("--dagger-episodes", type=int, default=40)
     parser.add_argument("--timesteps", type=int, default=0, help="RL decisions after the cloning (default 0)")
+    parser.add_argument("--large-demonstrations", type=int, default=0,
+                        help="tour-guide episodes on larger fields added to the cloning (default 0)")
+    parser.add_argument("--large-size", type=int, default=30)
+    parser.add_argument("--large-chargers", type=int, default=3)
+    parser.add_argument("--large-battery", type=float, nargs=2, default=[50.0, 120.0])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=str(RUNS / "learned_planner"))
     parser.add_argument("--ship", metavar="NAME", help="then copy the run into sb3_ecpp/pretrained/NAME.zip")
@@ -54,7 +86,16 @@ def main() -> None:
         print(f"shipped {ship(Path(args.out), args.ship or 'learned-planner-v1')}")
         return
     begin = time.perf_counter()
-    model = train_learned_planner(args.timesteps, out=args.out, demonstrations=args.demonstrations,
+    demonstrations = args.demonstrations
+    if args.large_demonstrations:
+        folder = Path(args.out) / "demonstrations"
+        # the seeds train_learned_planner would draw for the 15x15 episodes, then seeds no evaluation draws
+        small = recorded_in_chunks(folder, "small", {}, (35.0, 100.0), args.demonstrations, 10**6 + 1000 * args.seed)
+        large = recorded_in_chunks(folder, f"size{args.large_size}",
+                                   dict(map_size=args.large_size, n_chargers=args.large_chargers),
+                                   args.large_battery, args.large_demonstrations, 5 * 10**6 + 1000 * args.seed)
+        demonstrations = concatenate_demonstrations([small, large])
+    model = train_learned_planner(args.timesteps, out=args.out, demonstrations=demonstrations,
                                   pretrain_steps=args.pretrain_steps, dagger_rounds=args.dagger_rounds,
                                   dagger_episodes=args.dagger_episodes, seed=args.seed, progress_bar=True)
     config = model.learned_planner_config

@@ -44,6 +44,14 @@ NON_NEGATIVE = _number(float, 0, name="non-negative number")
 FINITE = _number(float, name="number")
 
 
+def _angle(text: str):
+    """An argparse type: 'auto' or a finite number of degrees."""
+    return text if text == "auto" else FINITE(text)
+
+
+_angle.__name__ = "angle"
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with errors on one line, pointing at ``--help`` instead of printing the usage."""
 
@@ -246,15 +254,32 @@ def evaluate_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _is_geojson(field: str) -> bool:
+    return Path(field).suffix.lower() in (".geojson", ".json")
+
+
 def plan(args: argparse.Namespace) -> int:
-    """Plan one mission on a field: waypoints (CSV), a picture of the route and a summary, with no training."""
+    """
+    Plan one mission on a field with no training: a GeoJSON field (boundary, obstacles, chargers, base; see
+    sb3_ecpp.fields), a map text file or a built-in map. Writes waypoints.csv, route.png and summary.txt, and for
+    GeoJSON fields route.geojson (lon/lat) and route_local.geojson (metres in the field's UTM or projected CRS).
+    With no FIELD it plans the example field shipped with the package.
+    """
     from sb3_ecpp.envs import EnergyCoverageEnv, plot_episode
     from sb3_ecpp.planners import PLANNERS, LearnedPlanner
-    from sb3_ecpp.routes import plan_route, write_waypoints
+    from sb3_ecpp.routes import plan_route, write_route_geojson, write_waypoints
 
-    if not args.cell_size > 0:
-        raise ValueError(f"--cell-size must be > 0 metres, got {args.cell_size}")
-    env = EnergyCoverageEnv(map=args.field, max_energy=args.max_energy, min_energy=args.min_energy)
+    georeference = None
+    if args.field is None or _is_geojson(args.field):
+        from sb3_ecpp.fields import example_field_path, read_field
+
+        path = example_field_path() if args.field is None else Path(args.field)
+        field = read_field(path, cell_size=args.cell_size, angle=args.angle, crs=args.crs,
+                           drop_unreachable=args.drop_unreachable)
+        grid_map, georeference, label = field.grid_map, field.georeference, path.name
+    else:
+        grid_map, label = args.field, args.field
+    env = EnergyCoverageEnv(map=grid_map, max_energy=args.max_energy, min_energy=args.min_energy)
     if args.planner == "learned":
         planner = LearnedPlanner("learned-planner-v1", env)
     elif args.planner in PLANNERS:
@@ -264,13 +289,22 @@ def plan(args: argparse.Namespace) -> int:
     else:
         raise ValueError(f"--planner {args.planner!r} is neither learned, a planner ({', '.join(PLANNERS)}) nor a "
                          "model file")
+    n_rows, n_cols = env.grid_map.shape
+    print(f"Planning {label} ({n_rows} x {n_cols} cells of {args.cell_size:g} m, {env.grid_map.n_free} to cover, "
+          f"{len(env.grid_map.charger_cells)} chargers) with {args.planner}...")
     route = plan_route(planner, env, seed=args.seed, progress_bar=True)
     out = Path(args.out)
-    write_waypoints(route, out / "waypoints.csv", args.cell_size)
+    written = [out / "waypoints.csv"]
+    write_waypoints(route, written[0], args.cell_size, georeference)
+    if georeference is not None:
+        written += [out / "route.geojson", out / "route_local.geojson"]
+        write_route_geojson(route, written[1], georeference, lonlat=True)
+        write_route_geojson(route, written[2], georeference, lonlat=False)
     info = route.info
+    written += [out / "route.png", out / "summary.txt"]
     plot_episode(env.grid_map, route.cells, str(out / "route.png"), covered=env.covered,
                  recharge_points=env.recharge_points,
-                 title=f"{args.planner} on {env.grid_map.name or args.field}: {route.moves} moves, "
+                 title=f"{args.planner} on {env.grid_map.name or label}: {route.moves * args.cell_size:g} m, "
                        f"{info['recharges']} recharges")
     rows = [
         ("coverage", f"{100 * info['coverage']:.1f} % ({info['cells_covered']}/{info['reachable_cells']} cells)"),
@@ -280,11 +314,13 @@ def plan(args: argparse.Namespace) -> int:
         ("mission time", f"{info['mission_time']} steps (moves and charging)"),
         ("planning time", f"{route.planning_seconds:.2f} s"),
     ]
-    summary = [f"{args.planner} on {args.field} (E_max {env.max_energy:g}, cells of {args.cell_size:g} m):"]
+    if georeference is not None:
+        rows.append(("CRS", f"{georeference.crs} (grid turned {georeference.angle:.1f} degrees from east)"))
+    summary = [f"{args.planner} on {label} (E_max {env.max_energy:g}, cells of {args.cell_size:g} m):"]
     summary += [f"  {key:14s} {value}" for key, value in rows]
     (out / "summary.txt").write_text("\n".join(summary) + "\n")
     print("\n".join(summary))
-    print(f"Written: {out / 'waypoints.csv'}, {out / 'route.png'}, {out / 'summary.txt'}")
+    print(f"Written: {', '.join(str(path) for path in written)}")
     return 0 if info["success"] else 1
 
 
@@ -390,14 +426,23 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plan", help="plan a mission on a field: waypoints, route picture, summary",
                        description=plan.__doc__)
-    p.add_argument("field", nargs="?", default="map1",
-                   help="a built-in map (map1, map2, map3, paper_example) or a map file (default: map1)")
+    p.add_argument("field", nargs="?", default=None,
+                   help="a GeoJSON field (.geojson), a map text file or a built-in map (map1, map2, map3, "
+                        "paper_example); default: the example field shipped with the package")
     p.add_argument("--planner", default="tour",
                    help="tour, tour_quality, greedy, learned (the shipped policy, no training), another planner, or "
                         "a learned planner's model .zip (default: tour)")
     p.add_argument("--max-energy", type=POSITIVE, default=100.0, help="battery capacity E_max (default: 100)")
     p.add_argument("--min-energy", type=NON_NEGATIVE, default=10.0, help="reserve e_min (default: 10)")
     p.add_argument("--cell-size", type=POSITIVE, default=1.0, help="cell width in metres (default: 1)")
+    p.add_argument("--angle", type=_angle, default="auto",
+                   help="GeoJSON fields: the grid's column direction in degrees counter-clockwise from east, or "
+                        "'auto' along the field's long side (default: auto)")
+    p.add_argument("--crs", default=None,
+                   help="GeoJSON fields: the CRS of the coordinates when the file has no 'crs' member (default: "
+                        "WGS84 lon/lat), e.g. EPSG:32631")
+    p.add_argument("--drop-unreachable", action="store_true",
+                   help="GeoJSON fields: leave out free cells that obstacles cut off from the base (default: error)")
     p.add_argument("--seed", type=COUNT, default=0, help="random seed (default: 0)")
     p.add_argument("--out", default="ecpp_output/plan", help="output folder (default: ecpp_output/plan)")
     p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")

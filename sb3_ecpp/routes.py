@@ -1,12 +1,19 @@
-"""Routes: one planned mission as waypoints a robot can follow, with the energy and the events along it."""
+"""
+Routes: one planned mission as waypoints a robot can follow, with the energy and the events along it.
+
+:func:`plan_route` runs a planner or model for one mission and records it; :func:`write_waypoints` writes it as
+CSV and :func:`write_route_geojson` as GeoJSON (a LineString per sortie, a Point per recharge stop), in metres
+of the field's CRS and in longitude/latitude when the field came from geodata (:mod:`sb3_ecpp.fields`).
+"""
 
 from __future__ import annotations
 
 import csv
+import json
+import os
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Dict, List, Tuple
+from typing import Any, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 from tqdm import tqdm
@@ -20,7 +27,10 @@ EVENTS = ("start", "move", "recharge", "end")
 
 @dataclass
 class Route:
-    """The cells of one mission in order (start included), the energy on arrival at each, and its events."""
+    """
+    The cells of one mission in order (start included), the energy on arrival at each (before any recharge: a
+    ``"recharge"`` waypoint leaves with a full battery), and its events.
+    """
 
     cells: List[Cell]
     energies: List[float]
@@ -32,6 +42,13 @@ class Route:
     @property
     def moves(self) -> int:
         return len(self.cells) - 1
+
+    def sorties(self) -> List[List[int]]:
+        """Waypoint indices of each stretch between charges: from the start or a recharge to the next one."""
+        stops = [0] + [i for i, event in enumerate(self.events) if event == "recharge" and i > 0]
+        if stops[-1] != len(self.cells) - 1:
+            stops.append(len(self.cells) - 1)
+        return [list(range(a, b + 1)) for a, b in zip(stops, stops[1:])]
 
 
 def plan_route(planner: Any, env: Any, seed: int = 0, progress_bar: bool = False) -> Route:
@@ -55,28 +72,83 @@ def plan_route(planner: Any, env: Any, seed: int = 0, progress_bar: bool = False
             kwargs = {"action_masks": world.action_masks()} if takes_masks else {}
             action, _ = planner.predict(obs, episode_start=np.array([start]), deterministic=True, **kwargs)
             start = False
-            recharges = info.get("recharges", 0)
+            recharges, energy_before = info.get("recharges", 0), float(world.energy)
             obs, _, terminated, truncated, info = env.step(int(np.asarray(action).reshape(-1)[0]))
             bar.update(1)
             if world.position != cells[-1]:
+                recharged = info["recharges"] > recharges
                 cells.append(world.position)
-                energies.append(float(world.energy))
-                events.append("recharge" if info["recharges"] > recharges else "move")
+                energies.append(energy_before - world.energy_per_move if recharged else float(world.energy))
+                events.append("recharge" if recharged else "move")
             if terminated or truncated:
                 break
     events[-1] = "end" if info["success"] else events[-1]
     return Route(cells, energies, events, dict(info), time.perf_counter() - begin, world.grid_map.shape)
 
 
-def write_waypoints(route: Route, filename: Path, cell_size: float = 1.0) -> None:
+def _coordinates(route: Route, georeference: Any, cell_size: float) -> Tuple[np.ndarray, np.ndarray]:
+    """``x, y`` in metres of each waypoint: the field's CRS, or east/north of the grid's south-west corner."""
+    rows = np.array([r for r, _ in route.cells])
+    cols = np.array([c for _, c in route.cells])
+    if georeference is not None:
+        return georeference.cell_centres(rows, cols)
+    return (cols + 0.5) * cell_size, (route.grid_shape[0] - rows - 0.5) * cell_size
+
+
+def write_waypoints(route: Route, filename: Union[str, os.PathLike], cell_size: float = 1.0,
+                    georeference: Optional[Any] = None) -> None:
     """
-    ``step, row, col, x_m, y_m, energy, event`` per waypoint: ``x`` east along the columns and ``y`` north, from
-    the south-west corner of the field, at the centres of cells ``cell_size`` metres wide.
+    ``step, row, col, x_m, y_m, [lon, lat,] energy, event`` per waypoint, at cell centres.
+
+    :param georeference: where the field lies (:class:`sb3_ecpp.fields.Georeference`): ``x_m, y_m`` are then in its
+        metric CRS and ``lon, lat`` are added; without it ``x`` runs east along the columns and ``y`` north from the
+        grid's south-west corner, with cells ``cell_size`` metres wide
     """
-    n_rows = route.grid_shape[0]
+    x, y = _coordinates(route, georeference, cell_size)
+    lonlat = georeference.to_lonlat(x, y) if georeference is not None else None
     with open(filename, "w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(["step", "row", "col", "x_m", "y_m", "energy", "event"])
+        writer.writerow(["step", "row", "col", "x_m", "y_m"] + (["lon", "lat"] if lonlat else []) + ["energy", "event"])
         for step, ((row, col), energy, event) in enumerate(zip(route.cells, route.energies, route.events)):
-            x, y = (col + 0.5) * cell_size, (n_rows - row - 0.5) * cell_size
-            writer.writerow([step, row, col, f"{x:.3f}", f"{y:.3f}", f"{energy:g}", event])
+            where = [f"{x[step]:.3f}", f"{y[step]:.3f}"]
+            if lonlat:
+                where += [f"{lonlat[0][step]:.8f}", f"{lonlat[1][step]:.8f}"]
+            writer.writerow([step, row, col] + where + [f"{energy:g}", event])
+
+
+def route_geojson(route: Route, georeference: Any, lonlat: bool = True) -> Dict[str, Any]:
+    """
+    The route as a GeoJSON ``FeatureCollection``: a LineString per sortie (properties: ``sortie``, ``first_step``,
+    ``last_step``, ``moves``, ``energy_at_end``), a Point per recharge stop and for the start and end (``step``,
+    ``energy`` on arrival, ``event``).
+
+    :param georeference: where the field lies (:class:`sb3_ecpp.fields.Georeference`)
+    :param lonlat: WGS84 longitude/latitude (RFC 7946); False: metres in the field's CRS, named in a ``"crs"`` member
+    """
+    x, y = _coordinates(route, georeference, georeference.cell_size)
+    if lonlat:
+        x, y = georeference.to_lonlat(x, y)
+    digits = 8 if lonlat else 3
+    point = lambda i: [round(float(x[i]), digits), round(float(y[i]), digits)]  # noqa: E731
+    features: List[Dict[str, Any]] = []
+    for number, sortie in enumerate(route.sorties()):
+        features.append({"type": "Feature", "geometry": {"type": "LineString", "coordinates": [point(i) for i in sortie]},
+                         "properties": {"kind": "sortie", "sortie": number, "first_step": sortie[0],
+                                        "last_step": sortie[-1], "moves": len(sortie) - 1,
+                                        "energy_at_end": route.energies[sortie[-1]]}})
+    for i, event in enumerate(route.events):
+        if event in ("start", "recharge", "end"):
+            features.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": point(i)},
+                             "properties": {"kind": "stop", "step": i, "energy": route.energies[i], "event": event}})
+    collection: Dict[str, Any] = {"type": "FeatureCollection", "features": features}
+    if not lonlat:
+        collection["crs"] = {"type": "name", "properties": {"name": georeference.crs}}
+    return collection
+
+
+def write_route_geojson(route: Route, filename: Union[str, os.PathLike], georeference: Any,
+                        lonlat: bool = True) -> None:
+    """Write :func:`route_geojson` to ``filename``."""
+    with open(filename, "w") as f:
+        json.dump(route_geojson(route, georeference, lonlat), f)
+        f.write("\n")

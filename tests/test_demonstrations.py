@@ -114,3 +114,17 @@ def test_planner_observation_is_the_energy_planes_whatever_the_policy_sees():
     np.testing.assert_array_equal(paper.planner_observation(), energy.planner_observation())
     obs = energy.step(2)[0]
     np.testing.assert_array_equal(energy.planner_observation(), obs)
+
+
+def test_demonstrations_save_and_load_round_trip(tmp_path):
+    demos = collect_demonstrations(EGOCENTRIC_MAP1, n_episodes=1, seed=0)
+    demos.save(tmp_path / "demos.npz")
+    loaded = type(demos).load(tmp_path / "demos.npz")
+    for name in ("observations", "next_observations", "actions", "rewards", "dones", "timeouts", "action_masks",
+                 "next_action_masks"):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(demos, name))
+        assert getattr(loaded, name).dtype == getattr(demos, name).dtype
+    assert loaded.episodes == demos.episodes
+    (tmp_path / "other.npz").write_bytes(b"not an archive")
+    with pytest.raises(ValueError, match="other.npz"):
+        type(demos).load(tmp_path / "other.npz")

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Dict, List
+import json
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Dict, List, Union
 
 import numpy as np
 
@@ -31,6 +33,22 @@ class Demonstrations:
 
     def __len__(self) -> int:
         return len(self.actions)
+
+    def save(self, path: Union[str, Path]) -> None:
+        """Write the arrays and episode summaries to one ``.npz`` file (read back with :meth:`load`)."""
+        arrays = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "episodes"}
+        np.savez_compressed(path, episodes=np.array(json.dumps(self.episodes)), **arrays)
+
+    @classmethod
+    def load(cls, path: Union[str, Path]) -> "Demonstrations":
+        """Read demonstrations written by :meth:`save`."""
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {f.name: data[f.name] for f in fields(cls) if f.name != "episodes"}
+                episodes = json.loads(str(data["episodes"]))
+        except (OSError, KeyError, ValueError) as error:
+            raise ValueError(f"{path}: not demonstrations written by Demonstrations.save ({error})") from None
+        return cls(**arrays, episodes=episodes)
 
 
 class DemonstrationRecorder:
