@@ -64,3 +64,29 @@ def test_masked_policy_never_strands_or_violates_and_episodes_end(world):
             break
     assert terminated or truncated, "the episode did not end by max_steps"
     assert step <= env.max_steps
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), size=st.integers(5, 20), budget=st.integers(0, 30), fraction=st.floats(0.0, 1.0))
+def test_the_layered_nearest_search_finds_what_a_full_search_finds(seed, size, budget, fraction):
+    from sb3_ecpp.envs.grid import UNREACHABLE, bfs_distances, nearest_by_path
+
+    grid = generate_map(size, seed=seed)
+    rng = np.random.default_rng(seed)
+    free = grid.free
+    cells = np.argwhere(free)
+    start = tuple(int(v) for v in cells[rng.integers(len(cells))])
+    uncovered = free & (rng.random(free.shape) < fraction)
+    home = grid.return_distance
+    full = bfs_distances(free, [start])
+    targets = uncovered & (full != UNREACHABLE) & (full + home <= budget)
+    flat_uncovered, flat_home = uncovered.ravel().tolist(), home.ravel().tolist()
+    in_range = lambda idx, d: d + flat_home[idx] <= budget  # noqa: E731
+    found = nearest_by_path(free, start, lambda idx, d: flat_uncovered[idx] and in_range(idx, d), in_range)
+    if not targets.any():
+        assert found is None
+    else:
+        expected = np.unravel_index(int(np.where(targets, full, np.iinfo(np.int64).max).argmin()), free.shape)
+        assert found == ((int(expected[0]), int(expected[1])), int(full[expected]))
+    limited = bfs_distances(free, [start], max_distance=3)
+    assert np.array_equal(limited, np.where(full <= 3, full, UNREACHABLE))

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Iterable, List, Optional, Sequence, Tuple
+from typing import Callable, Iterable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -32,12 +32,13 @@ def _format_cells(cells: Sequence[Cell], limit: int = 10) -> str:
     return shown
 
 
-def bfs_distances(free: np.ndarray, sources: Iterable[Cell]) -> np.ndarray:
+def bfs_distances(free: np.ndarray, sources: Iterable[Cell], max_distance: Optional[int] = None) -> np.ndarray:
     """
     Shortest 4-connected path length over free cells from the nearest source.
 
     :param free: Boolean array, True where the robot may stand.
     :param sources: Cells the distance is measured to (e.g. chargers).
+    :param max_distance: stop there: cells farther away stay ``UNREACHABLE`` (default: no limit).
     :return: Integer array of the same shape, ``UNREACHABLE`` (-1) where no source can be reached.
     """
     n_rows, n_cols = free.shape
@@ -49,10 +50,13 @@ def bfs_distances(free: np.ndarray, sources: Iterable[Cell]) -> np.ndarray:
         if flat_free[idx] and dist[idx] == UNREACHABLE:
             dist[idx] = 0
             queue.append(idx)
+    limit = n_rows * n_cols if max_distance is None else max_distance
     while queue:
         idx = queue.popleft()
-        r, c = divmod(idx, n_cols)
         d = dist[idx] + 1
+        if d > limit:
+            break
+        r, c = divmod(idx, n_cols)
         if r > 0 and flat_free[idx - n_cols] and dist[idx - n_cols] == UNREACHABLE:
             dist[idx - n_cols] = d
             queue.append(idx - n_cols)
@@ -66,6 +70,42 @@ def bfs_distances(free: np.ndarray, sources: Iterable[Cell]) -> np.ndarray:
             dist[idx + 1] = d
             queue.append(idx + 1)
     return np.asarray(dist, dtype=np.int64).reshape(n_rows, n_cols)
+
+
+def nearest_by_path(free: np.ndarray, start: Cell, is_target: Callable[[int, int], bool],
+                    may_lead: Optional[Callable[[int, int], bool]] = None) -> Optional[Tuple[Cell, int]]:
+    """
+    The closest cell by path from ``start`` for which ``is_target(flat_index, distance)`` holds, and its distance.
+
+    Breadth-first, one distance layer at a time, stopping at the first layer holding a target: among that layer's
+    targets the first in row-major order (what ``argmin`` over a full :func:`bfs_distances` gives), at a cost that
+    grows with the distance found rather than with the field. None when no reachable cell is a target.
+
+    :param may_lead: ``may_lead(flat_index, distance)`` False prunes the search there; it must hold on every cell
+        of some shortest path to each target (e.g. a bound that never decreases along shortest paths)
+    """
+    n_rows, n_cols = free.shape
+    flat_free = free.ravel().tolist()
+    origin = start[0] * n_cols + start[1]
+    seen = {origin}
+    layer, d = [origin], 0
+    while layer:
+        found = [idx for idx in layer if is_target(idx, d)]
+        if found:
+            return divmod(min(found), n_cols), d  # type: ignore[return-value]
+        d += 1
+        nxt = []
+        for idx in layer:
+            if may_lead is not None and not may_lead(idx, d - 1):
+                continue
+            r, c = divmod(idx, n_cols)
+            for other, ok in ((idx - n_cols, r > 0), (idx + n_cols, r < n_rows - 1), (idx - 1, c > 0),
+                              (idx + 1, c < n_cols - 1)):
+                if ok and flat_free[other] and other not in seen:
+                    seen.add(other)
+                    nxt.append(other)
+        layer = nxt
+    return None
 
 
 def descend(free: np.ndarray, distance: np.ndarray, start: Cell) -> List[Cell]:

@@ -56,9 +56,13 @@ def action_between(cell: Cell, nxt: Cell) -> int:
     return MOVES.index((nxt[0] - cell[0], nxt[1] - cell[1]))
 
 
-def shortest_path(free: np.ndarray, start: Cell, goal: Cell) -> List[Cell]:
-    """Cells after ``start`` up to ``goal`` on a shortest 4-connected path over free cells (empty if none)."""
-    return descend(free, bfs_distances(free, [goal]), start)
+def shortest_path(free: np.ndarray, start: Cell, goal: Cell, distance: Optional[int] = None) -> List[Cell]:
+    """
+    Cells after ``start`` up to ``goal`` on a shortest 4-connected path over free cells (empty if none).
+
+    :param distance: the path length when known: the search from ``goal`` then stops there
+    """
+    return descend(free, bfs_distances(free, [goal], max_distance=distance), start)
 
 
 def argmin_cell(values: np.ndarray) -> Cell:
@@ -357,11 +361,15 @@ class Planner:
         return view.position
 
     # ------------------------------------------------------------------ helpers for subclasses
-    def path_action(self, plan: EnvPlan, view: View, goal: Cell) -> Optional[int]:
-        """First action of a shortest path to ``goal`` (the path is cached while the robot follows it)."""
+    def path_action(self, plan: EnvPlan, view: View, goal: Cell, distance: Optional[int] = None) -> Optional[int]:
+        """
+        First action of a shortest path to ``goal`` (the path is cached while the robot follows it).
+
+        :param distance: the path length when known (a shorter search)
+        """
         path: List[Cell] = plan.data.get("_path", [])
         if plan.data.get("_goal") != goal or plan.data.get("_at") != view.position or not path:
-            path = shortest_path(view.free, view.position, goal)
+            path = shortest_path(view.free, view.position, goal, distance)
             plan.data["_goal"] = goal
         if not path:
             return None

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from typing import List, Optional
+from typing import List, Optional, Tuple
 
 import numpy as np
 
-from sb3_ecpp.planners.base import EnvPlan, Planner, View, argmin_cell
-from sb3_ecpp.envs.grid import UNREACHABLE, Cell, bfs_distances
+from sb3_ecpp.planners.base import EnvPlan, Planner, View
+from sb3_ecpp.envs.grid import UNREACHABLE, Cell, bfs_distances, nearest_by_path
 
-_FAR = np.iinfo(np.int64).max
 
 
 class GreedyPlanner(Planner):
@@ -36,6 +35,21 @@ class GreedyPlanner(Planner):
         slack = view.energy - eta * (distance_from_here + view.return_distance) - self.min_energy
         return view.uncovered & (distance_from_here != UNREACHABLE) & (slack >= 0)
 
+    def _nearest_target(self, view: View) -> Optional[Tuple[Cell, int]]:
+        """
+        The nearest cell of :meth:`_reachable_targets` (ties: row-major order) and its distance, searched outward.
+
+        The search stops growing where the trip there and home already breaks the reserve: ``d + D(c)`` never
+        decreases along a shortest path from here, so no cell in range lies beyond such a cell.
+        """
+        uncovered = view.uncovered.ravel().tolist()
+        if not self.energy_aware:
+            return nearest_by_path(view.free, view.position, lambda idx, d: uncovered[idx])
+        home = view.return_distance.ravel().tolist()
+        energy, eta, reserve = view.energy, self.energy_per_move, self.min_energy
+        in_range = lambda idx, d: energy - eta * (d + home[idx]) - reserve >= 0  # noqa: E731
+        return nearest_by_path(view.free, view.position, lambda idx, d: uncovered[idx] and in_range(idx, d), in_range)
+
     def next_action(self, plan: EnvPlan, view: View) -> int:
         if not view.uncovered.any():
             return self.finish_action(plan, view)
@@ -46,11 +60,9 @@ class GreedyPlanner(Planner):
                 if action is not None:
                     return action
             plan.data["hop"] = None
-        from_here = bfs_distances(view.free, [view.position])
-        targets = self._reachable_targets(view, from_here)
-        if targets.any():
-            goal = argmin_cell(np.where(targets, from_here, _FAR))
-            action = self.path_action(plan, view, goal)
+        found = self._nearest_target(view)
+        if found is not None:
+            action = self.path_action(plan, view, *found)
             if action is not None:
                 return action
         if not view.chargers[view.position]:
