@@ -73,7 +73,8 @@ The package's recipe (`train_model`, what `sb3-ecpp train` runs): the policy see
 robot (`EgocentricView`) with a plane that points at the uncovered cells, action masks keep it safe, and the best
 checkpoint of the run is kept. With action masks the robot never runs out of energy, even untrained."""),
     ("code", """
-from sb3_ecpp.training import TrainedPolicy, greedy_rollout, train_model
+from sb3_ecpp.evaluation import record_episode
+from sb3_ecpp.training import TrainedPolicy, train_model
 
 model, config = train_model("discrete_sac", {"map": "map1"}, TOTAL_TIMESTEPS, seed=SEED, eval_freq=1_000,
                             progress_bar=True)
@@ -83,10 +84,10 @@ result = evaluate(model, factory, n_episodes=3, seed=SEED, deterministic=trained
 print(result.summary["coverage_pct"], "% covered,", result.summary["violations"], "violations,",
       result.summary["path_length"], "moves")"""),
     ("code", """
-world, info = greedy_rollout(model, factory, seed=SEED, deterministic=trained.deterministic)
+episode = record_episode(model, factory, seed=SEED, deterministic=trained.deterministic)
 fig, ax = plt.subplots(figsize=(5, 5))
-draw_episode(ax, world.grid_map, world.trajectory, world.covered, world.recharge_points,
-             title=f"DiscreteSAC after {TOTAL_TIMESTEPS} steps: {100 * info['coverage']:.0f}% covered")
+draw_episode(ax, episode.grid_map, episode.trajectory, episode.covered, episode.recharge_points,
+             title=f"DiscreteSAC after {TOTAL_TIMESTEPS} steps: {100 * episode.info['coverage']:.0f}% covered")
 plt.show()"""),
 ]
 
@@ -100,30 +101,20 @@ proven lower bound and the recharges, and the paths side by side."""),
 TOTAL_TIMESTEPS = 3_000  # DiscreteSAC training steps
 EPISODES = 5             # evaluation episodes per planner
 MAP = "map1"
-SEED = 0"""),
+SEED = 0
+OUT = "runs/notebook_compare"  # the comparison's folder (tables, picture, each method's results)"""),
     ("code", """
 %matplotlib inline
 import matplotlib.pyplot as plt
 import pandas as pd
 
-import sb3_ecpp
-from sb3_ecpp.planners import PLANNERS, lower_bound
-from sb3_ecpp.comparison import COMPARED_PLANNERS, comparison_rows
-from sb3_ecpp.envs import EnergyCoverageEnv
-from sb3_ecpp.envs.render import draw_episode
-from sb3_ecpp.evaluation import evaluate
-from sb3_ecpp.training import TrainedPolicy, greedy_rollout, train_model"""),
+from sb3_ecpp.comparison import compare_methods
+from sb3_ecpp.envs.render import draw_episode"""),
     ("code", """
-model, config = train_model("discrete_sac", {"map": MAP}, TOTAL_TIMESTEPS, seed=SEED, eval_freq=1_000)
-trained = TrainedPolicy(model, config)
-# each method with the env it reads and whether it acts greedily (DiscreteSAC samples its policy)
-methods = {"discrete_sac": (model, trained.env_factory({"map": MAP}), trained.deterministic)}
-for name in COMPARED_PLANNERS:  # tour_quality polishes its walk for 20 s
-    methods[name] = (PLANNERS[name](EnergyCoverageEnv(map=MAP), seed=SEED), lambda: EnergyCoverageEnv(map=MAP), True)
-results = {name: evaluate(method, factory, n_episodes=EPISODES, seed=SEED, deterministic=deterministic)
-           for name, (method, factory, deterministic) in methods.items()}"""),
-    ("code", """
-rows = comparison_rows(results, MAP, lower_bound(EnergyCoverageEnv(map=MAP).grid_map))
+# what sb3-ecpp compare runs: DiscreteSAC trained on the map, then every planner, each through evaluate();
+# results go to OUT as each method finishes (run the cell again to pick up where it stopped)
+rows, episodes = compare_methods({"map": MAP}, OUT, TOTAL_TIMESTEPS, dict(seed=SEED, eval_freq=1_000),
+                                 episodes=EPISODES, sac_episodes=EPISODES, seed=SEED, map_label=MAP)
 table = pd.DataFrame(rows).set_index("method")
 table[["coverage_pct", "violations", "stranded", "path_length", "gap_to_bound_pct", "recharges", "paper_coverage_violations"]]"""),
     ("code", """
@@ -138,11 +129,10 @@ for ax in (left, right):
     ax.tick_params(axis="x", rotation=45)
 plt.show()"""),
     ("code", """
-fig, axes = plt.subplots(1, len(methods), figsize=(3 * len(methods), 3.4))
-for ax, (name, (method, factory, deterministic)) in zip(axes, methods.items()):
-    world, info = greedy_rollout(method, factory, seed=SEED, deterministic=deterministic)
-    draw_episode(ax, world.grid_map, world.trajectory, world.covered, world.recharge_points,
-                 title=f"{name}: {100 * info['coverage']:.0f}%")
+fig, axes = plt.subplots(1, len(episodes), figsize=(3 * len(episodes), 3.4))
+for ax, (name, episode) in zip(axes, episodes.items()):
+    draw_episode(ax, episode.grid_map, episode.trajectory, episode.covered, episode.recharge_points,
+                 title=f"{name}: {100 * episode.info['coverage']:.0f}%")
     ax.set_xticks([]); ax.set_yticks([])
 plt.show()"""),
 ]

@@ -13,10 +13,10 @@ import numpy as np
 
 from sb3_ecpp.training import DEMONSTRATION_DEFAULTS, RANDOM_MAP_DEMONSTRATIONS, demonstration_kwargs
 
-#: Default DiscreteSAC budget of ``compare``: about 8 minutes of training on one CPU core with the egocentric recipe
-#: (about 65 env steps/s with one update each, the behaviour-cloning term included); in a fresh venv on a quiet
-#: machine the command took 470 s of training and 8.5 minutes in all (docs/compare_map1/ records 435 s).
-COMPARE_TIMESTEPS = 30_000
+#: Default DiscreteSAC budget of ``compare``: three checkpoint evaluations (every 2 000 steps). Started from one
+#: greedy episode, the recipe's best checkpoint is found by then on Maps 1-3 (the ``best_step`` column of
+#: benchmarks/results/paper_comparison_demonstrations_runs.csv), so a longer run changes nothing in the table.
+COMPARE_TIMESTEPS = 6_000
 
 
 def _number(kind: type, low: Optional[float] = None, strict: bool = False, name: str = ""):
@@ -107,6 +107,9 @@ def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> 
                              "returns), the whole field in its 4 planes, its extractor")
     parser.add_argument("--tensorboard-log", default=None, help="TensorBoard log folder (default: none)")
     parser.add_argument("--device", default="auto", help="torch device: auto, cpu, cuda (default: auto)")
+    parser.add_argument("--threads", type=POSITIVE_INT, default=1,
+                        help="torch CPU threads (default: 1; the recipe's small networks gain nothing from more, and "
+                             "more threads spin when other jobs share the cores: benchmarks/results/compare_time.md)")
 
 
 def _env_kwargs(args: argparse.Namespace) -> Dict[str, Any]:
@@ -195,7 +198,8 @@ def train(args: argparse.Namespace) -> int:
     """Train an agent on a map; save the model, its config, an evaluation and a picture of its path."""
     from sb3_ecpp.envs import plot_episode
     from sb3_ecpp.evaluation import evaluate
-    from sb3_ecpp.training import TrainedPolicy, greedy_rollout, train_model
+    from sb3_ecpp.evaluation import record_episode
+    from sb3_ecpp.training import TrainedPolicy, train_model
 
     out = Path(args.out)
     _tensorboard_hint(args.tensorboard_log)
@@ -211,10 +215,10 @@ def train(args: argparse.Namespace) -> int:
         env_kwargs = _env_kwargs(args)
     trained = TrainedPolicy(model, config)
     factory = trained.env_factory(env_kwargs)
-    world, info = greedy_rollout(model, factory, seed=args.seed, deterministic=trained.deterministic)
-    plot_episode(world.grid_map, world.trajectory, str(out / "path.png"), covered=world.covered,
-                 recharge_points=world.recharge_points,
-                 title=f"{args.algo} on {world.grid_map.name}: {100 * info['coverage']:.1f}% covered")
+    episode = record_episode(model, factory, seed=args.seed, deterministic=trained.deterministic)
+    plot_episode(episode.grid_map, episode.trajectory, str(out / "path.png"), covered=episode.covered,
+                 recharge_points=episode.recharge_points,
+                 title=f"{args.algo} on {episode.grid_map.name}: {100 * episode.info['coverage']:.1f}% covered")
     result = evaluate(model, factory, n_episodes=args.eval_episodes, seed=args.seed + 1000,
                       deterministic=trained.deterministic)
     print(f"Trained {args.algo} for {args.timesteps} steps in {config['train_seconds']:.0f} s; saved to {out}/model.zip")
@@ -325,41 +329,37 @@ def plan(args: argparse.Namespace) -> int:
 
 
 def compare(args: argparse.Namespace) -> int:
-    """Train DiscreteSAC on a map, evaluate it and every planner with the same code, compare with the paper."""
-    from sb3_ecpp.planners import PLANNERS
-    from sb3_ecpp.comparison import COMPARED_PLANNERS, comparison_rows, plot_comparison, write_comparison
-    from sb3_ecpp.planners import lower_bound
-    from sb3_ecpp.envs import EnergyCoverageEnv
-    from sb3_ecpp.evaluation import evaluate
-    from sb3_ecpp.training import TrainedPolicy, greedy_rollout, make_env_factory, train_model
+    """
+    Train DiscreteSAC on a map, evaluate it and every planner with the same code, compare with the paper.
+    Each method's results are written as it finishes; --resume DIR picks an interrupted comparison up there.
+    """
+    import yaml
 
-    env_kwargs = _env_kwargs(args)
-    world = EnergyCoverageEnv(**env_kwargs)  # fail early on a bad map or argument
+    from sb3_ecpp.comparison import compare_methods
+
     out = Path(args.out)
-    _tensorboard_hint(args.tensorboard_log)
-    demos = (f", starting from {args.demonstrations} greedy-planner episode{'s' if args.demonstrations > 1 else ''}"
-             if args.demonstrations else "")
-    print(f"Training DiscreteSAC on {_map_label(args)} for {args.timesteps} steps{demos} ...")
-    model, config = train_model("discrete_sac", env_kwargs, args.timesteps, out / "discrete_sac",
-                                **_training_kwargs(args))
-    trained = TrainedPolicy(model, config)
-    methods = {"discrete_sac": (model, trained.env_factory(env_kwargs), args.sac_episodes, trained.deterministic)}
-    for name in COMPARED_PLANNERS:
-        methods[name] = (PLANNERS[name](EnergyCoverageEnv(**env_kwargs), seed=args.seed), make_env_factory(env_kwargs),
-                         args.episodes, True)
-    results, paths = {}, {}
-    for name, (method, factory, episodes, deterministic) in methods.items():
-        print(f"Evaluating {name} on {episodes} episodes ...")
-        results[name] = evaluate(method, factory, n_episodes=episodes, seed=args.seed, progress_bar=True,
-                                 deterministic=deterministic)
-        if hasattr(method, "reset"):
-            method.reset()
-        paths[name] = greedy_rollout(method, factory, seed=args.seed, deterministic=deterministic)
-    rows = comparison_rows(results, _map_label(args), None if world.random_map else lower_bound(world.grid_map))
-    title = (f"DiscreteSAC ({args.timesteps} steps{demos}, {config['train_seconds']:.0f} s) and planners on "
-             f"{_map_label(args)}")
-    write_comparison(rows, out, title, _provenance(sys.argv[1:]))
-    plot_comparison(paths, rows, out / "comparison.png")
+    settings_file = out / "compare.yaml"
+    if args.resume:
+        if not settings_file.exists():
+            raise FileNotFoundError(f"--resume {out}: no compare.yaml there; is it the --out of a compare run?")
+        settings = yaml.safe_load(settings_file.read_text())
+        if not isinstance(settings, dict) or "env_kwargs" not in settings:
+            raise ValueError(f"--resume {out}: compare.yaml holds no comparison settings")
+        print(f"Resuming the comparison in {out}")
+    else:
+        settings = dict(env_kwargs=_env_kwargs(args), timesteps=args.timesteps, training_kwargs=_training_kwargs(args),
+                        episodes=args.episodes, sac_episodes=args.sac_episodes, seed=args.seed,
+                        map_label=_map_label(args), argv=sys.argv[1:])
+        out.mkdir(parents=True, exist_ok=True)
+        settings_file.write_text(yaml.safe_dump(settings, sort_keys=False))
+        _tensorboard_hint(args.tensorboard_log)
+        demos = args.demonstrations
+        print(f"Training DiscreteSAC on {_map_label(args)} for {args.timesteps} steps"
+              + (f", starting from {demos} greedy-planner episode{'s' if demos > 1 else ''}" if demos else "") + " ...")
+    rows, _ = compare_methods(settings["env_kwargs"], out, settings["timesteps"], settings["training_kwargs"],
+                              episodes=settings["episodes"], sac_episodes=settings["sac_episodes"],
+                              seed=settings["seed"], map_label=settings["map_label"],
+                              provenance=_provenance(settings["argv"]), progress_bar=True)
     print()
     print(f"{'method':14s} {'coverage %':>16s} {'violations':>14s} {'stranded':>7s} {'path':>16s}  paper (cov / viol)")
     for row in rows:
@@ -422,6 +422,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sac-episodes", type=POSITIVE_INT, default=5, help="evaluation episodes of DiscreteSAC (default: 5)")
     p.add_argument("--out", default="ecpp_output/compare", help="output folder (default: ecpp_output/compare)")
     p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
+    p.add_argument("--resume", metavar="DIR", default=None,
+                   help="finish the interrupted comparison in DIR (its --out) with its own settings: the training "
+                        "resumes from its latest checkpoint, methods already evaluated are read back")
     p.set_defaults(func=compare)
 
     p = sub.add_parser("plan", help="plan a mission on a field: waypoints, route picture, summary",
@@ -540,6 +543,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     _resolve_paper_settings(args)
     try:
         _check_device(args)
+        if getattr(args, "threads", None):
+            import torch
+
+            torch.set_num_threads(args.threads)
         if getattr(args, "resume", None):
             args.out = args.resume  # the run's own folder, which holds its results so far
         elif getattr(args, "out", None) is not None and args.func is not demo:

@@ -1,19 +1,131 @@
-"""Compare methods with one evaluation: tables (Markdown, CSV) and pictures (paths side by side, bar chart)."""
+"""
+Compare methods with one evaluation: DiscreteSAC trained on a map beside every planner (:func:`compare_methods`,
+what ``sb3-ecpp compare`` runs), tables (Markdown, CSV) and pictures (paths side by side, what differs).
+"""
 
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
-from typing import Any, Dict, List, Optional
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
+import yaml
 
 from sb3_ecpp.envs.render import draw_episode
-from sb3_ecpp.evaluation import EvaluationResult
+from sb3_ecpp.evaluation import EvaluationResult, RecordedEpisode, evaluate, record_episode
 from sb3_ecpp.paper import paper_cell
 
 #: The planners every comparison runs beside the learned policy, in table order.
 COMPARED_PLANNERS = ("rrt", "aco", "pso", "greedy", "boustrophedon", "tour", "tour_quality")
+
+#: Where :func:`compare_methods` keeps each method's evaluation as it finishes (``<name>.json``).
+METHODS_FOLDER = "methods"
+
+
+def _train_or_resume(env_kwargs: Dict[str, Any], timesteps: int, run: Path, training_kwargs: Dict[str, Any],
+                     log: Callable[[str], None]):
+    """DiscreteSAC for the comparison: the finished run in ``run`` if there is one, resumed if interrupted."""
+    from sb3_ecpp.training import CHECKPOINTS, TrainedPolicy, resume_training, train_model
+
+    config_file = run / "config.yaml"
+    status = (yaml.safe_load(config_file.read_text()) or {}).get("status") if config_file.exists() else None
+    if status == "complete":
+        log(f"DiscreteSAC: the finished run in {run} is used")
+        return TrainedPolicy.load(run, device=training_kwargs.get("device", "auto"))
+    if status in ("running", "interrupted") and (run / CHECKPOINTS / "latest.zip").exists():
+        log(f"DiscreteSAC: resuming the run in {run} from its latest checkpoint")
+        model, config = resume_training(run, device=training_kwargs.get("device", "auto"),
+                                        progress_bar=training_kwargs.get("progress_bar", False),
+                                        tensorboard_log=training_kwargs.get("tensorboard_log"))
+    else:
+        model, config = train_model("discrete_sac", env_kwargs, timesteps, run, **training_kwargs)
+    return TrainedPolicy(model, config)
+
+
+def compare_methods(
+    env_kwargs: Dict[str, Any],
+    out: Path,
+    timesteps: int,
+    training_kwargs: Optional[Dict[str, Any]] = None,
+    planners: Sequence[str] = COMPARED_PLANNERS,
+    episodes: int = 20,
+    sac_episodes: int = 5,
+    seed: int = 0,
+    map_label: str = "",
+    provenance: str = "",
+    progress_bar: bool = False,
+    log: Callable[[str], None] = print,
+) -> Tuple[List[Dict[str, Any]], Dict[str, RecordedEpisode]]:
+    """
+    Train DiscreteSAC on ``env_kwargs`` and evaluate it beside every planner with the same :func:`evaluate`.
+
+    Nothing is lost: the training run lives in ``out/discrete_sac`` (checkpoints as in
+    :func:`~sb3_ecpp.training.train_model`) and each method's evaluation goes to ``out/methods/<name>.json`` as it
+    finishes. Called again on the same ``out`` it picks up there: a finished training run is loaded, an
+    interrupted one resumed, and methods already evaluated are read back, not run again.
+
+    :param env_kwargs: the env (:class:`~sb3_ecpp.envs.EnergyCoverageEnv` keyword arguments)
+    :param out: the output folder: ``comparison.md``, ``comparison.csv``, ``comparison.png`` at the end
+    :param timesteps: DiscreteSAC's training steps
+    :param training_kwargs: further arguments of :func:`~sb3_ecpp.training.train_model` (seed, recipe, ...)
+    :param planners: the planners compared (names of :data:`~sb3_ecpp.planners.PLANNERS`)
+    :param episodes: evaluation episodes per planner
+    :param sac_episodes: evaluation episodes of DiscreteSAC
+    :param seed: the evaluation seed (episode ``k`` of each method sees the same field and start)
+    :param map_label: the map's name in the tables and the paper's column
+    :param provenance: the lines saying how the table was made
+    :return: the table rows and one recorded episode per method
+    """
+    from sb3_ecpp.envs import EnergyCoverageEnv
+    from sb3_ecpp.planners import PLANNERS, lower_bound
+    from sb3_ecpp.training import make_env_factory
+
+    out = Path(out)
+    saved = out / METHODS_FOLDER
+    saved.mkdir(parents=True, exist_ok=True)
+    world = EnergyCoverageEnv(**env_kwargs)  # a bad map or argument fails here, before any training
+    unknown = [name for name in planners if name not in PLANNERS]
+    if unknown:
+        raise ValueError(f"unknown planners {unknown}; known: {', '.join(PLANNERS)}")
+    trained = _train_or_resume(env_kwargs, timesteps, out / "discrete_sac", dict(training_kwargs or {}), log)
+    # each method built only when it runs, with the env it reads and whether it acts greedily
+    methods: Dict[str, Tuple[Callable[[], Any], Any, int, bool]] = {
+        "discrete_sac": (lambda: trained.model, trained.env_factory(env_kwargs), sac_episodes, trained.deterministic)}
+    for name in planners:
+        methods[name] = (lambda name=name: PLANNERS[name](EnergyCoverageEnv(**env_kwargs), seed=seed),
+                         make_env_factory(env_kwargs), episodes, True)
+    results: Dict[str, EvaluationResult] = {}
+    recorded: Dict[str, RecordedEpisode] = {}
+    for name, (build, factory, n_episodes, deterministic) in methods.items():
+        path = saved / f"{name}.json"
+        if path.exists():
+            data = json.loads(path.read_text())
+            if data.get("episodes_asked") == n_episodes and data.get("seed") == seed:
+                log(f"{name}: evaluated already ({path})")
+                results[name] = EvaluationResult.from_dict(data["result"])
+                recorded[name] = RecordedEpisode.from_dict(data["recorded"])
+                continue
+        method = build()
+        log(f"Evaluating {name} on {n_episodes} episodes ...")
+        results[name] = evaluate(method, factory, n_episodes=n_episodes, seed=seed, progress_bar=progress_bar,
+                                 deterministic=deterministic)
+        if hasattr(method, "reset"):
+            method.reset()
+        recorded[name] = record_episode(method, factory, seed=seed, deterministic=deterministic)
+        path.write_text(json.dumps({"episodes_asked": n_episodes, "seed": seed, "result": results[name].to_dict(),
+                                    "recorded": recorded[name].to_dict()}))
+    rows = comparison_rows(results, map_label, None if world.random_map else lower_bound(world.grid_map))
+    config = trained.config
+    demos = config.get("demonstrations") or {}
+    demo_text = (f", starting from {demos['episodes']} greedy-planner episode{'s' if demos['episodes'] > 1 else ''}"
+                 if demos else "")
+    title = (f"DiscreteSAC ({config.get('timesteps', timesteps)} steps{demo_text}, "
+             f"{config.get('train_seconds', 0):.0f} s) and planners on {map_label}")
+    write_comparison(rows, out, title, provenance)
+    plot_comparison(recorded, rows, out / "comparison.png")
+    return rows, recorded
 
 TABLE_METRICS = ("coverage_pct", "violations", "stranded", "success", "path_length", "path_ratio", "recharges",
                  "energy_efficiency_pct", "mission_time", "return")
@@ -63,7 +175,7 @@ def write_comparison(rows: List[Dict[str, Any]], out: Path, title: str, provenan
     (out / "comparison.md").write_text("\n".join(lines) + "\n")
 
 
-def plot_comparison(paths: Dict[str, Any], rows: List[Dict[str, Any]], filename: Path) -> None:
+def plot_comparison(paths: Dict[str, RecordedEpisode], rows: List[Dict[str, Any]], filename: Path) -> None:
     """
     Paths side by side (one episode per method) above what differs between methods: the path against the lower
     bound (coverage and violations written on the bars), the recharges, and the mission time.
@@ -73,9 +185,10 @@ def plot_comparison(paths: Dict[str, Any], rows: List[Dict[str, Any]], filename:
     n = len(paths)
     figure = plt.figure(figsize=(max(3.0 * n, 12), 7.5))
     grid = figure.add_gridspec(2, 3 * n, height_ratios=[3, 2])
-    for i, (method, (world, info)) in enumerate(paths.items()):
+    for i, (method, episode) in enumerate(paths.items()):
         axes = figure.add_subplot(grid[0, 3 * i : 3 * i + 3])
-        draw_episode(axes, world.grid_map, world.trajectory, world.covered, world.recharge_points,
+        info = episode.info
+        draw_episode(axes, episode.grid_map, episode.trajectory, episode.covered, episode.recharge_points,
                      title=f"{method}\n{100 * info['coverage']:.0f}% cov, {info['path_length']} moves")
         axes.set_xticks([])
         axes.set_yticks([])

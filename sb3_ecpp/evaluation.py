@@ -65,6 +65,68 @@ class EvaluationResult:
         """One table row: ``mean ± std`` of each metric."""
         return {m: str(self.summary[m]) for m in metrics}
 
+    def to_dict(self) -> Dict[str, Any]:
+        """Plain data (JSON): the episodes and the wall time; :meth:`from_dict` recomputes the summary."""
+        return {"episodes": self.episodes, "wall_time_s": self.wall_time_s}
+
+    @classmethod
+    def from_dict(cls, data: Dict[str, Any]) -> "EvaluationResult":
+        episodes = [{k: float(v) for k, v in e.items()} for e in data["episodes"]]
+        return cls(episodes, {m: summarize([e[m] for e in episodes]) for m in METRICS}, float(data["wall_time_s"]))
+
+
+@dataclass
+class RecordedEpisode:
+    """One episode of a method, kept to draw its path: the map, the cells visited, what was covered, the recharges."""
+
+    grid_map: Any
+    trajectory: List[Any]
+    covered: np.ndarray
+    recharge_points: List[Any]
+    info: Dict[str, Any]
+
+    def to_dict(self) -> Dict[str, Any]:
+        """Plain data (JSON), the map in the text format."""
+        from sb3_ecpp.envs.maps import format_map
+
+        info = {k: v.item() if isinstance(v, np.generic) else v for k, v in self.info.items()
+                if isinstance(v, (bool, int, float, str, np.generic))}
+        return {"map": format_map(self.grid_map), "base": list(self.grid_map.base),
+                "trajectory": [list(map(int, c)) for c in self.trajectory],
+                "covered": np.asarray(self.covered, dtype=int).tolist(),
+                "recharge_points": [list(map(int, c)) for c in self.recharge_points], "info": info}
+
+    @classmethod
+    def from_dict(cls, data: Dict[str, Any]) -> "RecordedEpisode":
+        from sb3_ecpp.envs.maps import parse_map
+
+        return cls(parse_map(data["map"]), [tuple(c) for c in data["trajectory"]],
+                   np.asarray(data["covered"], dtype=bool), [tuple(c) for c in data["recharge_points"]], data["info"])
+
+
+def record_episode(method: Any, env_factory: Callable[[], gym.Env], seed: int = 0,
+                   deterministic: bool = True) -> RecordedEpisode:
+    """Run one episode of ``method`` (SB3's ``predict``) on ``env_factory()`` and keep what its picture needs."""
+    env = env_factory()
+    obs, _ = env.reset(seed=seed)
+    world = env.unwrapped
+    takes_masks = takes_action_masks(method)
+    done, info = False, {}
+    start = True
+    while not done:
+        kwargs = {"action_masks": world.action_masks()} if takes_masks else {}
+        try:
+            action, _ = method.predict(obs, deterministic=deterministic, episode_start=np.array([start]), **kwargs)
+        except TypeError:  # a predict without episode_start
+            action, _ = method.predict(obs, deterministic=deterministic, **kwargs)
+        start = False
+        obs, _, terminated, truncated, info = env.step(int(np.asarray(action).reshape(-1)[0]))
+        done = terminated or truncated
+    episode = RecordedEpisode(world.grid_map, list(world.trajectory), np.array(world.covered, dtype=bool),
+                              list(world.recharge_points), dict(info))
+    env.close()
+    return episode
+
 
 def episode_record(info: Dict[str, Any], episode_return: float, length: int) -> Dict[str, float]:
     """The metrics of a finished episode from its last ``info``."""

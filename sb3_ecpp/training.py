@@ -416,27 +416,6 @@ class TrainedPolicy:
                                 self.config.get("view", "global"))
 
 
-def greedy_rollout(model: Any, env_factory, seed: int = 0,
-                   deterministic: bool = True) -> Tuple[EnergyCoverageEnv, Dict[str, Any]]:
-    """Run one episode (greedy actions unless ``deterministic=False``); return the unwrapped env and the last info."""
-    env = env_factory()
-    obs, _ = env.reset(seed=seed)
-    world: EnergyCoverageEnv = env.unwrapped  # type: ignore[assignment]
-    takes_masks = takes_action_masks(model)
-    done, info = False, {}
-    start = True
-    while not done:
-        kwargs = {"action_masks": world.action_masks()} if takes_masks else {}
-        try:
-            action, _ = model.predict(obs, deterministic=deterministic, episode_start=np.array([start]), **kwargs)
-        except TypeError:
-            action, _ = model.predict(obs, deterministic=deterministic, **kwargs)
-        start = False
-        obs, _, terminated, truncated, info = env.step(int(np.asarray(action).reshape(-1)[0]))
-        done = terminated or truncated
-    return world, info
-
-
 def _plain(value: Any) -> Any:
     """YAML-friendly copy (classes and callables as their names)."""
     if isinstance(value, dict):

@@ -54,6 +54,37 @@ def test_compare_writes_its_table_and_pictures(tmp_path, capsys):
     assert (out / "comparison.png").read_bytes()[:4] == b"\x89PNG"
 
 
+def test_compare_interrupted_keeps_what_finished_and_resumes_there(tmp_path, capsys, monkeypatch):
+    import sb3_ecpp.comparison as comparison
+
+    out = tmp_path / "compare"
+    real_evaluate = comparison.evaluate
+
+    def evaluate_until_pso(method, *args, **kwargs):
+        if type(method).__name__ == "PSOPlanner":
+            raise KeyboardInterrupt
+        return real_evaluate(method, *args, **kwargs)
+
+    monkeypatch.setattr(comparison, "evaluate", evaluate_until_pso)
+    argv = ["compare", "--map", "paper_example", "--timesteps", "300", "--eval-freq", "0", "--episodes", "1",
+            "--sac-episodes", "1", "--out", str(out)]
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code == 130
+    assert sorted(p.stem for p in (out / "methods").iterdir()) == ["aco", "discrete_sac", "rrt"]
+    assert not (out / "comparison.md").exists()
+    with pytest.raises(SystemExit) as exit_info:  # the folder holds a run: not silently replaced
+        main(argv)
+    assert exit_info.value.code == 2 and "--overwrite" in capsys.readouterr().err
+    monkeypatch.setattr(comparison, "evaluate", real_evaluate)
+    assert main(["compare", "--resume", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "the finished run in" in printed and "rrt: evaluated already" in printed
+    assert "Evaluating pso" in printed and "Evaluating rrt" not in printed
+    table = (out / "comparison.md").read_text()
+    assert all(f"| {name} |" in table for name in ("discrete_sac", "rrt", "aco", "pso", "greedy", "tour"))
+
+
 def test_paper_settings_select_the_papers_system():
     from sb3_ecpp.cli import _resolve_paper_settings, build_parser
 

@@ -10,7 +10,7 @@ nbclient = pytest.importorskip("nbclient", reason="notebook tests need the [test
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 SMALL = {
     "01_quickstart": "TOTAL_TIMESTEPS = 600\nSEED = 0",
-    "02_compare_methods": "TOTAL_TIMESTEPS = 600\nEPISODES = 1\nMAP = 'map1'\nSEED = 0",
+    "02_compare_methods": "TOTAL_TIMESTEPS = 600\nEPISODES = 1\nMAP = 'map1'\nSEED = 0\nOUT = 'runs/compare'",
     "03_tune_weights": "N_TRIALS = 2\nTIMESTEPS = 200\nSTORAGE = 'sqlite:///runs/tune_notebook.db'\nSEED = 0",
     "04_training_curves": "RUN = None\nTOTAL_TIMESTEPS = 1_000\nSEED = 0",
 }
