@@ -204,8 +204,9 @@ import optuna
 from sb3_ecpp.tuning import TuningConfig, run_study
 
 os.makedirs("runs", exist_ok=True)
+# DiscreteSAC learns only after learning_starts steps (1 000 in the recipe): start earlier on a small budget
 config = TuningConfig(env_kwargs={"map": "map1", "max_steps": 150}, timesteps=TIMESTEPS, eval_episodes=1,
-                      n_evaluations=2, seed=SEED)
+                      n_evaluations=2, seed=SEED, algo_overrides={"learning_starts": min(1_000, TIMESTEPS // 2)})
 study = run_study("notebook-psi", STORAGE, N_TRIALS, config, out="runs/tune_notebook")
 study.trials_dataframe()[["number", "value", "state", "params_psi1", "params_psi2", "params_psi3"]]"""),
     ("code", """

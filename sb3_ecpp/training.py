@@ -392,15 +392,35 @@ class TrainedPolicy:
 
     @classmethod
     def load(cls, path: Path, device: str = "auto") -> "TrainedPolicy":
+        """
+        A model saved by :func:`train_model`: a run folder (``model.zip`` and ``config.yaml``) or a model zip.
+
+        :raises ValueError: naming the file, when the config is not a run's config or the zip is not a model of
+            the algorithm the config names
+        """
         path = Path(path)
         folder = path if path.is_dir() else path.parent
         config_file = folder / "config.yaml"
-        config = yaml.safe_load(config_file.read_text()) if config_file.exists() else {"algo": "discrete_sac"}
+        config: Any = {"algo": "discrete_sac"}
+        if config_file.exists():
+            try:
+                config = yaml.safe_load(config_file.read_text())
+            except (yaml.YAMLError, UnicodeDecodeError) as error:
+                raise ValueError(f"{config_file} is not valid YAML ({type(error).__name__})") from None
+            if not isinstance(config, dict):
+                raise ValueError(f"{config_file} does not hold a run's settings (got {type(config).__name__})")
+        algo = config.get("algo", "discrete_sac")
+        if algo not in ALGORITHMS:
+            raise ValueError(f"{config_file}: unknown algo {algo!r}; known: {', '.join(ALGORITHMS)}")
         model_file = folder / "model.zip" if path.is_dir() else path
         if not model_file.exists():
             raise FileNotFoundError(f"no model at {model_file}")
-        algo = ALGORITHMS[config.get("algo", "discrete_sac")]
-        return cls(algo.load(model_file, device=device), config)
+        try:
+            model = ALGORITHMS[algo].load(model_file, device=device)
+        except Exception as error:  # noqa: BLE001 - SB3 raises whatever the zip's broken part gives
+            raise ValueError(f"{model_file} is not a {algo} model saved by SB3 ({type(error).__name__}: "
+                             f"{str(error).splitlines()[0] if str(error) else 'unreadable'})") from None
+        return cls(model, config)
 
     @property
     def deterministic(self) -> bool:

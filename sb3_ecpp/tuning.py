@@ -6,22 +6,31 @@ feasible when the mean violations per episode are at most ``max_violations``), o
 with ``multi_objective=True``, a second objective to minimise (the study then has a Pareto front).
 Intermediate evaluations feed a median pruner, which starts judging at the middle evaluation of a trial and after
 five finished trials; a trial whose losses go NaN is pruned.
+
+Several workers may share one study (the same name and storage): each seeds its sampler differently (the seed is in
+every trial's ``sampler_seed`` attribute; the parameters themselves are in the study), and on SQLite or PostgreSQL
+each trial sends a heartbeat, so the trial of a worker that was killed is marked failed and tried once more by the
+next worker that starts.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import optuna
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_ecpp.evaluation import evaluate
-from sb3_ecpp.training import make_env_factory, recipe_env_kwargs, train_model
+from sb3_ecpp.training import hyperparameters, make_env_factory, recipe_env_kwargs, train_model
+
+#: Seconds between a running trial's heartbeats, and after how many without one a trial counts as dead.
+HEARTBEAT_INTERVAL, HEARTBEAT_GRACE = 30, 120
 
 CONSTRAINT_KEY = "violations"
 
@@ -103,6 +112,16 @@ class TrialEvalCallback(BaseCallback):
         return True
 
 
+def check_budget(config: TuningConfig) -> None:
+    """Refuse a trial budget that would train nothing: DiscreteSAC learns only after ``learning_starts`` steps."""
+    settings = {**hyperparameters("discrete_sac", config.extractor, view=config.view), **config.algo_overrides}
+    starts = int(settings.get("learning_starts", 0))
+    if config.timesteps <= starts:
+        raise ValueError(f"--timesteps {config.timesteps} trains nothing: DiscreteSAC learns only after "
+                         f"learning_starts={starts} steps; give more timesteps or a smaller learning_starts in "
+                         "--algo-overrides")
+
+
 def objective(trial: optuna.Trial, config: TuningConfig, multi_objective: bool = False):
     params = sample_parameters(trial, config.tune_algorithm)
     env_kwargs = {**config.env_kwargs, "reward_weights": (params["psi1"], params["psi2"], params["psi3"])}
@@ -148,26 +167,48 @@ def is_feasible(trial: optuna.trial.FrozenTrial) -> bool:
     return CONSTRAINT_KEY in trial.constraints and trial.constraints[CONSTRAINT_KEY] <= 0
 
 
-def storage_for(storage: Optional[str], out: Path) -> Union[str, optuna.storages.BaseStorage]:
-    """``None``: a SQLite file in ``out``; a ``*.log`` / ``*.journal`` path: a journal file; else an RDB URL."""
+def storage_for(storage: Optional[str], out: Path,
+                heartbeat: Tuple[int, int] = (HEARTBEAT_INTERVAL, HEARTBEAT_GRACE)) -> optuna.storages.BaseStorage:
+    """
+    ``None``: a SQLite file in ``out``; a ``*.log`` / ``*.journal`` path: a journal file; else an RDB URL (SQLite,
+    PostgreSQL, ...). RDB storages get heartbeats (``heartbeat``: seconds between beats, and without one before a
+    trial counts as dead) and one retry of the trials of killed workers.
+
+    :raises ValueError: naming ``--storage`` when the storage cannot be opened
+    """
+    from optuna.storages import RetryFailedTrialCallback
+
     if storage is None:
         out.mkdir(parents=True, exist_ok=True)
-        return f"sqlite:///{(out / 'study.db').resolve()}"
-    if storage.endswith((".log", ".journal")) and "://" not in storage:
+        url = f"sqlite:///{(out / 'study.db').resolve()}"
+    elif storage.endswith((".log", ".journal")) and "://" not in storage:
         from optuna.storages.journal import JournalFileBackend
 
-        return optuna.storages.JournalStorage(JournalFileBackend(storage))
-    return storage
+        try:
+            return optuna.storages.JournalStorage(JournalFileBackend(storage))
+        except OSError as error:
+            raise ValueError(f"--storage {storage}: cannot open the journal file ({error})") from None
+    else:
+        url = storage
+    try:
+        return optuna.storages.RDBStorage(url, heartbeat_interval=heartbeat[0], grace_period=heartbeat[1],
+                                          failed_trial_callback=RetryFailedTrialCallback(max_retry=1))
+    except Exception as error:  # noqa: BLE001 - SQLAlchemy's errors depend on the URL's driver
+        message = str(error).splitlines()[0] if str(error) else ""
+        raise ValueError(f"--storage {url}: cannot open the study storage ({type(error).__name__}: {message}); "
+                         "give a SQLite file URL (sqlite:///study.db), a PostgreSQL URL or a journal file "
+                         "(study.log)") from None
 
 
-def _create_or_load(**kwargs: Any) -> optuna.Study:
-    """``optuna.create_study(load_if_exists=True)``, retried: workers started together on a fresh database race
-    to create its tables and the study, and the loser sees an integrity error."""
+def _create_or_load(storage: Optional[str], out: Path, heartbeat: Tuple[int, int], **kwargs: Any) -> optuna.Study:
+    """``optuna.create_study(load_if_exists=True)`` on :func:`storage_for`, retried: workers started together on a
+    fresh database race to create its tables and the study, and the loser sees an integrity error."""
     for attempt in range(5):
         try:
-            return optuna.create_study(**kwargs)
+            return optuna.create_study(storage=storage_for(storage, out, heartbeat), **kwargs)
         except Exception as error:  # noqa: BLE001 - SQLAlchemy's errors depend on the database driver
-            if attempt == 4 or "integrity" not in type(error).__name__.lower() and "exists" not in str(error).lower():
+            text = f"{type(error).__name__} {error}".lower()
+            if attempt == 4 or "integrity" not in text and "exists" not in text:
                 raise
             time.sleep(0.5 + attempt)
     raise AssertionError("unreachable")
@@ -184,34 +225,51 @@ def run_study(
     write_outputs: bool = True,
     timeout: Optional[float] = None,
     enqueue: Sequence[Dict[str, Any]] = (),
+    heartbeat: Tuple[int, int] = (HEARTBEAT_INTERVAL, HEARTBEAT_GRACE),
 ) -> optuna.Study:
     """
     Create or resume (by name) a study, run ``n_trials`` more trials, and write its outputs to ``out``.
 
     :param timeout: stop starting trials after this many seconds (``n_trials`` may then be ``None``)
     :param enqueue: parameter sets to try first (e.g. the paper's weights, to compare under equal conditions)
+    :param heartbeat: RDB storages: seconds between a trial's heartbeats, and without one before it counts as dead
 
     :return: the study
     """
     out = Path(out)
-    # the TPE sampler reads the constraint each trial sets with trial.set_constraint
-    sampler = optuna.samplers.TPESampler(seed=config.seed, multivariate=False)
+    check_budget(config)
+    # Workers sharing a study each draw their own parameters: the seed mixes the config's with this process and
+    # the time, and each trial records it. The TPE sampler reads the constraint each trial sets.
+    sampler_seed = (config.seed * 1_000_003 + os.getpid() * 7_919 + time.time_ns()) % 2**32
+    sampler = optuna.samplers.TPESampler(seed=sampler_seed, multivariate=False)
     # The median is taken over finished trials only, i.e. over survivors, so a long study stops most trials
     # (230 of 246 in benchmarks/results/tune_weights.md); five finished trials and the middle evaluation at least
     # keep the first judgements from resting on one or two trials and on barely trained policies.
     pruner = optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=max(1, (config.n_evaluations + 1) // 2))
     study = _create_or_load(
+        storage,
+        out,
+        heartbeat,
         study_name=study_name,
-        storage=storage_for(storage, out),
         load_if_exists=True,
         sampler=sampler,
         pruner=pruner,
         directions=["maximize", "minimize"] if multi_objective else ["maximize"],
     )
+    expected = 2 if multi_objective else 1
+    if len(study.directions) != expected:
+        kinds = {1: "single-objective", 2: "multi-objective (coverage, violations)"}
+        raise ValueError(f"study {study_name!r} in that storage is {kinds.get(len(study.directions), 'different')}; "
+                         f"{'--multi-objective needs' if multi_objective else 'without --multi-objective use'} "
+                         "another --study-name")
     for params in enqueue:
         study.enqueue_trial(dict(params), skip_if_exists=True)
-    study.optimize(lambda t: objective(t, config, multi_objective), n_trials=n_trials, n_jobs=n_jobs,
-                   timeout=timeout, catch=(ValueError,))
+
+    def run_trial(trial: optuna.Trial):
+        trial.set_user_attr("sampler_seed", sampler_seed)
+        return objective(trial, config, multi_objective)
+
+    study.optimize(run_trial, n_trials=n_trials, n_jobs=n_jobs, timeout=timeout, catch=(ValueError,))
     if write_outputs:
         write_study_outputs(study, out, multi_objective)
     return study

@@ -176,6 +176,29 @@ def test_a_foreign_model_file_is_one_line_and_debug_shows_the_traceback(tmp_path
         main(["evaluate", "--method", str(bad), "--episodes", "1", "--debug"])
 
 
+@pytest.mark.parametrize("config, message", [
+    ("algo: [unclosed", "config.yaml is not valid YAML"),
+    ("", "config.yaml does not hold a run's settings"),
+    ("algo: nope", "config.yaml: unknown algo 'nope'"),
+])
+def test_a_broken_run_folder_is_one_line_naming_the_file(tmp_path, capsys, config, message):
+    import zipfile
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.yaml").write_text(config)
+    with zipfile.ZipFile(run / "model.zip", "w") as archive:
+        archive.writestr("data", "{}")
+    with pytest.raises(SystemExit) as exit_info:
+        main(["evaluate", "--method", str(run), "--episodes", "1"])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and message in err and len(err.strip().splitlines()) == 1, err
+    (run / "config.yaml").write_text("algo: discrete_sac")  # a good config, a truncated model
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--method", str(run), "--episodes", "1"])
+    assert "model.zip is not a discrete_sac model saved by SB3" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("planner", ["tour", "learned"])
 def test_plan_writes_waypoints_a_route_picture_and_a_summary(tmp_path, capsys, planner):
     import csv

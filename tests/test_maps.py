@@ -147,7 +147,7 @@ def test_map_files_in_utf8_with_a_bom_are_read_and_other_encodings_named(tmp_pat
 @pytest.mark.parametrize("kwargs, message", [
     (dict(obstacle_density=(0.1, float("nan"))), "obstacle_density must be finite numbers"),
     (dict(obstacle_density=(0.3, 0.1)), r"obstacle_density must lie in \[0, 0.6\) \(a range low <= high\)"),
-    (dict(n_chargers=(5, 2)), r"n_chargers must be at least 1 \(a range low <= high\)"),
+    (dict(n_chargers=(5, 2)), r"n_chargers must be at least 1 and at most the 225 cells \(a range low <= high\)"),
     (dict(n_chargers=2.5), "n_chargers must be integers"),
     (dict(size=5.5), "size must be an integer"),
     (dict(size=1_000), "size must be at least 5 and at most 400"),

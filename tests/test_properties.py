@@ -90,3 +90,52 @@ def test_the_layered_nearest_search_finds_what_a_full_search_finds(seed, size, b
         assert found == ((int(expected[0]), int(expected[1])), int(full[expected]))
     limited = bfs_distances(free, [start], max_distance=3)
     assert np.array_equal(limited, np.where(full <= 3, full, UNREACHABLE))
+
+
+_ODD_VALUES = st.one_of(
+    st.none(), st.booleans(), st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=5), st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=4),
+    st.tuples(st.integers(-5, 50), st.integers(-5, 50)),
+)
+_ENV_ARGUMENTS = ("max_energy", "energy_per_move", "min_energy", "charge_rate", "reward_weights", "coverage_reward",
+                  "safety_reward", "stranded_penalty", "frontier_shaping", "shaping_gamma", "max_steps",
+                  "observation_mode", "map_size", "obstacle_density", "n_chargers", "layout")
+_GENERATOR_ARGUMENTS = ("size", "obstacle_density", "n_chargers", "layout", "seed")
+
+
+@settings(max_examples=300, deadline=None)
+@given(name=st.sampled_from(_ENV_ARGUMENTS), value=_ODD_VALUES, random_map=st.booleans())
+def test_any_env_argument_gives_a_working_env_or_an_error_naming_it(name, value, random_map):
+    """Whatever one argument is, the env either works for a few steps or refuses it saying which argument."""
+    import warnings
+
+    from sb3_ecpp.envs.grid import MapError
+
+    kwargs = {"map": "random" if random_map else "map1", name: value}
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            env = EnergyCoverageEnv(**kwargs)
+            obs, _ = env.reset(seed=0)
+            for action in (0, 1, 2, 3):
+                obs, reward, terminated, truncated, _ = env.step(action)
+                assert np.isfinite(reward) and env.observation_space.contains(obs)
+                if terminated or truncated:
+                    break
+    except (ValueError, TypeError, MapError) as error:
+        message = str(error)
+        named = name in message or (name == "map_size" and "size" in message) or "max_energy" in message
+        assert named, f"{name}={value!r}: {message}"
+
+
+@settings(max_examples=300, deadline=None)
+@given(name=st.sampled_from(_GENERATOR_ARGUMENTS), value=_ODD_VALUES)
+def test_any_generator_argument_gives_a_map_or_an_error_naming_it(name, value):
+    from sb3_ecpp.envs.grid import GridMap, MapError
+
+    try:
+        grid_map = generate_map(**{"size": 12, name: value})
+    except (ValueError, TypeError, MapError) as error:
+        assert name in str(error), f"{name}={value!r}: {error}"
+    else:
+        assert isinstance(grid_map, GridMap) and grid_map.n_free > 0

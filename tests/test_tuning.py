@@ -71,6 +71,65 @@ def test_two_workers_share_a_journal_study(tmp_path):
     study = optuna.load_study(study_name="shared", storage=optuna.storages.JournalStorage(JournalFileBackend(journal)))
     assert len(study.trials) == 4
     assert len({t.number for t in study.trials}) == 4
+    # each worker seeds its own sampler: no trial repeats another's parameters
+    assert len({tuple(sorted(t.params.items())) for t in study.trials}) == 4
+    assert len({t.user_attrs["sampler_seed"] for t in study.trials}) == 2
+
+
+def test_the_trial_of_a_killed_worker_is_marked_failed_and_retried(tmp_path):
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    optuna.storages.RDBStorage(storage)
+    long_trial = [a if a != "200" else "4000" for a in tiny_cli(tmp_path, "--study-name", "killed", "--n-trials", "1")]
+    worker = subprocess.Popen([sys.executable, "-m", "sb3_ecpp.cli", *long_trial, "--storage", storage],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    running = []
+    while time.time() < deadline and not running:
+        time.sleep(1)
+        try:
+            trials = optuna.load_study(study_name="killed", storage=storage).trials
+        except KeyError:
+            continue
+        running = [t for t in trials if t.state == optuna.trial.TrialState.RUNNING]
+    worker.send_signal(signal.SIGKILL)
+    worker.wait()
+    assert running, "the worker did not start its trial in time"
+    time.sleep(3)  # past the grace period below since the dead trial's last heartbeat
+    study = run_study("killed", storage, 1, TuningConfig(**TINY), out=tmp_path, heartbeat=(1, 2))
+    states = {t.number: t.state for t in study.trials}
+    assert states[0] == optuna.trial.TrialState.FAIL
+    retried = [t for t in study.trials if t.system_attrs.get("failed_trial") == 0]
+    assert len(retried) == 1 and retried[0].state == optuna.trial.TrialState.COMPLETE
+    assert retried[0].params == study.trials[0].params
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--timesteps", "500", "--algo-overrides", "{}"], "--timesteps 500 trains nothing: .*learning_starts=1000"),
+    (["--storage", "foo://x"], "--storage foo://x: cannot open the study storage"),
+    (["--storage", "sqlite:////proc/nope/study.db"], "--storage sqlite:////proc/nope/study.db: cannot open"),
+])
+def test_bad_tuning_arguments_are_one_line_errors_before_any_trial(tmp_path, capsys, extra, message):
+    import re
+
+    argv = tiny_cli(tmp_path, "--study-name", "bad", "--n-trials", "1")
+    for flag, value in zip(extra[::2], extra[1::2]):
+        if flag in argv:
+            argv[argv.index(flag) + 1] = value
+        else:
+            argv += [flag, value]
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and re.search(message, err) and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_a_single_objective_study_is_not_resumed_as_multi_objective(tmp_path, capsys):
+    assert main(tiny_cli(tmp_path, "--study-name", "one", "--n-trials", "1")) == 0
+    with pytest.raises(SystemExit) as exit_info:
+        main(tiny_cli(tmp_path, "--study-name", "one", "--n-trials", "1", "--multi-objective"))
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and "single-objective; --multi-objective needs another --study-name" in err
 
 
 def test_a_diverging_trial_is_pruned(tmp_path):

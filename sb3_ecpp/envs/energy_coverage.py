@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 import warnings
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
@@ -190,7 +191,8 @@ class EnergyCoverageEnv(gym.Env):
         reward_weights = _finite_pair("reward_weights", reward_weights, 3, "(psi1, psi2, psi3)")
         coverage_reward = _finite_pair("coverage_reward", coverage_reward, 2, "(new cell, revisit)")
         safety_reward = _finite_pair("safety_reward", safety_reward, 2, "(safe, unsafe)")
-        if max_steps is not None and (isinstance(max_steps, bool) or not float(max_steps).is_integer()):
+        if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, numbers.Real)
+                                      or not math.isfinite(max_steps) or not float(max_steps).is_integer()):
             raise ValueError(f"max_steps must be a positive integer or None, got {max_steps!r}")
         if not max_energy > 0:
             raise ValueError(f"max_energy (E_max) must be > 0, got {max_energy}")
@@ -205,9 +207,9 @@ class EnergyCoverageEnv(gym.Env):
                 f"max_energy={max_energy} is too small to leave a charger safely: it must be at least "
                 f"2 * energy_per_move + min_energy = {2 * energy_per_move + min_energy}"
             )
-        if observation_mode not in OBSERVATION_MODES:
+        if not isinstance(observation_mode, str) or observation_mode not in OBSERVATION_MODES:
             raise ValueError(f"observation_mode must be one of {list(OBSERVATION_MODES)}, got {observation_mode!r}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+        if render_mode is not None and (not isinstance(render_mode, str) or render_mode not in self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
         if max_steps is not None and max_steps < 1:
             raise ValueError(f"max_steps must be a positive integer, got {max_steps}")
@@ -231,6 +233,8 @@ class EnergyCoverageEnv(gym.Env):
         self._needs_frontier = self._frontier_plane or self.frontier_shaping != 0.0
         self.render_mode = render_mode
         self._max_steps_arg = None if max_steps is None else int(max_steps)
+        if isinstance(map_size, bool) or not isinstance(map_size, (int, np.integer)):
+            raise ValueError(f"map_size must be an integer, got {map_size!r}")
         self._generator_kwargs = dict(
             size=int(map_size), obstacle_density=obstacle_density, n_chargers=n_chargers, layout=layout
         )

@@ -118,14 +118,22 @@ def generate_map(
         raise ValueError(f"size must be at least {_MIN_SIZE} and at most {MAX_SIZE}, got {size}")
     if layout not in LAYOUTS:
         raise ValueError(f"unknown charger layout {layout!r}; choose one of {', '.join(LAYOUTS)}")
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    if isinstance(seed, np.random.Generator):
+        rng = seed
+    else:
+        try:
+            rng = np.random.default_rng(seed)
+        except (TypeError, ValueError) as error:
+            raise ValueError(f"seed must be None, a non-negative integer or a numpy Generator, got {seed!r} "
+                             f"({error})") from None
     low, high = _range("obstacle_density", obstacle_density, float)
     if not 0.0 <= low <= high < 0.6:
         raise ValueError(f"obstacle_density must lie in [0, 0.6) (a range low <= high), got {obstacle_density!r}")
     density = float(rng.uniform(low, high)) if np.ndim(obstacle_density) == 1 else low  # a range is drawn from
     low_n, high_n = _range("n_chargers", n_chargers, int)
-    if not 1 <= low_n <= high_n:
-        raise ValueError(f"n_chargers must be at least 1 (a range low <= high), got {n_chargers!r}")
+    if not 1 <= low_n <= high_n <= size * size:
+        raise ValueError(f"n_chargers must be at least 1 and at most the {size * size} cells (a range low <= high), "
+                         f"got {n_chargers!r}")
     count = int(rng.integers(low_n, high_n + 1)) if np.ndim(n_chargers) == 1 else low_n
     if count < 1:
         raise ValueError(f"n_chargers must be at least 1, got {count}")
