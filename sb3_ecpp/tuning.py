@@ -112,8 +112,26 @@ class TrialEvalCallback(BaseCallback):
         return True
 
 
+def check_overrides(overrides: Dict[str, Any]) -> None:
+    """Refuse ``algo_overrides`` that DiscreteSAC does not take, or numbers that are not numbers, naming the key."""
+    import inspect
+    import numbers
+
+    from sb3_ecpp.discrete_sac import DiscreteSAC
+
+    parameters = inspect.signature(DiscreteSAC.__init__).parameters
+    for key, value in overrides.items():
+        if key not in parameters or key in ("self", "policy", "env"):
+            raise ValueError(f"--algo-overrides: DiscreteSAC has no setting {key!r}")
+        default = parameters[key].default
+        numeric = isinstance(default, numbers.Real) and not isinstance(default, bool)
+        if numeric and (isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value)):
+            raise ValueError(f"--algo-overrides: {key} must be a finite number, got {value!r}")
+
+
 def check_budget(config: TuningConfig) -> None:
     """Refuse a trial budget that would train nothing: DiscreteSAC learns only after ``learning_starts`` steps."""
+    check_overrides(config.algo_overrides)
     settings = {**hyperparameters("discrete_sac", config.extractor, view=config.view), **config.algo_overrides}
     starts = int(settings.get("learning_starts", 0))
     if config.timesteps <= starts:
@@ -191,8 +209,14 @@ def storage_for(storage: Optional[str], out: Path,
     else:
         url = storage
     try:
+        import inspect
+
+        # Optuna 4.9 renamed the callback that handles the trials of dead workers
+        callback = ("heartbeat_stale_trial_callback"
+                    if "heartbeat_stale_trial_callback" in inspect.signature(optuna.storages.RDBStorage).parameters
+                    else "failed_trial_callback")
         return optuna.storages.RDBStorage(url, heartbeat_interval=heartbeat[0], grace_period=heartbeat[1],
-                                          failed_trial_callback=RetryFailedTrialCallback(max_retry=1))
+                                          **{callback: RetryFailedTrialCallback(max_retry=1)})
     except Exception as error:  # noqa: BLE001 - SQLAlchemy's errors depend on the URL's driver
         message = str(error).splitlines()[0] if str(error) else ""
         raise ValueError(f"--storage {url}: cannot open the study storage ({type(error).__name__}: {message}); "

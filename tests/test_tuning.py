@@ -106,11 +106,17 @@ def test_the_trial_of_a_killed_worker_is_marked_failed_and_retried(tmp_path):
 @pytest.mark.parametrize("extra, message", [
     (["--timesteps", "500", "--algo-overrides", "{}"], "--timesteps 500 trains nothing: .*learning_starts=1000"),
     (["--storage", "foo://x"], "--storage foo://x: cannot open the study storage"),
+    (["--algo-overrides", '{"nope": 1}'], "--algo-overrides: DiscreteSAC has no setting 'nope'"),
+    (["--algo-overrides", '{"gamma": "abc", "learning_starts": 100}'], "--algo-overrides: gamma must be a finite number"),
     (["--storage", "sqlite:////proc/nope/study.db"], "--storage sqlite:////proc/nope/study.db: cannot open"),
+    (["--storage", "TEXT"], "notes.db: cannot open the study storage"),
 ])
 def test_bad_tuning_arguments_are_one_line_errors_before_any_trial(tmp_path, capsys, extra, message):
     import re
 
+    if extra == ["--storage", "TEXT"]:
+        (tmp_path / "notes.db").write_text("not a database")
+        extra = ["--storage", f"sqlite:///{tmp_path / 'notes.db'}"]
     argv = tiny_cli(tmp_path, "--study-name", "bad", "--n-trials", "1")
     for flag, value in zip(extra[::2], extra[1::2]):
         if flag in argv:
