@@ -194,8 +194,6 @@ def storage_for(storage: Optional[str], out: Path,
 
     :raises ValueError: naming ``--storage`` when the storage cannot be opened
     """
-    from optuna.storages import RetryFailedTrialCallback
-
     if storage is None:
         out.mkdir(parents=True, exist_ok=True)
         url = f"sqlite:///{(out / 'study.db').resolve()}"
@@ -211,12 +209,12 @@ def storage_for(storage: Optional[str], out: Path,
     try:
         import inspect
 
-        # Optuna 4.9 renamed the callback that handles the trials of dead workers
-        callback = ("heartbeat_stale_trial_callback"
-                    if "heartbeat_stale_trial_callback" in inspect.signature(optuna.storages.RDBStorage).parameters
-                    else "failed_trial_callback")
-        return optuna.storages.RDBStorage(url, heartbeat_interval=heartbeat[0], grace_period=heartbeat[1],
-                                          **{callback: RetryFailedTrialCallback(max_retry=1)})
+        # Optuna 4.9 renamed the callback that handles the trials of dead workers, and its retry class
+        if "heartbeat_stale_trial_callback" in inspect.signature(optuna.storages.RDBStorage).parameters:
+            retry = {"heartbeat_stale_trial_callback": optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=1)}
+        else:
+            retry = {"failed_trial_callback": optuna.storages.RetryFailedTrialCallback(max_retry=1)}
+        return optuna.storages.RDBStorage(url, heartbeat_interval=heartbeat[0], grace_period=heartbeat[1], **retry)
     except Exception as error:  # noqa: BLE001 - SQLAlchemy's errors depend on the URL's driver
         message = str(error).splitlines()[0] if str(error) else ""
         raise ValueError(f"--storage {url}: cannot open the study storage ({type(error).__name__}: {message}); "

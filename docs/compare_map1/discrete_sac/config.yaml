@@ -1,3 +1,25 @@
+status: complete
+arguments:
+  algo: discrete_sac
+  env_kwargs:
+    observation_mode: frontier
+    map: map1
+    max_energy: 100.0
+    min_energy: 10.0
+    frontier_shaping: 0.0
+  timesteps: 6000
+  seed: 0
+  extractor: mlp
+  history: 1
+  paper: false
+  overrides:
+    bc_coef: 1.0
+  view: egocentric
+  eval_freq: 2000
+  eval_episodes: 3
+  deterministic_eval: false
+  demonstrations: 1
+  pretrain_steps: 2000
 algo: discrete_sac
 env_kwargs:
   observation_mode: frontier
@@ -5,14 +27,14 @@ env_kwargs:
   max_energy: 100.0
   min_energy: 10.0
   frontier_shaping: 0.0
-timesteps: 30000
+timesteps: 6000
 seed: 0
 extractor: mlp
 history: 1
 paper: false
 shield: false
 view: egocentric
-train_seconds: 1309.8
+train_seconds: 62.5
 deterministic_eval: false
 demonstrations:
   episodes: 1
@@ -48,4 +70,4 @@ checkpoint:
   best_coverage_pct: 100.0
   best_return: 169.7000048160553
   last_coverage_pct: 100.0
-  last_path_length: 211.66666666666666
+  last_path_length: 202.0
