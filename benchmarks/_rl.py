@@ -18,9 +18,11 @@ from typing import Any, Dict, List, Sequence
 import numpy as np
 from tqdm import tqdm
 
-#: ``train_model`` settings of the command line: its recipe and its checkpoint selection, without the greedy-planner
-#: demonstrations it adds for DiscreteSAC by default (``sb3_ecpp.training.DEMONSTRATION_DEFAULTS``)
-CLI_RECIPE = dict(view="egocentric", extractor="mlp", eval_freq=2_000, eval_episodes=3)
+from sb3_ecpp.recipe import PRESETS
+
+#: ``train_model`` settings of the command line (``sb3_ecpp.recipe.PRESETS["recipe"]``): its view, extractor and
+#: checkpoint selection, without the greedy-planner demonstrations it adds for DiscreteSAC by default
+CLI_RECIPE = {k: getattr(PRESETS["recipe"], k) for k in ("view", "extractor", "eval_freq", "eval_episodes")}
 
 
 def _episode_logger():

@@ -11,7 +11,9 @@ from typing import Any, Dict, List, Optional
 
 import numpy as np
 
-from sb3_ecpp.training import DEMONSTRATION_DEFAULTS, RANDOM_MAP_DEMONSTRATIONS, demonstration_kwargs
+from sb3_ecpp.recipe import PRESETS, RANDOM_MAP_DEMONSTRATIONS, demonstration_kwargs
+
+RECIPE = PRESETS["recipe"]
 
 #: Default DiscreteSAC budget of ``compare``: three checkpoint evaluations (every 2 000 steps). Started from one
 #: greedy episode, the recipe's best checkpoint is found by then on Maps 1-3 (the ``best_step`` column of
@@ -63,7 +65,8 @@ def _add_env_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--map", default="map1",
                         help="built-in map (map1, map2, map3, paper_example), a map file, or 'random' (default: map1)")
     parser.add_argument("--max-energy", type=POSITIVE, default=100.0, help="battery capacity E_max (default: 100)")
-    parser.add_argument("--min-energy", type=NON_NEGATIVE, default=10.0, help="reserve e_min kept for the way back (default: 10)")
+    parser.add_argument("--min-energy", type=NON_NEGATIVE, default=10.0,
+                        help="reserve e_min kept for the way back (default: 10)")
     parser.add_argument("--observation-mode", choices=["energy", "paper", "frontier"], default=None,
                         help="'paper': the paper's 4 planes; 'energy' adds the battery plane; 'frontier' adds a plane "
                              "of distances to the nearest uncovered cell too (default: the view's choice -- frontier "
@@ -84,7 +87,7 @@ def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> 
                         help="features extractor: 'paper' (conv + attention over every cell + conv + LSTM), 'fast' "
                              "(attention over the pooled map, about 5x faster on a CPU) or 'mlp' (none) "
                              "(default: mlp; paper with --paper-settings)")
-    parser.add_argument("--eval-freq", type=COUNT, default=2_000,
+    parser.add_argument("--eval-freq", type=COUNT, default=RECIPE.eval_freq,
                         help="steps between checkpoint evaluations; the best checkpoint is kept (0: the final "
                              "weights) (default: 2000)")
     parser.add_argument("--deterministic", action="store_true",
@@ -93,14 +96,14 @@ def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> 
                         help="DiscreteSAC: episodes of the energy-aware greedy planner on the training map to start "
                              "from -- put in the replay buffer, cloned by the actor before training and kept in its "
                              "loss (see --bc-coef); 0 learns from the agent's own experience only (default: "
-                             f"{DEMONSTRATION_DEFAULTS['demonstrations']}, {RANDOM_MAP_DEMONSTRATIONS} with --map random, "
+                             f"{RECIPE.demonstrations}, {RANDOM_MAP_DEMONSTRATIONS} with --map random, "
                              "one map each; 0 with --paper-settings or another --algo)")
-    parser.add_argument("--pretrain-steps", type=COUNT, default=DEMONSTRATION_DEFAULTS["pretrain_steps"],
+    parser.add_argument("--pretrain-steps", type=COUNT, default=RECIPE.pretrain_steps,
                         help="behaviour-cloning steps of the actor on the demonstrations before training "
-                             f"(default: {DEMONSTRATION_DEFAULTS['pretrain_steps']})")
-    parser.add_argument("--bc-coef", type=NON_NEGATIVE, default=DEMONSTRATION_DEFAULTS["bc_coef"],
+                             f"(default: {RECIPE.pretrain_steps})")
+    parser.add_argument("--bc-coef", type=NON_NEGATIVE, default=RECIPE.bc_coef,
                         help="weight of the behaviour-cloning term in DiscreteSAC's actor loss while it trains "
-                             f"(default: {DEMONSTRATION_DEFAULTS['bc_coef']:g})")
+                             f"(default: {RECIPE.bc_coef:g})")
     parser.add_argument("--history", type=POSITIVE_INT, default=1, help="frames the extractor's LSTM sees (default: 1)")
     parser.add_argument("--paper-settings", action="store_true",
                         help="the paper's system: DiscreteSAC with its Table 1 settings (no masks, one-step "
@@ -122,16 +125,15 @@ def _env_kwargs(args: argparse.Namespace) -> Dict[str, Any]:
 def _resolve_paper_settings(args: argparse.Namespace) -> None:
     """Fill the view, extractor and observation mode left unset (the paper's with --paper-settings, else ours), and
     the demonstrations (none for the paper's system and the other algorithms)."""
-    if getattr(args, "paper_settings", False):
-        args.view = args.view or "global"
-        args.extractor = args.extractor or "paper"
-        args.observation_mode = args.observation_mode or "paper"
-    elif hasattr(args, "view"):
-        args.view = args.view or "egocentric"
-        args.extractor = args.extractor or "mlp"
-    if hasattr(args, "demonstrations") and args.demonstrations is None:
-        learns_from_demos = getattr(args, "algo", "discrete_sac") == "discrete_sac" and not args.paper_settings
-        per_map = RANDOM_MAP_DEMONSTRATIONS if args.map == "random" else DEMONSTRATION_DEFAULTS["demonstrations"]
+    if not hasattr(args, "view"):
+        return
+    preset = PRESETS["paper" if args.paper_settings else "recipe"]
+    args.view = args.view or preset.view
+    args.extractor = args.extractor or preset.extractor
+    args.observation_mode = args.observation_mode or preset.observation_mode
+    if args.demonstrations is None:
+        learns_from_demos = getattr(args, "algo", "discrete_sac") == "discrete_sac" and preset.demonstrations > 0
+        per_map = RANDOM_MAP_DEMONSTRATIONS if args.map == "random" else preset.demonstrations
         args.demonstrations = per_map if learns_from_demos else 0
 
 

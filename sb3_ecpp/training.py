@@ -1,11 +1,11 @@
-"""Training recipes: which algorithm, networks and settings the command line uses, and how a run is saved."""
+"""Training runs: an algorithm trained on the coverage env with the recipe of :mod:`sb3_ecpp.recipe`, saved as it goes."""
 
 from __future__ import annotations
 
 import json
 import time
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple, Union
 
 import gymnasium as gym
 import numpy as np
@@ -19,10 +19,22 @@ from stable_baselines3.common.monitor import Monitor
 
 from sb3_ecpp.callbacks import CoverageEvalCallback, CoverageMetricsCallback
 from sb3_ecpp.demonstrations import collect_demonstrations
-from sb3_ecpp.discrete_sac import PAPER_HYPERPARAMETERS, DiscreteSAC
+from sb3_ecpp.discrete_sac import DiscreteSAC
 from sb3_ecpp.envs import EgocentricView, EnergyCoverageEnv, FrameHistory, SafetyShield
-from sb3_ecpp.evaluation import takes_action_masks
-from sb3_ecpp.extractors import CoverageAttentionLSTMExtractor
+from sb3_ecpp.recipe import (  # noqa: F401  (the recipe's names, also read from here)
+    DEMONSTRATION_DEFAULTS,
+    EGOCENTRIC_RADIUS,
+    EXTRACTORS,
+    OBSERVATION_KEYS,
+    PRESETS,
+    RANDOM_MAP_DEMONSTRATIONS,
+    VIEW_ENV_DEFAULTS,
+    VIEWS,
+    TrainConfig,
+    demonstration_kwargs,
+    hyperparameters,
+    recipe_env_kwargs,
+)
 
 ALGORITHMS = {
     "discrete_sac": DiscreteSAC,
@@ -33,30 +45,6 @@ ALGORITHMS = {
 }
 #: Algorithms that read the env's action masks themselves; the others run behind a SafetyShield.
 MASK_AWARE = {"discrete_sac", "maskable_ppo"}
-#: What the policy sees: the whole field (the paper) or a window centred on the robot (EgocentricView).
-VIEWS = ("global", "egocentric")
-#: Features extractors: the paper's (full attention), its pooled variant, or a plain MLP (egocentric view only).
-EXTRACTORS = ("paper", "fast", "mlp")
-#: Half-width of the egocentric window (9 x 9 cells).
-EGOCENTRIC_RADIUS = 4
-#: Env settings each view trains with unless the user sets them: the egocentric window reads the frontier plane.
-VIEW_ENV_DEFAULTS: Dict[str, Dict[str, Any]] = {"global": {}, "egocentric": {"observation_mode": "frontier"}}
-#: Settings that must be the same at evaluation as at training (the observation the policy reads).
-OBSERVATION_KEYS = ("observation_mode",)
-#: How the command line's DiscreteSAC starts from the greedy planner (benchmarks/results/recipe_ablation_demonstrations.md):
-#: one planner episode on the training map, cloned by the actor for 2 000 steps, kept in the actor loss with weight 1.
-DEMONSTRATION_DEFAULTS: Dict[str, Any] = dict(demonstrations=1, pretrain_steps=2_000, bc_coef=1.0)
-#: Planner episodes on ``map="random"``, one map each (benchmarks/results/generalization_demonstrations.md).
-RANDOM_MAP_DEMONSTRATIONS = 50
-
-
-def demonstration_kwargs(demonstrations: int = DEMONSTRATION_DEFAULTS["demonstrations"],
-                         pretrain_steps: int = DEMONSTRATION_DEFAULTS["pretrain_steps"],
-                         bc_coef: float = DEMONSTRATION_DEFAULTS["bc_coef"]) -> Dict[str, Any]:
-    """:func:`train_model` keyword arguments that start DiscreteSAC from ``demonstrations`` greedy-planner episodes."""
-    return dict(demonstrations=demonstrations, pretrain_steps=pretrain_steps, overrides=dict(bc_coef=bc_coef))
-
-
 def map_kwargs(map_spec: str) -> Dict[str, Any]:
     """Env keyword arguments for a map name, a map file, or ``"random"``."""
     return {"map": map_spec}
@@ -82,66 +70,8 @@ def make_env_factory(env_kwargs: Dict[str, Any], history: int = 1, shield: bool 
     return factory
 
 
-def hyperparameters(algo: str, extractor: str = "mlp", history: int = 1, paper: bool = False,
-                    view: str = "egocentric") -> Dict[str, Any]:
-    """
-    The recipe's settings of ``algo`` (constructor keyword arguments, ``policy`` included).
-
-    :param algo: one of :data:`ALGORITHMS`
-    :param extractor: ``"paper"`` (full attention), ``"fast"`` (pooled attention) or ``"mlp"`` (no extractor)
-    :param history: frames the extractor's LSTM sees
-    :param paper: DiscreteSAC exactly with the paper's Table 1 settings (no masks, no n-step returns)
-    :param view: ``"global"`` (the whole field) or ``"egocentric"`` (a window centred on the robot)
-    """
-    if algo not in ALGORITHMS:
-        raise ValueError(f"unknown algorithm {algo!r}; choose one of {', '.join(ALGORITHMS)}")
-    if extractor not in EXTRACTORS:
-        raise ValueError(f"extractor must be one of {', '.join(EXTRACTORS)}, got {extractor!r}")
-    if view not in VIEWS:
-        raise ValueError(f"view must be one of {', '.join(VIEWS)}, got {view!r}")
-    if extractor == "mlp" and history > 1:
-        raise ValueError("history > 1 needs the extractor's LSTM; use extractor='paper' or 'fast'")
-    extractor_kwargs = dict(attention="full" if extractor == "paper" else "pooled", history=history)
-    if view == "egocentric":
-        # The 9 x 9 window is small: a 3 x 3 kernel sees the neighbours, and attention over 81 cells is cheap.
-        extractor_kwargs.update(kernel_size=3)
-    mlp = extractor == "mlp"
-    if algo == "discrete_sac":
-        settings: Dict[str, Any] = dict(
-            policy="MlpPolicy" if mlp else "CoveragePolicy",
-            policy_kwargs=dict(net_arch=[256, 256]) if mlp else dict(features_extractor_kwargs=extractor_kwargs,
-                                                                     net_arch=[128]),
-            **PAPER_HYPERPARAMETERS,
-        )
-        if not paper:
-            # float16 observations in the buffer: a 50 000-transition run stays well under 1 GB
-            settings.update(use_masking=True, learning_starts=1_000, n_steps=3, target_entropy_ratio=0.5,
-                            replay_buffer_kwargs=dict(compress_observations=True))
-        if view == "egocentric" and not paper:
-            # Measured on Map 1 (benchmarks/results/recipe_ablation.md): gamma 0.9 took coverage from 97.5 to 100 %;
-            # the slower critic and the lower entropy target shortened the paths a little (2.18x -> 1.99x greedy's).
-            settings.update(gamma=0.9, critic_learning_rate=3e-4, target_entropy_ratio=0.1)
-        return settings
-    cnn = dict(features_extractor_class=CoverageAttentionLSTMExtractor, features_extractor_kwargs=extractor_kwargs,
-               normalize_images=False)
-    policy, policy_kwargs = ("MlpPolicy", {}) if mlp else ("CnnPolicy", cnn)
-    if algo in ("dqn", "qrdqn"):
-        return dict(policy=policy, policy_kwargs={**policy_kwargs, "net_arch": [256, 256] if mlp else [128]},
-                    learning_rate=3e-4, gamma=0.98, buffer_size=50_000, batch_size=64, learning_starts=1_000,
-                    exploration_fraction=0.3, target_update_interval=1_000)
-    return dict(policy=policy, policy_kwargs=policy_kwargs, learning_rate=3e-4, gamma=0.95, n_steps=512, batch_size=64,
-                n_epochs=4, ent_coef=0.01)
-
-
-def recipe_env_kwargs(env_kwargs: Dict[str, Any], view: str) -> Dict[str, Any]:
-    """The env settings a run uses: the view's defaults (:data:`VIEW_ENV_DEFAULTS`), then the user's."""
-    if view not in VIEWS:
-        raise ValueError(f"view must be one of {', '.join(VIEWS)}, got {view!r}")
-    return {**VIEW_ENV_DEFAULTS[view], **{k: v for k, v in env_kwargs.items() if v is not None}}
-
-
 def train_model(
-    algo: str,
+    algo: Union[str, TrainConfig],
     env_kwargs: Dict[str, Any],
     timesteps: int,
     out: Optional[Path] = None,
@@ -177,6 +107,9 @@ def train_model(
     (:class:`CoverageEvalCallback`, under ``eval/`` in TensorBoard) and the best checkpoint (coverage, then
     return) is the one returned and saved -- the final weights are saved as ``last_model.zip`` beside it.
 
+    :param algo: the algorithm's name, or a :class:`~sb3_ecpp.recipe.TrainConfig` (e.g. ``PRESETS["recipe"]``, what
+        the command line runs), whose choices then replace the keyword arguments it covers (view, extractor,
+        history, paper, demonstrations, pretrain_steps, eval_freq, eval_episodes, deterministic_eval, overrides)
     :param view: ``"global"`` or ``"egocentric"`` (see :data:`VIEWS`)
     :param eval_freq: steps between checkpoint evaluations (0: keep the final weights)
     :param eval_episodes: episodes per checkpoint evaluation
@@ -189,6 +122,11 @@ def train_model(
     :param pretrain_steps: behaviour-cloning steps of the actor on the demonstrations before learning
     :return: the model and its configuration (what ``config.yaml`` holds)
     """
+    if isinstance(algo, TrainConfig):
+        return train_model(**algo.train_model_kwargs(), env_kwargs=algo.env_kwargs(env_kwargs), timesteps=timesteps,
+                           out=out, seed=seed, tensorboard_log=tensorboard_log, device=device,
+                           progress_bar=progress_bar, verbose=verbose, extra_callbacks=extra_callbacks,
+                           _resume=_resume)
     env_kwargs = recipe_env_kwargs(env_kwargs, view)
     if demonstrations < 0 or pretrain_steps < 0:
         raise ValueError(f"demonstrations and pretrain_steps must be >= 0, got {demonstrations} and {pretrain_steps}")

@@ -20,14 +20,15 @@ import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import optuna
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_ecpp.evaluation import evaluate
-from sb3_ecpp.training import hyperparameters, make_env_factory, recipe_env_kwargs, train_model
+from sb3_ecpp.recipe import PRESETS, hyperparameters, recipe_env_kwargs
+from sb3_ecpp.training import make_env_factory, train_model
 
 #: Seconds between a running trial's heartbeats, and after how many without one a trial counts as dead.
 HEARTBEAT_INTERVAL, HEARTBEAT_GRACE = 30, 120
@@ -61,8 +62,8 @@ class TuningConfig:
     tune_algorithm: bool = False
     max_violations: float = 0.0
     algo_overrides: Dict[str, Any] = field(default_factory=dict)
-    view: str = "egocentric"
-    extractor: str = "mlp"
+    view: str = PRESETS["recipe"].view
+    extractor: str = PRESETS["recipe"].extractor
     deterministic_eval: bool = False
 
 

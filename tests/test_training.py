@@ -71,3 +71,43 @@ def test_recipe_learns_the_small_example_map():
     assert result.summary["coverage_pct"].mean >= 95.0
     assert result.summary["stranded"].mean == 0.0
     assert np.mean([e["path_length"] for e in result.episodes]) < 60
+
+
+def test_the_zoo_file_of_the_recipe_is_the_recipe():
+    """zoo_configs/discrete_sac_egocentric.yml is written from sb3_ecpp.recipe; it must not drift from it."""
+    import yaml
+
+    from sb3_ecpp.recipe import PRESETS, zoo_hyperparameters
+
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "zoo_configs" / "discrete_sac_egocentric.yml"
+    on_disk = yaml.safe_load(path.read_text())
+    assert on_disk == zoo_hyperparameters(PRESETS["recipe"]), "regenerate it: python -m sb3_ecpp.recipe"
+    entry = on_disk["sb3_ecpp/EnergyCoverage-Map1-v0"]
+    recipe = PRESETS["recipe"].hyperparameters()
+    assert entry["gamma"] == recipe["gamma"] and entry["n_steps"] == recipe["n_steps"]
+    assert entry["env_kwargs"] == {"observation_mode": "frontier"}
+
+
+def test_a_preset_trains_as_the_command_line_does(tmp_path):
+    """train_model(PRESETS["recipe"], ...) is what sb3-ecpp train runs: the same arguments reach the run."""
+    import yaml
+
+    from sb3_ecpp.cli import _resolve_paper_settings, _training_kwargs, build_parser
+    from sb3_ecpp.recipe import PRESETS, TrainConfig
+
+    _, config = train_model(PRESETS["recipe"].replace(eval_freq=0, pretrain_steps=50), {"map": "paper_example"}, 200,
+                            out=tmp_path / "preset")
+    args = build_parser().parse_args(["train", "--map", "paper_example", "--eval-freq", "0", "--pretrain-steps", "50"])
+    _resolve_paper_settings(args)
+    cli = _training_kwargs(args)
+    recorded = yaml.safe_load((tmp_path / "preset" / "config.yaml").read_text())["arguments"]
+    for key in ("view", "extractor", "history", "paper", "eval_freq", "demonstrations", "pretrain_steps", "overrides"):
+        assert recorded[key] == cli[key], key
+    assert recorded["env_kwargs"]["observation_mode"] == "frontier"
+    paper = PRESETS["paper"]
+    assert (paper.view, paper.extractor, paper.observation_mode, paper.demonstrations) == ("global", "paper", "paper", 0)
+    assert TrainConfig.from_dict(paper.to_dict()) == paper
+    with pytest.raises(ValueError, match="unknown TrainConfig fields \\['nope'\\]"):
+        TrainConfig.from_dict({"nope": 1})

@@ -67,3 +67,4 @@ def test_zoo_runs_the_egocentric_recipe(tmp_path):
 
     model = DiscreteSAC.load(model_file)
     assert model.observation_space.shape == (5, 9, 9)  # the egocentric window of the frontier planes
+

@@ -1,0 +1,242 @@
+"""
+The training recipe, in one place: what ``sb3-ecpp train`` and ``compare``, :func:`~sb3_ecpp.training.train_model`,
+tuning, the benchmarks and the RL Zoo files (``zoo_configs/``, generated from here) run.
+
+- :class:`TrainConfig`: every choice of a run besides the env and the budget; :data:`PRESETS` names two:
+  ``"recipe"`` (the package's: an egocentric window read by an MLP, masks, 3-step returns, one greedy episode
+  cloned at the start) and ``"paper"`` (the paper's system: the whole field in four planes, its extractor,
+  Table 1's settings, no masks, no demonstrations).
+- :func:`hyperparameters`: the algorithm's constructor settings for a view, an extractor and a history.
+- :func:`zoo_hyperparameters`: the recipe as the RL Zoo's YAML reads it.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Dict, Optional
+
+from sb3_ecpp.discrete_sac import PAPER_HYPERPARAMETERS
+from sb3_ecpp.extractors import CoverageAttentionLSTMExtractor
+
+#: The algorithms a run may train (their classes: :data:`sb3_ecpp.training.ALGORITHMS`).
+ALGORITHM_NAMES = ("discrete_sac", "dqn", "qrdqn", "ppo", "maskable_ppo")
+
+#: What the policy sees: the whole field (the paper) or a window centred on the robot (EgocentricView).
+VIEWS = ("global", "egocentric")
+#: Features extractors: the paper's (full attention), its pooled variant, or a plain MLP (egocentric view only).
+EXTRACTORS = ("paper", "fast", "mlp")
+#: Half-width of the egocentric window (9 x 9 cells).
+EGOCENTRIC_RADIUS = 4
+#: Env settings each view trains with unless the user sets them: the egocentric window reads the frontier plane.
+VIEW_ENV_DEFAULTS: Dict[str, Dict[str, Any]] = {"global": {}, "egocentric": {"observation_mode": "frontier"}}
+#: Settings that must be the same at evaluation as at training (the observation the policy reads).
+OBSERVATION_KEYS = ("observation_mode",)
+#: How the command line's DiscreteSAC starts from the greedy planner (benchmarks/results/recipe_ablation_demonstrations.md):
+#: one planner episode on the training map, cloned by the actor for 2 000 steps, kept in the actor loss with weight 1.
+DEMONSTRATION_DEFAULTS: Dict[str, Any] = dict(demonstrations=1, pretrain_steps=2_000, bc_coef=1.0)
+#: Planner episodes on ``map="random"``, one map each (benchmarks/results/generalization_demonstrations.md).
+RANDOM_MAP_DEMONSTRATIONS = 50
+
+
+def demonstration_kwargs(demonstrations: int = DEMONSTRATION_DEFAULTS["demonstrations"],
+                         pretrain_steps: int = DEMONSTRATION_DEFAULTS["pretrain_steps"],
+                         bc_coef: float = DEMONSTRATION_DEFAULTS["bc_coef"]) -> Dict[str, Any]:
+    """:func:`train_model` keyword arguments that start DiscreteSAC from ``demonstrations`` greedy-planner episodes."""
+    return dict(demonstrations=demonstrations, pretrain_steps=pretrain_steps, overrides=dict(bc_coef=bc_coef))
+
+
+def hyperparameters(algo: str, extractor: str = "mlp", history: int = 1, paper: bool = False,
+                    view: str = "egocentric") -> Dict[str, Any]:
+    """
+    The recipe's settings of ``algo`` (constructor keyword arguments, ``policy`` included).
+
+    :param algo: one of :data:`ALGORITHM_NAMES`
+    :param extractor: ``"paper"`` (full attention), ``"fast"`` (pooled attention) or ``"mlp"`` (no extractor)
+    :param history: frames the extractor's LSTM sees
+    :param paper: DiscreteSAC exactly with the paper's Table 1 settings (no masks, no n-step returns)
+    :param view: ``"global"`` (the whole field) or ``"egocentric"`` (a window centred on the robot)
+    """
+    if algo not in ALGORITHM_NAMES:
+        raise ValueError(f"unknown algorithm {algo!r}; choose one of {', '.join(ALGORITHM_NAMES)}")
+    if extractor not in EXTRACTORS:
+        raise ValueError(f"extractor must be one of {', '.join(EXTRACTORS)}, got {extractor!r}")
+    if view not in VIEWS:
+        raise ValueError(f"view must be one of {', '.join(VIEWS)}, got {view!r}")
+    if extractor == "mlp" and history > 1:
+        raise ValueError("history > 1 needs the extractor's LSTM; use extractor='paper' or 'fast'")
+    extractor_kwargs = dict(attention="full" if extractor == "paper" else "pooled", history=history)
+    if view == "egocentric":
+        # The 9 x 9 window is small: a 3 x 3 kernel sees the neighbours, and attention over 81 cells is cheap.
+        extractor_kwargs.update(kernel_size=3)
+    mlp = extractor == "mlp"
+    if algo == "discrete_sac":
+        settings: Dict[str, Any] = dict(
+            policy="MlpPolicy" if mlp else "CoveragePolicy",
+            policy_kwargs=dict(net_arch=[256, 256]) if mlp else dict(features_extractor_kwargs=extractor_kwargs,
+                                                                     net_arch=[128]),
+            **PAPER_HYPERPARAMETERS,
+        )
+        if not paper:
+            # float16 observations in the buffer: a 50 000-transition run stays well under 1 GB
+            settings.update(use_masking=True, learning_starts=1_000, n_steps=3, target_entropy_ratio=0.5,
+                            replay_buffer_kwargs=dict(compress_observations=True))
+        if view == "egocentric" and not paper:
+            # Measured on Map 1 (benchmarks/results/recipe_ablation.md): gamma 0.9 took coverage from 97.5 to 100 %;
+            # the slower critic and the lower entropy target shortened the paths a little (2.18x -> 1.99x greedy's).
+            settings.update(gamma=0.9, critic_learning_rate=3e-4, target_entropy_ratio=0.1)
+        return settings
+    cnn = dict(features_extractor_class=CoverageAttentionLSTMExtractor, features_extractor_kwargs=extractor_kwargs,
+               normalize_images=False)
+    policy, policy_kwargs = ("MlpPolicy", {}) if mlp else ("CnnPolicy", cnn)
+    if algo in ("dqn", "qrdqn"):
+        return dict(policy=policy, policy_kwargs={**policy_kwargs, "net_arch": [256, 256] if mlp else [128]},
+                    learning_rate=3e-4, gamma=0.98, buffer_size=50_000, batch_size=64, learning_starts=1_000,
+                    exploration_fraction=0.3, target_update_interval=1_000)
+    return dict(policy=policy, policy_kwargs=policy_kwargs, learning_rate=3e-4, gamma=0.95, n_steps=512, batch_size=64,
+                n_epochs=4, ent_coef=0.01)
+
+
+def recipe_env_kwargs(env_kwargs: Dict[str, Any], view: str) -> Dict[str, Any]:
+    """The env settings a run uses: the view's defaults (:data:`VIEW_ENV_DEFAULTS`), then the user's."""
+    if view not in VIEWS:
+        raise ValueError(f"view must be one of {', '.join(VIEWS)}, got {view!r}")
+    return {**VIEW_ENV_DEFAULTS[view], **{k: v for k, v in env_kwargs.items() if v is not None}}
+
+
+@dataclass
+class TrainConfig:
+    """
+    Every choice of a training run besides the env and the budget (the package's recipe by default).
+
+    :param algo: one of :data:`ALGORITHM_NAMES`
+    :param view: ``"egocentric"`` (a window centred on the robot) or ``"global"`` (the whole field)
+    :param extractor: ``"mlp"``, ``"paper"`` (the paper's conv + attention + conv + LSTM) or ``"fast"`` (pooled)
+    :param history: frames the extractor's LSTM sees
+    :param paper: DiscreteSAC with exactly the paper's Table 1 settings (no masks, no n-step returns)
+    :param observation_mode: the env's observation planes (None: the view's default, :data:`VIEW_ENV_DEFAULTS`)
+    :param demonstrations: greedy-planner episodes on the training env to start DiscreteSAC from (0: none)
+    :param pretrain_steps: behaviour-cloning steps of the actor on them before learning
+    :param bc_coef: weight of the cloning term kept in the actor loss
+    :param eval_freq: steps between checkpoint evaluations (0: keep the final weights)
+    :param eval_episodes: episodes per checkpoint evaluation
+    :param deterministic_eval: select checkpoints with greedy actions (None: sample DiscreteSAC's policy)
+    :param overrides: the algorithm's settings on top of :func:`hyperparameters`
+    """
+
+    algo: str = "discrete_sac"
+    view: str = "egocentric"
+    extractor: str = "mlp"
+    history: int = 1
+    paper: bool = False
+    observation_mode: Optional[str] = None
+    demonstrations: int = DEMONSTRATION_DEFAULTS["demonstrations"]
+    pretrain_steps: int = DEMONSTRATION_DEFAULTS["pretrain_steps"]
+    bc_coef: float = DEMONSTRATION_DEFAULTS["bc_coef"]
+    eval_freq: int = 2_000
+    eval_episodes: int = 3
+    deterministic_eval: Optional[bool] = None
+    overrides: Dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        hyperparameters(self.algo, self.extractor, self.history, self.paper, self.view)  # validates them
+        if self.demonstrations and self.algo != "discrete_sac":
+            raise ValueError(f"demonstrations are for discrete_sac only, not {self.algo}")
+
+    def replace(self, **changes: Any) -> "TrainConfig":
+        """A copy with ``changes``."""
+        return dataclasses.replace(self, **changes)
+
+    def hyperparameters(self) -> Dict[str, Any]:
+        """The algorithm's constructor settings: :func:`hyperparameters`, the cloning weight, the overrides."""
+        settings = hyperparameters(self.algo, self.extractor, self.history, self.paper, self.view)
+        if self.demonstrations:
+            settings["bc_coef"] = self.bc_coef
+        return {**settings, **self.overrides}
+
+    def env_kwargs(self, env_kwargs: Dict[str, Any]) -> Dict[str, Any]:
+        """The env settings a run on ``env_kwargs`` uses (the observation mode this config reads)."""
+        chosen = {**env_kwargs, **({"observation_mode": self.observation_mode} if self.observation_mode else {})}
+        return recipe_env_kwargs(chosen, self.view)
+
+    def train_model_kwargs(self) -> Dict[str, Any]:
+        """The keyword arguments of :func:`~sb3_ecpp.training.train_model` that this config sets."""
+        demos = demonstration_kwargs(self.demonstrations, self.pretrain_steps, self.bc_coef) if self.demonstrations \
+            else {}
+        overrides = {**demos.pop("overrides", {}), **self.overrides}
+        return dict(demos, algo=self.algo, view=self.view, extractor=self.extractor, history=self.history,
+                    paper=self.paper, eval_freq=self.eval_freq, eval_episodes=self.eval_episodes,
+                    deterministic_eval=self.deterministic_eval, overrides=overrides)
+
+    def to_dict(self) -> Dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Dict[str, Any]) -> "TrainConfig":
+        """A config from :meth:`to_dict`'s output (unknown keys are refused, naming them)."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown TrainConfig fields {unknown}; known: {', '.join(sorted(known))}")
+        return cls(**data)
+
+
+#: The named recipes: the package's and the paper's.
+PRESETS: Dict[str, TrainConfig] = {
+    "recipe": TrainConfig(),
+    "paper": TrainConfig(view="global", extractor="paper", paper=True, observation_mode="paper", demonstrations=0,
+                         pretrain_steps=0),
+}
+
+#: The env ids the Zoo file configures, with their budgets (a new map per reset needs more steps).
+ZOO_BUDGETS: Dict[str, float] = {"sb3_ecpp/EnergyCoverage-Map1-v0": 3e4, "sb3_ecpp/EnergyCoverage-Map2-v0": 3e4,
+                                 "sb3_ecpp/EnergyCoverage-Map3-v0": 3e4, "sb3_ecpp/EnergyCoverage-v0": 1e5}
+
+
+def _zoo_value(value: Any) -> Any:
+    """A setting as the Zoo's YAML holds it: dicts as the ``dict(...)`` strings the Zoo evaluates."""
+    if isinstance(value, dict):
+        return "dict(" + ", ".join(f"{k}={v!r}" for k, v in value.items()) + ")"
+    return value
+
+
+def zoo_hyperparameters(config: TrainConfig = PRESETS["recipe"],
+                        budgets: Optional[Dict[str, float]] = None) -> Dict[str, Dict[str, Any]]:
+    """
+    ``config`` as the RL Zoo's hyperparameter file (``--conf-file``) for the env ids of ``budgets`` (default
+    :data:`ZOO_BUDGETS`), each with its ``n_timesteps``: the algorithm's settings, the
+    egocentric window as an ``env_wrapper``, the observation mode as ``env_kwargs``. The Zoo cannot start from
+    planner episodes, so the demonstrations and the cloning weight are left out.
+    """
+    settings = hyperparameters(config.algo, config.extractor, config.history, config.paper, config.view)
+    settings.update(config.overrides)
+    entry: Dict[str, Any] = {"policy": settings.pop("policy")}
+    if config.view == "egocentric":
+        entry["env_wrapper"] = [{"sb3_ecpp.envs.wrappers.EgocentricView": {"radius": EGOCENTRIC_RADIUS}}]
+    observation = config.env_kwargs({}).get("observation_mode")
+    if observation:
+        entry["env_kwargs"] = {"observation_mode": observation}
+    entry.update({k: _zoo_value(v) for k, v in settings.items()})
+    entry["monitor_kwargs"] = "dict(info_keywords=('coverage', 'violations', 'stranded', 'success'))"
+    entry["callback"] = "sb3_ecpp.callbacks.CoverageMetricsCallback"
+    return {env_id: {"n_timesteps": float(steps), **copy.deepcopy(entry)}
+            for env_id, steps in (budgets or ZOO_BUDGETS).items()}
+
+
+def write_zoo_file(path: str, config: TrainConfig = PRESETS["recipe"]) -> None:
+    """Write :func:`zoo_hyperparameters` to ``path`` with a header saying what it is and how to run it."""
+    import yaml
+
+    header = (f"# RL Zoo hyperparameters for {config.algo}: the package's recipe (sb3_ecpp.recipe.PRESETS['recipe']),\n"
+              "# written by `python -m sb3_ecpp.recipe`; a test fails if it drifts from the recipe. The Zoo cannot start\n"
+              "# from planner episodes: the recipe's demonstrations are left out.\n"
+              "# Run: python -m sb3_ecpp.zoo train --algo discrete_sac --env sb3_ecpp/EnergyCoverage-Map1-v0 "
+              f"--conf-file {path}\n\n")
+    with open(path, "w") as f:
+        f.write(header + yaml.safe_dump(zoo_hyperparameters(config), sort_keys=False, width=120))
+
+
+if __name__ == "__main__":  # python -m sb3_ecpp.recipe: regenerate the Zoo file of the recipe
+    write_zoo_file("zoo_configs/discrete_sac_egocentric.yml")
+    print("wrote zoo_configs/discrete_sac_egocentric.yml")
