@@ -121,6 +121,13 @@ class MaskableReplayBuffer(_MasksBeforeAdd, ReplayBuffer):
     :param gamma: Discount used for the n-step returns
     :param compress_observations: store float32 observations as float16 (half the memory; exact for 0/1 planes,
         about 3 significant digits for the energy plane); samples come back as float32
+
+    Why not a subclass of SB3's ``NStepReplayBuffer`` (2.7+): its ``_get_samples`` draws the env index of each
+    sample and finds where each n-step stretch ends inside the method and returns neither, so the masks of the same
+    transitions (the state's at the sampled index, the next state's at the stretch's end) cannot be gathered after
+    calling it; and it hands the stored arrays to ``to_torch`` as they are, so float16 storage would reach the
+    networks as float16. The n-step rule here is the same as SB3's: a stretch stops after the first termination
+    or truncation and never runs past the newest transition.
     """
 
     def __init__(
