@@ -1,0 +1,185 @@
+"""DiscreteSAC against SB3's DQN and sb3-contrib's QR-DQN on classic discrete tasks, at the RL Zoo's budgets.
+
+Tasks: CartPole-v1, Acrobot-v1, MountainCar-v0, LunarLander-v3 (needs `pip install box2d pygame`; the wheel of
+`box2d` installs here, `gymnasium[box2d]` would build it from source). DQN and QR-DQN use the RL Zoo's tuned
+hyperparameters for each task, read from the installed `rl_zoo3` package; DiscreteSAC uses one setting for every
+task (below; the task's discount factor from the Zoo's DQN entry), the same number of env steps as the Zoo.
+The score is the mean return of 10 deterministic evaluation episodes after training (evaluation env seeded
+10000 + seed). Every finished run is appended to `results/discrete_sac_classic_runs.csv` at once, and a run started
+again skips the runs already there, so the benchmark can be stopped and continued (across sessions too).
+
+`--speed` measures instead the cost of one gradient step per env step: each algorithm with `train_freq=1,
+gradient_steps=1`, a (64, 64) MLP and batch 64 on CartPole-v1 for 3 000 steps after 1 000 without updates.
+
+Usage: python discrete_sac_classic.py [--tasks CartPole-v1 Acrobot-v1 ...] [--seeds 0 1 2] [--algos ...]
+       python discrete_sac_classic.py --speed
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import time
+from pathlib import Path
+from typing import Any, Dict, List
+
+import numpy as np
+import torch as th
+import yaml
+from sb3_contrib import QRDQN
+from stable_baselines3 import DQN
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.evaluation import evaluate_policy
+
+from _common import RESULTS, write_results
+from sb3_ecpp import DiscreteSAC
+
+TASKS = ("CartPole-v1", "Acrobot-v1", "MountainCar-v0", "LunarLander-v3")
+#: Each task's score range for the target "DQN's score - 5 % of the range": from the worst return an episode can
+#: have (or a random policy's, for LunarLander) to the env's reward threshold.
+SCORE_RANGES = {"CartPole-v1": (0.0, 475.0), "Acrobot-v1": (-500.0, -100.0), "MountainCar-v0": (-200.0, -110.0),
+                "LunarLander-v3": (-200.0, 200.0)}
+#: DiscreteSAC's one setting for every task (its CartPole setting of benchmarks/discrete_sac_cartpole.py).
+DISCRETE_SAC = dict(learning_rate=1e-3, batch_size=64, buffer_size=100_000, learning_starts=1_000, tau=0.01,
+                    train_freq=1, gradient_steps=1, target_entropy_ratio=0.5, policy_kwargs=dict(net_arch=[256, 256]))
+RUN_COLUMNS = ["task", "algo", "seed", "timesteps", "final_return", "wall_s", "steps_per_s"]
+
+
+def zoo_settings(algo: str, task: str) -> Dict[str, Any]:
+    """The RL Zoo's hyperparameters of ``algo`` on ``task``, as constructor arguments, and its budget."""
+    import rl_zoo3
+
+    path = Path(rl_zoo3.__file__).parent / "hyperparams" / f"{algo}.yml"
+    entry = dict(yaml.safe_load(path.read_text())[task])
+    entry.pop("policy", None)
+    if isinstance(entry.get("policy_kwargs"), str):
+        entry["policy_kwargs"] = eval(entry["policy_kwargs"], {"dict": dict})  # the Zoo's own format
+    rate = entry.get("learning_rate")
+    if isinstance(rate, str) and rate.startswith("lin_"):
+        start = float(rate[4:])
+        entry["learning_rate"] = lambda progress: progress * start  # the Zoo's linear schedule
+    return entry
+
+
+def settings(algo: str, task: str) -> Dict[str, Any]:
+    zoo = zoo_settings("dqn", task)
+    if algo == "discrete_sac":
+        return dict(DISCRETE_SAC, gamma=zoo["gamma"], n_timesteps=zoo["n_timesteps"])
+    return zoo_settings(algo, task)
+
+
+ALGOS = {"discrete_sac": DiscreteSAC, "dqn": DQN, "qrdqn": QRDQN}
+
+
+def run(task: str, algo: str, seed: int) -> Dict[str, Any]:
+    kwargs = settings(algo, task)
+    timesteps = int(kwargs.pop("n_timesteps"))
+    env = make_vec_env(task, n_envs=1, seed=seed)
+    begin = time.perf_counter()
+    model = ALGOS[algo]("MlpPolicy", env, seed=seed, verbose=0, **kwargs)
+    model.learn(timesteps)
+    wall = time.perf_counter() - begin
+    eval_env = make_vec_env(task, n_envs=1, seed=10_000 + seed)
+    score, _ = evaluate_policy(model, eval_env, n_eval_episodes=10, deterministic=True)
+    return dict(task=task, algo=algo, seed=seed, timesteps=timesteps, final_return=f"{score:.1f}",
+                wall_s=f"{wall:.0f}", steps_per_s=f"{timesteps / wall:.0f}")
+
+
+def speed() -> None:
+    """Env steps per second at one gradient step per env step, equal networks and batch."""
+    rows = []
+    common = dict(learning_starts=1_000, batch_size=64, train_freq=1, gradient_steps=1,
+                  policy_kwargs=dict(net_arch=[64, 64]))
+    for algo in ALGOS:
+        env = make_vec_env("CartPole-v1", n_envs=1, seed=0)
+        model = ALGOS[algo]("MlpPolicy", env, seed=0, verbose=0, **common)
+        model.learn(1_000)  # no updates yet: fills the buffer
+        begin = time.perf_counter()
+        model.learn(3_000, reset_num_timesteps=False)
+        seconds = time.perf_counter() - begin
+        rows.append(dict(algo=algo, ms_per_step=f"{1000 * seconds / 3_000:.2f}", steps_per_s=f"{3_000 / seconds:.0f}"))
+        print(rows[-1], flush=True)
+    from stable_baselines3 import SAC
+
+    env = make_vec_env("Pendulum-v1", n_envs=1, seed=0)
+    model = SAC("MlpPolicy", env, seed=0, verbose=0, **common)
+    model.learn(1_000)
+    begin = time.perf_counter()
+    model.learn(3_000, reset_num_timesteps=False)
+    seconds = time.perf_counter() - begin
+    rows.append(dict(algo="sac (SB3, Pendulum-v1)", ms_per_step=f"{1000 * seconds / 3_000:.2f}",
+                     steps_per_s=f"{3_000 / seconds:.0f}"))
+    write_results("discrete_sac_speed", "Cost of one gradient step per env step: DiscreteSAC, DQN, QR-DQN, SAC", rows,
+                  ["algo", "ms_per_step", "steps_per_s"], notes="""
+Each algorithm with `train_freq=1, gradient_steps=1`, batch 64, a (64, 64) MLP, torch on one thread: 3 000 env steps
+timed after 1 000 steps without updates (CartPole-v1; SB3's SAC on Pendulum-v1, its continuous counterpart, for the
+cost of a Soft Actor-Critic update in SB3 itself). DiscreteSAC and SAC update two critics and an actor per step, DQN
+and QR-DQN one network.
+""")
+
+
+def summarize(raw: List[Dict[str, str]]) -> List[Dict[str, Any]]:
+    rows = []
+    for task in TASKS:
+        dqn = [float(r["final_return"]) for r in raw if r["task"] == task and r["algo"] == "dqn"]
+        for algo in ALGOS:
+            runs = [r for r in raw if r["task"] == task and r["algo"] == algo]
+            if not runs:
+                continue
+            scores = np.array([float(r["final_return"]) for r in runs])
+            low, high = SCORE_RANGES[task]
+            row = dict(task=task, algo=algo, seeds=len(runs), timesteps=runs[0]["timesteps"],
+                       final_return=f"{scores.mean():.1f} ± {scores.std():.1f}",
+                       per_seed=" / ".join(f"{s:.0f}" for s in scores),
+                       wall_s=f"{np.mean([float(r['wall_s']) for r in runs]):.0f}",
+                       steps_per_s=f"{np.mean([float(r['steps_per_s']) for r in runs]):.0f}")
+            if algo != "dqn" and dqn:
+                bar = np.mean(dqn) - 0.05 * (high - low)
+                row["target"] = f">= {bar:.1f}: {'met' if scores.mean() >= bar else 'missed'}"
+            rows.append(row)
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--algos", nargs="+", default=list(ALGOS), choices=list(ALGOS))
+    parser.add_argument("--speed", action="store_true", help="measure the cost per gradient step instead")
+    args = parser.parse_args()
+    th.set_num_threads(1)
+    if args.speed:
+        speed()
+        return
+    runs_file = RESULTS / "discrete_sac_classic_runs.csv"
+    raw: List[Dict[str, str]] = list(csv.DictReader(open(runs_file))) if runs_file.exists() else []
+    done = {(r["task"], r["algo"], int(r["seed"])) for r in raw}
+    with open(runs_file, "a", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=RUN_COLUMNS)
+        if not raw:
+            writer.writeheader()
+        for seed in args.seeds:  # seed by seed: a stopped benchmark has every task at some seeds
+            for task in args.tasks:
+                for algo in args.algos:
+                    if (task, algo, seed) in done:
+                        continue
+                    row = run(task, algo, seed)
+                    writer.writerow(row)
+                    f.flush()
+                    raw.append({k: str(v) for k, v in row.items()})
+                    print(row, flush=True)
+    columns = ["task", "algo", "seeds", "timesteps", "final_return", "per_seed", "wall_s", "steps_per_s", "target"]
+    notes = f"""
+Per (task, algorithm): mean ± std over seeds of the final score (10 deterministic evaluation episodes), the seeds'
+scores, wall seconds and env steps per second of training on one core (torch on 1 thread; {os.cpu_count()} cores, other
+jobs may have run beside it). DQN and QR-DQN: the RL Zoo's hyperparameters of each task (`rl_zoo3/hyperparams/`).
+DiscreteSAC: `{DISCRETE_SAC}` with the Zoo's gamma of the task. `target`: DiscreteSAC's and QR-DQN's mean against
+DQN's mean - 5 % of the task's score range `{SCORE_RANGES}`. Per-run rows: `discrete_sac_classic_runs.csv`.
+"""
+    print(write_results("discrete_sac_classic", "DiscreteSAC, DQN and QR-DQN on classic discrete tasks",
+                        summarize(raw), columns, notes))
+
+
+if __name__ == "__main__":
+    main()
