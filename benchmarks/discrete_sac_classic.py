@@ -13,6 +13,7 @@ gradient_steps=1`, a (64, 64) MLP and batch 64 on CartPole-v1 for 3 000 steps af
 
 Usage: python discrete_sac_classic.py [--tasks CartPole-v1 Acrobot-v1 ...] [--seeds 0 1 2] [--algos ...]
        python discrete_sac_classic.py --speed
+       python discrete_sac_classic.py --summary-only     # the table from the runs finished so far
 """
 
 from __future__ import annotations
@@ -147,6 +148,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--algos", nargs="+", default=list(ALGOS), choices=list(ALGOS))
     parser.add_argument("--speed", action="store_true", help="measure the cost per gradient step instead")
+    parser.add_argument("--summary-only", action="store_true", help="write the table from the runs so far, run nothing")
     args = parser.parse_args()
     th.set_num_threads(1)
     if args.speed:
@@ -155,6 +157,8 @@ def main() -> None:
     runs_file = RESULTS / "discrete_sac_classic_runs.csv"
     raw: List[Dict[str, str]] = list(csv.DictReader(open(runs_file))) if runs_file.exists() else []
     done = {(r["task"], r["algo"], int(r["seed"])) for r in raw}
+    if args.summary_only:
+        args.seeds = []
     with open(runs_file, "a", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=RUN_COLUMNS)
         if not raw:
