@@ -294,7 +294,8 @@ class _sigterm_as_interrupt:
 
 
 def resume_training(out: Path, device: str = "auto", progress_bar: bool = False,
-                    tensorboard_log: Optional[str] = None) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
+                    tensorboard_log: Optional[str] = None,
+                    extra_callbacks: Optional[List[Any]] = None) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
     """
     Continue an interrupted :func:`train_model` run in ``out`` to its total steps, from its latest checkpoint.
 
@@ -318,7 +319,7 @@ def resume_training(out: Path, device: str = "auto", progress_bar: bool = False,
         raise FileNotFoundError(f"--resume {out}: no checkpoint yet (the run stopped before its first one); "
                                 "start it again")
     return train_model(**config["arguments"], out=out, device=device, progress_bar=progress_bar,
-                       tensorboard_log=tensorboard_log, _resume=True)
+                       tensorboard_log=tensorboard_log, extra_callbacks=extra_callbacks, _resume=True)
 
 
 class TrainedPolicy:

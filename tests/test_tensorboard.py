@@ -23,3 +23,27 @@ def test_tensorboard_scalars_of_a_short_run(tmp_path):
         assert tag in scalars, tag
     coverage = [event.value for event in events.Scalars("rollout/coverage")]
     assert all(0.0 < value <= 1.0 for value in coverage)
+
+
+def test_episode_log_appends_each_training_episode_and_goes_on_after_a_resume(tmp_path):
+    import csv
+
+    from sb3_ecpp.callbacks import EpisodeLogCallback
+    from sb3_ecpp.training import resume_training
+
+    log = tmp_path / "episodes.csv"
+    out = tmp_path / "run"
+    env = {"map": "paper_example", "max_steps": 30}
+    train_model("discrete_sac", env, 200, out, eval_freq=100, extra_callbacks=[EpisodeLogCallback(log)])
+    first = list(csv.DictReader(open(log)))
+    assert len(first) >= 6 and [int(r["episode"]) for r in first] == list(range(1, len(first) + 1))
+    assert all(0 < int(r["length"]) <= 30 and 0 <= float(r["coverage"]) <= 1 for r in first)
+    import yaml
+
+    config = yaml.safe_load((out / "config.yaml").read_text())
+    config["arguments"]["timesteps"] = 400  # as if the run had been stopped halfway to 400 steps
+    (out / "config.yaml").write_text(yaml.safe_dump({"status": "interrupted", "arguments": config["arguments"]}))
+    resume_training(out, extra_callbacks=[EpisodeLogCallback(log)])
+    rows = list(csv.DictReader(open(log)))
+    assert len(rows) > len(first) and [int(r["episode"]) for r in rows] == list(range(1, len(rows) + 1))
+    assert int(rows[-1]["timestep"]) > int(first[-1]["timestep"])

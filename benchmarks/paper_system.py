@@ -1,0 +1,154 @@
+"""The paper's own system, trained for the paper's number of episodes on Maps 1-3: resumable across sessions.
+
+Each run is `train_model(PRESETS["paper"], ...)`: the whole field in four planes, the conv + full attention + conv +
+LSTM extractor, Table 1's settings, no masks (`--masks` for the same with action masks, `--extractor fast` for the
+pooled variant, each its own labelled run). A run stops after `--episodes` training episodes (600) or `--timesteps`
+env steps (300 000), whichever comes first. Everything is on disk as it goes, under `runs/paper_system/<run>/`:
+checkpoints every `--eval-freq` steps (the latest with its replay buffer, the best on 5 evaluation episodes) and
+`episodes.csv`, one row per training episode. Stop it at any moment (Ctrl-C, SIGTERM, `timeout`) and run the same
+command again: each run goes on from its latest checkpoint, finished runs are skipped.
+
+`--report` writes `results/paper_system.{md,csv,png}` from what is on disk: per run the episodes and steps so far,
+the failed training episodes (the paper's "violations": episodes that end stranded or with a violation), coverage
+over the last 50 episodes and the training time, beside the paper's Table 3; the curves against episodes beside the
+paper's reported convergence (400-600 episodes). The best checkpoint's 20-episode evaluation is added once a run is
+complete.
+
+Usage: python paper_system.py [--maps map1 map2 map3] [--train-freq 1] [--masks] [--extractor paper]
+       timeout 3h python paper_system.py --maps map1          # one session's share; run it again to go on
+       python paper_system.py --report
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import resource
+from pathlib import Path
+from typing import Dict, List
+
+import numpy as np
+import torch
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback
+
+from _common import RESULTS, write_results
+from sb3_ecpp.callbacks import EpisodeLogCallback
+from sb3_ecpp.paper import TABLE3
+from sb3_ecpp.recipe import PRESETS
+from sb3_ecpp.training import CHECKPOINTS, TrainingInterrupted, resume_training, train_model
+
+RUNS = Path(__file__).resolve().parent / "runs" / "paper_system"
+
+
+class StopAfterEpisodes(BaseCallback):
+    """Stop training once the episode log holds ``episodes`` rows (counted across resumes)."""
+
+    def __init__(self, log: EpisodeLogCallback, episodes: int):
+        super().__init__()
+        self.log, self.limit = log, episodes
+
+    def _on_step(self) -> bool:
+        return self.log.episodes < self.limit
+
+
+def run_name(map_name: str, args: argparse.Namespace) -> str:
+    return f"{map_name}_{args.extractor}{'_masks' if args.masks else ''}_tf{args.train_freq}_seed{args.seed}"
+
+
+def train(map_name: str, args: argparse.Namespace) -> None:
+    out = RUNS / run_name(map_name, args)
+    config_file = out / "config.yaml"
+    status = (yaml.safe_load(config_file.read_text()) or {}).get("status") if config_file.exists() else None
+    if status == "complete":
+        print(f"{out.name}: complete")
+        return
+    log = EpisodeLogCallback(out / "episodes.csv")
+    callbacks = [log, StopAfterEpisodes(log, args.episodes)]
+    if status in ("running", "interrupted") and (out / CHECKPOINTS / "latest.zip").exists():
+        print(f"{out.name}: resuming from its latest checkpoint")
+        resume_training(out, progress_bar=True, extra_callbacks=callbacks)
+    else:
+        config = PRESETS["paper"].replace(extractor=args.extractor, eval_freq=args.eval_freq, eval_episodes=5,
+                                          overrides=dict(train_freq=args.train_freq, use_masking=args.masks))
+        print(f"{out.name}: training from scratch")
+        train_model(config, {"map": map_name}, args.timesteps, out, seed=args.seed, progress_bar=True,
+                    extra_callbacks=callbacks)
+    print(f"{out.name}: complete; peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6:.2f} GB")
+
+
+def report() -> None:
+    import matplotlib.pyplot as plt
+
+    rows: List[Dict] = []
+    curves = {}
+    for folder in sorted(p for p in RUNS.iterdir() if (p / "episodes.csv").exists()) if RUNS.exists() else []:
+        episodes = list(csv.DictReader(open(folder / "episodes.csv")))
+        if not episodes:
+            continue
+        coverage = np.array([float(e["coverage"]) for e in episodes]) * 100
+        failed = sum(float(e["violations"]) > 0 or float(e["stranded"]) > 0 for e in episodes)
+        config = yaml.safe_load((folder / "config.yaml").read_text()) or {}
+        latest = folder / CHECKPOINTS / "latest.yaml"
+        seconds = (config.get("train_seconds") if config.get("status") == "complete" else
+                   (yaml.safe_load(latest.read_text()) or {}).get("train_seconds") if latest.exists() else None)
+        arguments = config.get("arguments") or {}
+        paper = TABLE3.get((arguments.get("env_kwargs") or {}).get("map", ""), {}).get("discrete_sac", ("", "", "", ""))
+        rows.append(dict(run=folder.name, status=config.get("status", "?"), episodes=len(episodes),
+                         timesteps=episodes[-1]["timestep"], failed_episodes=failed,
+                         failed_pct=f"{100 * failed / len(episodes):.1f}",
+                         coverage_last50_pct=f"{coverage[-50:].mean():.1f}",
+                         train_hours=f"{float(seconds) / 3600:.2f}" if seconds else "",
+                         paper_coverage_pct=paper[0], paper_violations=paper[2]))
+        curves[folder.name] = (coverage, np.array([float(e["return"]) for e in episodes]))
+    if not rows:
+        raise SystemExit(f"no runs under {RUNS} yet")
+    columns = ["run", "status", "episodes", "timesteps", "failed_episodes", "failed_pct", "coverage_last50_pct",
+               "train_hours", "paper_coverage_pct", "paper_violations"]
+    write_results("paper_system", "The paper's system at the paper's budget (in progress)", rows, columns, notes="""
+Runs of `paper_system.py` as far as they have got. `failed_episodes`: training episodes that ended stranded or with
+a violation (the paper's "violations" count failed episodes over the whole training run, Table 3); `coverage_last50_pct`:
+mean coverage of the last 50 training episodes; `train_hours`: training time so far on one CPU core. The paper:
+Table 3's DiscreteSAC row for the map, trained on an RTX 3090 in 1.8 h (Table 4), its curves settling after 400-600
+episodes (Figures 3-4). Picture: `paper_system.png`.
+""")
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4))
+    for name, (coverage, returns) in curves.items():
+        window = min(20, len(coverage))
+        smooth = lambda v: np.convolve(v, np.ones(window) / window, mode="valid")  # noqa: E731
+        left.plot(np.arange(window, len(coverage) + 1), smooth(coverage), label=name)
+        right.plot(np.arange(window, len(returns) + 1), smooth(returns), label=name)
+    for axes, label in ((left, "coverage % (20-episode mean)"), (right, "episode return (20-episode mean)")):
+        axes.axvspan(400, 600, color="grey", alpha=0.2, label="paper: converged by 400-600 episodes")
+        axes.set_xlabel("training episode")
+        axes.set_ylabel(label)
+    left.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(RESULTS / "paper_system.png", dpi=90)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"])
+    parser.add_argument("--episodes", type=int, default=600)
+    parser.add_argument("--timesteps", type=int, default=300_000)
+    parser.add_argument("--train-freq", type=int, default=1, help="env steps per gradient step (the paper: 1)")
+    parser.add_argument("--extractor", choices=["paper", "fast"], default="paper")
+    parser.add_argument("--masks", action="store_true", help="the same system with action masks")
+    parser.add_argument("--eval-freq", type=int, default=5_000)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--report", action="store_true", help="write the results from the runs on disk")
+    args = parser.parse_args()
+    if args.report:
+        report()
+        return
+    torch.set_num_threads(1)
+    try:
+        for map_name in args.maps:
+            train(map_name, args)
+    except TrainingInterrupted as stopped:
+        print(f"stopped and saved: {stopped}; run the same command again to go on")
+
+
+if __name__ == "__main__":
+    main()
