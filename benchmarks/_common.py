@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import datetime
 import os
 import platform
@@ -33,20 +32,9 @@ def provenance() -> str:
 
 def write_results(name: str, title: str, rows: List[Dict], columns: Sequence[str], notes: str = "") -> Path:
     """Write ``results/<name>.csv`` and ``results/<name>.md`` (a table plus provenance and notes)."""
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    with open(RESULTS / f"{name}.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(columns))
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({c: row.get(c, "") for c in columns})
-    lines = [f"# {title}", "", provenance(), "", "| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
-    for row in rows:
-        lines.append("| " + " | ".join(str(row.get(c, "")) for c in columns) + " |")
-    if notes:
-        lines += ["", notes.strip()]
-    path = RESULTS / f"{name}.md"
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    from sb3_ecpp.comparison import write_table
+
+    return write_table(RESULTS, name, title, provenance(), rows, columns, notes)
 
 
 def fmt(values, digits: int = 1) -> str:

@@ -155,24 +155,41 @@ def comparison_rows(results: Dict[str, EvaluationResult], map_name: str,
     return rows
 
 
+def write_table(folder: Path, name: str, title: str, provenance: str, rows: List[Dict[str, Any]],
+                columns: Sequence[str], notes: str = "", csv_columns: Optional[Sequence[str]] = None) -> Path:
+    """
+    ``folder/name.csv`` (``csv_columns``, default ``columns``) and ``folder/name.md``: the title, how the table was
+    made, the table of ``columns`` and the notes. The one writer of every results table of the package and its
+    benchmarks.
+
+    :return: the Markdown file
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / f"{name}.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(csv_columns or columns))
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({c: row.get(c, "") for c in (csv_columns or columns)})
+    lines = [f"# {title}", "", provenance, "", "| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(str(row.get(c, "")) for c in columns) + " |" for row in rows]
+    if notes:
+        lines += ["", notes.strip()]
+    path = folder / f"{name}.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
 def write_comparison(rows: List[Dict[str, Any]], out: Path, title: str, provenance: str) -> None:
     """``comparison.csv`` (every column) and ``comparison.md`` (the readable ones)."""
-    out.mkdir(parents=True, exist_ok=True)
-    columns = list(rows[0])
-    with open(out / "comparison.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=columns)
-        writer.writeheader()
-        writer.writerows(rows)
     shown = ["method", "episodes", "coverage_pct", "violations", "stranded", "success", "path_length",
              "gap_to_bound_pct", "recharges", "energy_efficiency_pct", "seconds_per_episode", "paper_coverage_violations"]
-    lines = [f"# {title}", "", provenance, "", "| " + " | ".join(shown) + " |", "|" + "---|" * len(shown)]
-    lines += ["| " + " | ".join(str(r[c]) for c in shown) + " |" for r in rows]
     bound = rows[0]["lower_bound"]
-    lines += ["", "Values are mean ± std over the episodes; `comparison.csv` adds 95 % confidence half-widths. "
-              f"`gap_to_bound_pct`: how much longer the mean path is than the proven lower bound ({bound} moves; "
-              "`sb3_ecpp.planners.lower_bound`). `tour` and `tour_quality` are the tour planner's fast and quality "
-              "settings. `paper_coverage_violations` is the paper's Table 3 (coverage % / violations, 20 runs)."]
-    (out / "comparison.md").write_text("\n".join(lines) + "\n")
+    notes = ("Values are mean ± std over the episodes; `comparison.csv` adds 95 % confidence half-widths. "
+             f"`gap_to_bound_pct`: how much longer the mean path is than the proven lower bound ({bound} moves; "
+             "`sb3_ecpp.planners.lower_bound`). `tour` and `tour_quality` are the tour planner's fast and quality "
+             "settings. `paper_coverage_violations` is the paper's Table 3 (coverage % / violations, 20 runs).")
+    write_table(out, "comparison", title, provenance, rows, shown, notes, csv_columns=list(rows[0]))
 
 
 def plot_comparison(paths: Dict[str, RecordedEpisode], rows: List[Dict[str, Any]], filename: Path) -> None:

@@ -45,11 +45,6 @@ ALGORITHMS = {
 }
 #: Algorithms that read the env's action masks themselves; the others run behind a SafetyShield.
 MASK_AWARE = {"discrete_sac", "maskable_ppo"}
-def map_kwargs(map_spec: str) -> Dict[str, Any]:
-    """Env keyword arguments for a map name, a map file, or ``"random"``."""
-    return {"map": map_spec}
-
-
 def make_env_factory(env_kwargs: Dict[str, Any], history: int = 1, shield: bool = False, view: str = "global",
                      radius: int = EGOCENTRIC_RADIUS):
     """A picklable-enough factory for one training or evaluation env."""
