@@ -173,6 +173,27 @@ class TrainConfig:
         return dataclasses.asdict(self)
 
     @classmethod
+    def from_arguments(cls, arguments: Dict[str, Any]) -> "TrainConfig":
+        """
+        The config of a run from :func:`~sb3_ecpp.training.train_model`'s arguments (``config.yaml``'s
+        ``arguments``): the inverse of :meth:`train_model_kwargs`.
+        """
+        overrides = dict(arguments.get("overrides") or {})
+        demonstrations = int(arguments.get("demonstrations", 0))
+        bc_coef = float(overrides.pop("bc_coef", DEMONSTRATION_DEFAULTS["bc_coef"])) if demonstrations else \
+            DEMONSTRATION_DEFAULTS["bc_coef"]
+        if not demonstrations and "bc_coef" in overrides:
+            bc_coef = float(overrides.pop("bc_coef"))
+        return cls(algo=arguments.get("algo", "discrete_sac"), view=arguments.get("view", "egocentric"),
+                   extractor=arguments.get("extractor", "mlp"), history=int(arguments.get("history", 1)),
+                   paper=bool(arguments.get("paper", False)),
+                   observation_mode=(arguments.get("env_kwargs") or {}).get("observation_mode"),
+                   demonstrations=demonstrations, pretrain_steps=int(arguments.get("pretrain_steps", 0)),
+                   bc_coef=bc_coef, eval_freq=int(arguments.get("eval_freq", 0)),
+                   eval_episodes=int(arguments.get("eval_episodes", 3)),
+                   deterministic_eval=arguments.get("deterministic_eval"), overrides=overrides)
+
+    @classmethod
     def from_dict(cls, data: Dict[str, Any]) -> "TrainConfig":
         """A config from :meth:`to_dict`'s output (unknown keys are refused, naming them)."""
         known = {f.name for f in dataclasses.fields(cls)}

@@ -209,6 +209,7 @@ def train_model(
             model.save(out / "last_model.zip")  # the final weights, before the best checkpoint replaces them
         model.set_parameters(checkpoints.best_parameters, exact_match=True)
     config = dict(status="complete", arguments=arguments,
+                  train_config=_plain(TrainConfig.from_arguments(arguments).to_dict()),
                   algo=algo, env_kwargs=_plain(env_kwargs), timesteps=timesteps, seed=seed, extractor=extractor,
                   history=history, paper=paper, shield=shield, view=view, train_seconds=train_seconds,
                   deterministic_eval=deterministic_eval, demonstrations=demo_summary,
@@ -355,6 +356,13 @@ class TrainedPolicy:
             raise ValueError(f"{model_file} is not a {algo} model saved by SB3 ({type(error).__name__}: "
                              f"{str(error).splitlines()[0] if str(error) else 'unreadable'})") from None
         return cls(model, config)
+
+    @property
+    def train_config(self) -> TrainConfig:
+        """The run's choices as a :class:`~sb3_ecpp.recipe.TrainConfig` (from ``config.yaml``)."""
+        if "train_config" in self.config:
+            return TrainConfig.from_dict(self.config["train_config"])
+        return TrainConfig.from_arguments(self.config.get("arguments") or self.config)
 
     @property
     def deterministic(self) -> bool:

@@ -106,6 +106,10 @@ def test_a_preset_trains_as_the_command_line_does(tmp_path):
     for key in ("view", "extractor", "history", "paper", "eval_freq", "demonstrations", "pretrain_steps", "overrides"):
         assert recorded[key] == cli[key], key
     assert recorded["env_kwargs"]["observation_mode"] == "frontier"
+    # config.yaml holds the run's TrainConfig, which loads back into the dataclass
+    trained = TrainedPolicy.load(tmp_path / "preset")
+    assert trained.train_config == PRESETS["recipe"].replace(eval_freq=0, pretrain_steps=50,
+                                                             observation_mode="frontier", deterministic_eval=False)
     paper = PRESETS["paper"]
     assert (paper.view, paper.extractor, paper.observation_mode, paper.demonstrations) == ("global", "paper", "paper", 0)
     assert TrainConfig.from_dict(paper.to_dict()) == paper
