@@ -288,7 +288,7 @@ def test_use_masking_needs_action_masks():
 
 
 def test_maskable_buffer_n_step_returns_and_masks():
-    from sb3_ecpp.discrete_sac.buffers import MaskableReplayBuffer
+    from sb3_ecpp.discrete_sac.buffers import MaskableReplayBuffer, with_masks
 
     obs_space = spaces.Box(-10, 10, (1,), np.float32)
     buffer = MaskableReplayBuffer(10, obs_space, spaces.Discrete(3), device="cpu", n_steps=3, gamma=0.5)
@@ -297,8 +297,8 @@ def test_maskable_buffer_n_step_returns_and_masks():
     for t, (r, d) in enumerate(zip(rewards, dones)):
         mask = np.array([[True, t % 2 == 0, True]])
         next_mask = np.array([[True, t >= 3, True]])
-        buffer.set_masks(mask, next_mask)
-        buffer.add(np.array([[t]]), np.array([[t + 1]]), np.array([[t % 3]]), np.array([r]), np.array([d]), [{}])
+        buffer.add(np.array([[t]]), np.array([[t + 1]]), np.array([[t % 3]]), np.array([r]), np.array([d]),
+                   with_masks([{}], mask, next_mask))
     samples = buffer._get_samples(np.array([0, 1, 2, 3, 4]))
     # from t=0: 1 + 0.5*2 + 0.25*4, stops at the done at t=2; from t=3: 8 + 0.5*16, stops at the newest transition
     np.testing.assert_allclose(samples.rewards.squeeze(1).numpy(), [3.0, 4.0, 4.0, 16.0, 16.0])
@@ -314,7 +314,7 @@ def test_maskable_buffer_n_step_returns_and_masks():
 
 
 def test_compressed_observations_halve_the_buffer_and_sample_float32():
-    from sb3_ecpp.discrete_sac.buffers import MaskableReplayBuffer
+    from sb3_ecpp.discrete_sac.buffers import MaskableReplayBuffer, with_masks
     from sb3_ecpp.envs import EnergyCoverageEnv
 
     env = EnergyCoverageEnv(map="map1")
@@ -325,8 +325,8 @@ def test_compressed_observations_halve_the_buffer_and_sample_float32():
     for _ in range(5):
         next_obs, reward, *_ = env.step(3)
         for buffer in (plain, small):
-            buffer.set_masks(np.ones((1, 4), bool), np.ones((1, 4), bool))
-            buffer.add(obs[None], next_obs[None], np.array([[3]]), np.array([reward]), np.array([False]), [{}])
+            buffer.add(obs[None], next_obs[None], np.array([[3]]), np.array([reward]), np.array([False]),
+                       with_masks([{}], np.ones((1, 4), bool), np.ones((1, 4), bool)))
         obs = next_obs
     a, b = plain._get_samples(np.arange(5)), small._get_samples(np.arange(5))
     assert b.observations.dtype == th.float32

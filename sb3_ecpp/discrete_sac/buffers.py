@@ -26,27 +26,32 @@ def _init_masks(buffer: Any, action_space: spaces.Discrete) -> None:
     n_actions = int(action_space.n)
     buffer.action_masks = np.ones((buffer.buffer_size, buffer.n_envs, n_actions), dtype=bool)
     buffer.next_action_masks = np.ones((buffer.buffer_size, buffer.n_envs, n_actions), dtype=bool)
-    buffer._pending_masks = None
 
 
-def _store_masks(buffer: Any) -> None:
-    """Write the masks given by ``set_masks`` at the slot the coming ``add`` fills (all True when none were)."""
-    if buffer._pending_masks is None:
-        buffer.action_masks[buffer.pos] = buffer.next_action_masks[buffer.pos] = True
-    else:
-        buffer.action_masks[buffer.pos], buffer.next_action_masks[buffer.pos] = buffer._pending_masks
-    buffer._pending_masks = None
+#: The key of ``infos[i]`` that carries transition ``i``'s masks into ``add``: ``(state's mask, next state's mask)``.
+MASKS_INFO_KEY = "sb3_ecpp.action_masks"
 
 
-class _MasksBeforeAdd:
-    """The masks side channel of both masked buffers: :meth:`set_masks`, then SB3's ``add``."""
+def with_masks(infos: List[Dict[str, Any]], action_masks: np.ndarray, next_action_masks: np.ndarray) -> List[Dict[str, Any]]:
+    """Copies of ``infos`` carrying each env's masks to a masked buffer's ``add`` (the env's own dicts untouched)."""
+    return [{**info, MASKS_INFO_KEY: (action_masks[i], next_action_masks[i])} for i, info in enumerate(infos)]
 
-    def set_masks(self, action_masks: np.ndarray, next_action_masks: np.ndarray) -> None:
-        """Masks of the next :meth:`add`: (n_envs, n_actions) for the states and for the next states."""
-        self._pending_masks = (action_masks, next_action_masks)
+
+def _store_masks(buffer: Any, infos: List[Dict[str, Any]]) -> None:
+    """Write the masks ``infos`` carry (:func:`with_masks`) at the slot the coming ``add`` fills; all True without."""
+    for i, info in enumerate(infos):
+        masks = info.get(MASKS_INFO_KEY)
+        if masks is None:
+            buffer.action_masks[buffer.pos, i] = buffer.next_action_masks[buffer.pos, i] = True
+        else:
+            buffer.action_masks[buffer.pos, i], buffer.next_action_masks[buffer.pos, i] = masks
+
+
+class _MasksFromInfos:
+    """The masks of both masked buffers arrive with the transition, in SB3's own ``add(..., infos)``."""
 
     def add(self, obs, next_obs, action, reward, done, infos: List[Dict[str, Any]]) -> None:  # type: ignore[override]
-        _store_masks(self)
+        _store_masks(self, infos)
         super().add(obs, next_obs, action, reward, done, infos)
 
 
@@ -61,10 +66,10 @@ class MaskableDictReplayBufferSamples(NamedTuple):
     next_action_masks: th.Tensor
 
 
-class MaskableDictReplayBuffer(_MasksBeforeAdd, DictReplayBuffer):
+class MaskableDictReplayBuffer(_MasksFromInfos, DictReplayBuffer):
     """
     SB3's ``DictReplayBuffer`` (``Dict`` observations) with the action masks of each state and next state, handed
-    over by :meth:`set_masks` as in :class:`MaskableReplayBuffer`; one-step returns.
+    over in ``infos`` as in :class:`MaskableReplayBuffer`; one-step returns.
 
     :param n_steps: must be 1 (n-step returns with masks need ``Box`` observations)
     :param gamma: unused with one-step returns (the algorithm discounts)
@@ -101,14 +106,14 @@ class MaskableDictReplayBuffer(_MasksBeforeAdd, DictReplayBuffer):
         )
 
 
-class MaskableReplayBuffer(_MasksBeforeAdd, ReplayBuffer):
+class MaskableReplayBuffer(_MasksFromInfos, ReplayBuffer):
     """
     Replay buffer for ``Discrete`` actions that keeps, per transition, the valid actions of the state and of
     the next state, with optional n-step returns.
 
-    The algorithm hands the masks over with :meth:`set_masks` right before SB3 calls :meth:`add`
-    (the base ``add`` signature has no place for them); an :meth:`add` without them (a model that learns with
-    ``use_masking=False`` for a while) stores every action as valid.
+    The masks arrive with each transition in SB3's own ``add(obs, next_obs, action, reward, done, infos)``: the
+    algorithm puts them in copies of ``infos`` under :data:`MASKS_INFO_KEY` (:func:`with_masks`); a transition
+    without them (a model that learns with ``use_masking=False`` for a while) stores every action as valid.
 
     :param buffer_size: Max number of transitions per env
     :param observation_space: Observation space

@@ -16,7 +16,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedul
 from stable_baselines3.common.utils import FloatSchedule, get_parameters_by_name, polyak_update
 from torch.nn import functional as F
 
-from sb3_ecpp.discrete_sac.buffers import MASKED_BUFFERS, MaskableDictReplayBuffer, MaskableReplayBuffer
+from sb3_ecpp.discrete_sac.buffers import MASKED_BUFFERS, MaskableDictReplayBuffer, MaskableReplayBuffer, with_masks
 from sb3_ecpp.discrete_sac.demonstrations import Demonstrations
 from sb3_ecpp.discrete_sac.policies import CnnPolicy, CoveragePolicy, DiscreteSACPolicy, MlpPolicy, MultiInputPolicy
 
@@ -385,11 +385,12 @@ class DiscreteSAC(OffPolicyAlgorithm):
         masked = isinstance(self.replay_buffer, MASKED_BUFFERS)
         demo = demonstrations
         for i in range(len(demo)):
+            infos = [{"TimeLimit.truncated": bool(demo.timeouts[i])}]
             if masked:
-                self.replay_buffer.set_masks(demo.action_masks[i : i + 1], demo.next_action_masks[i : i + 1])
+                infos = with_masks(infos, demo.action_masks[i : i + 1], demo.next_action_masks[i : i + 1])
             self.replay_buffer.add(demo.observations[i : i + 1], demo.next_observations[i : i + 1],
                                    demo.actions[i : i + 1, None], demo.rewards[i : i + 1], demo.dones[i : i + 1],
-                                   [{"TimeLimit.truncated": bool(demo.timeouts[i])}])
+                                   infos)
 
     def _behaviour_cloning_loss(self, batch_size: int) -> th.Tensor:
         """Mean ``-log pi(a | s)`` of a random batch of demonstrated ``(s, a)``, with the recorded masks."""
@@ -462,7 +463,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
                 final = None if final is None else np.asarray(final, dtype=bool).reshape(-1)
                 next_masks[i] = final if final is not None and final.shape == (n_actions,) and final.any() else True
             assert self._last_action_masks is not None
-            replay_buffer.set_masks(self._last_action_masks, next_masks)  # type: ignore[attr-defined]
+            infos = with_masks(infos, self._last_action_masks, next_masks)  # they reach the buffer's add()
             self._last_action_masks = new_masks
         super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
 
