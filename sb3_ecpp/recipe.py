@@ -15,7 +15,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional
 
 from sb3_ecpp.discrete_sac import PAPER_HYPERPARAMETERS
 from sb3_ecpp.extractors import CoverageAttentionLSTMExtractor
@@ -218,7 +218,8 @@ ZOO_BUDGETS: Dict[str, float] = {"sb3_ecpp/EnergyCoverage-Map1-v0": 3e4, "sb3_ec
 def _zoo_value(value: Any) -> Any:
     """A setting as the Zoo's YAML holds it: dicts as the ``dict(...)`` strings the Zoo evaluates."""
     if isinstance(value, dict):
-        return "dict(" + ", ".join(f"{k}={v!r}" for k, v in value.items()) + ")"
+        return "dict(" + ", ".join(f"{k}={_zoo_value(v) if isinstance(v, dict) else repr(v)}"
+                                   for k, v in value.items()) + ")"
     return value
 
 
@@ -245,19 +246,34 @@ def zoo_hyperparameters(config: TrainConfig = PRESETS["recipe"],
             for env_id, steps in (budgets or ZOO_BUDGETS).items()}
 
 
-def write_zoo_file(path: str, config: TrainConfig = PRESETS["recipe"]) -> None:
-    """Write :func:`zoo_hyperparameters` to ``path`` with a header saying what it is and how to run it."""
+#: The Zoo files written from the recipe: file -> (what it is, its config, its budgets).
+ZOO_FILES: Dict[str, Any] = {
+    "discrete_sac_egocentric.yml": ("the package's recipe (PRESETS['recipe']): the egocentric window read by an MLP",
+                                    PRESETS["recipe"], ZOO_BUDGETS),
+    "discrete_sac.yml": ("the whole field read by the pooled-attention extractor (fast on CPUs), with the recipe's "
+                         "masks and 3-step returns", TrainConfig(view="global", extractor="fast", demonstrations=0),
+                         {"sb3_ecpp/EnergyCoverage-Map1-v0": 2e5, "sb3_ecpp/EnergyCoverage-Map2-v0": 3e5,
+                          "sb3_ecpp/EnergyCoverage-Map3-v0": 3e5, "sb3_ecpp/EnergyCoverage-v0": 1e6}),
+}
+
+
+def write_zoo_files(folder: str = "zoo_configs") -> List[str]:
+    """Write every file of :data:`ZOO_FILES` into ``folder``, each with a header saying what it is and how to run it."""
     import yaml
 
-    header = (f"# RL Zoo hyperparameters for {config.algo}: the package's recipe (sb3_ecpp.recipe.PRESETS['recipe']),\n"
-              "# written by `python -m sb3_ecpp.recipe`; a test fails if it drifts from the recipe. The Zoo cannot start\n"
-              "# from planner episodes: the recipe's demonstrations are left out.\n"
-              "# Run: python -m sb3_ecpp.zoo train --algo discrete_sac --env sb3_ecpp/EnergyCoverage-Map1-v0 "
-              f"--conf-file {path}\n\n")
-    with open(path, "w") as f:
-        f.write(header + yaml.safe_dump(zoo_hyperparameters(config), sort_keys=False, width=120))
+    written = []
+    for name, (what, config, budgets) in ZOO_FILES.items():
+        path = f"{folder}/{name}"
+        header = (f"# RL Zoo hyperparameters for {config.algo}: {what}.\n"
+                  "# Written from sb3_ecpp/recipe.py by `python -m sb3_ecpp.recipe`; a test fails if it drifts from it.\n"
+                  "# The Zoo cannot start from planner episodes: the recipe's demonstrations are left out.\n"
+                  "# Run: python -m sb3_ecpp.zoo train --algo discrete_sac --env sb3_ecpp/EnergyCoverage-Map1-v0 "
+                  f"--conf-file {path}\n\n")
+        with open(path, "w") as f:
+            f.write(header + yaml.safe_dump(zoo_hyperparameters(config, budgets), sort_keys=False, width=120))
+        written.append(path)
+    return written
 
 
-if __name__ == "__main__":  # python -m sb3_ecpp.recipe: regenerate the Zoo file of the recipe
-    write_zoo_file("zoo_configs/discrete_sac_egocentric.yml")
-    print("wrote zoo_configs/discrete_sac_egocentric.yml")
+if __name__ == "__main__":  # python -m sb3_ecpp.recipe: regenerate the Zoo files of the recipe
+    print("wrote", ", ".join(write_zoo_files()))

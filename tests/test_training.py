@@ -73,17 +73,19 @@ def test_recipe_learns_the_small_example_map():
     assert np.mean([e["path_length"] for e in result.episodes]) < 60
 
 
-def test_the_zoo_file_of_the_recipe_is_the_recipe():
-    """zoo_configs/discrete_sac_egocentric.yml is written from sb3_ecpp.recipe; it must not drift from it."""
-    import yaml
-
-    from sb3_ecpp.recipe import PRESETS, zoo_hyperparameters
-
+def test_the_zoo_files_of_the_recipe_are_the_recipe():
+    """zoo_configs/discrete_sac*.yml are written from sb3_ecpp.recipe; they must not drift from it."""
     from pathlib import Path
 
-    path = Path(__file__).resolve().parent.parent / "zoo_configs" / "discrete_sac_egocentric.yml"
-    on_disk = yaml.safe_load(path.read_text())
-    assert on_disk == zoo_hyperparameters(PRESETS["recipe"]), "regenerate it: python -m sb3_ecpp.recipe"
+    import yaml
+
+    from sb3_ecpp.recipe import PRESETS, ZOO_FILES, zoo_hyperparameters
+
+    folder = Path(__file__).resolve().parent.parent / "zoo_configs"
+    for name, (_, config, budgets) in ZOO_FILES.items():
+        on_disk = yaml.safe_load((folder / name).read_text())
+        assert on_disk == zoo_hyperparameters(config, budgets), f"{name}: regenerate it: python -m sb3_ecpp.recipe"
+    on_disk = yaml.safe_load((folder / "discrete_sac_egocentric.yml").read_text())
     entry = on_disk["sb3_ecpp/EnergyCoverage-Map1-v0"]
     recipe = PRESETS["recipe"].hyperparameters()
     assert entry["gamma"] == recipe["gamma"] and entry["n_steps"] == recipe["n_steps"]

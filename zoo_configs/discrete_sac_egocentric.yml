@@ -1,6 +1,6 @@
-# RL Zoo hyperparameters for discrete_sac: the package's recipe (sb3_ecpp.recipe.PRESETS['recipe']),
-# written by `python -m sb3_ecpp.recipe`; a test fails if it drifts from the recipe. The Zoo cannot start
-# from planner episodes: the recipe's demonstrations are left out.
+# RL Zoo hyperparameters for discrete_sac: the package's recipe (PRESETS['recipe']): the egocentric window read by an MLP.
+# Written from sb3_ecpp/recipe.py by `python -m sb3_ecpp.recipe`; a test fails if it drifts from it.
+# The Zoo cannot start from planner episodes: the recipe's demonstrations are left out.
 # Run: python -m sb3_ecpp.zoo train --algo discrete_sac --env sb3_ecpp/EnergyCoverage-Map1-v0 --conf-file zoo_configs/discrete_sac_egocentric.yml
 
 sb3_ecpp/EnergyCoverage-Map1-v0:
