@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -66,30 +67,26 @@ def make_env_factory(env_kwargs: Dict[str, Any], history: int = 1, shield: bool 
 
 
 def train_model(
-    algo: Union[str, TrainConfig],
+    config: Union[str, TrainConfig],
     env_kwargs: Dict[str, Any],
     timesteps: int,
     out: Optional[Path] = None,
+    *,
     seed: int = 0,
-    extractor: str = "mlp",
-    history: int = 1,
-    paper: bool = False,
     tensorboard_log: Optional[str] = None,
     device: str = "auto",
     progress_bar: bool = False,
-    overrides: Optional[Dict[str, Any]] = None,
     verbose: int = 0,
     extra_callbacks: Optional[List[Any]] = None,
-    view: str = "egocentric",
-    eval_freq: int = 0,
-    eval_episodes: int = 3,
-    deterministic_eval: Optional[bool] = None,
-    demonstrations: int = 0,
-    pretrain_steps: int = 0,
     _resume: bool = False,
+    **choices: Any,
 ) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
     """
-    Train ``algo`` on one env with the recipe's settings; save ``model.zip`` and ``config.yaml`` in ``out``.
+    Train what ``config`` says on one env; save ``model.zip`` and ``config.yaml`` in ``out``.
+
+    ``train_model(PRESETS["recipe"], {"map": "map1"}, 30_000, out="runs/x")`` is what ``sb3-ecpp train`` runs;
+    ``train_model("dqn", ...)`` trains the bare algorithm with the recipe's settings for it (no demonstrations, no
+    checkpoint selection) -- :class:`~sb3_ecpp.recipe.TrainConfig` says what each choice means.
 
     Nothing is lost when ``out`` is given: ``config.yaml`` is written first (``status: running`` and the arguments
     of this call), the best checkpoint goes to ``out/checkpoints/best_model.zip`` the moment it is found, and every
@@ -102,37 +99,44 @@ def train_model(
     (:class:`CoverageEvalCallback`, under ``eval/`` in TensorBoard) and the best checkpoint (coverage, then
     return) is the one returned and saved -- the final weights are saved as ``last_model.zip`` beside it.
 
-    :param algo: the algorithm's name, or a :class:`~sb3_ecpp.recipe.TrainConfig` (e.g. ``PRESETS["recipe"]``, what
-        the command line runs), whose choices then replace the keyword arguments it covers (view, extractor,
-        history, paper, demonstrations, pretrain_steps, eval_freq, eval_episodes, deterministic_eval, overrides)
-    :param view: ``"global"`` or ``"egocentric"`` (see :data:`VIEWS`)
-    :param eval_freq: steps between checkpoint evaluations (0: keep the final weights)
-    :param eval_episodes: episodes per checkpoint evaluation
-    :param deterministic_eval: evaluate (and select checkpoints) with the greedy action; False samples the policy.
-        Default: sample DiscreteSAC's policy, greedy actions for the others. On the map it was trained and selected
-        on, DiscreteSAC's greedy action did as well or better (benchmarks/results/training_budget.md); on maps it
-        never saw it can cycle between covered cells, where the sampled policy moves on.
-    :param demonstrations: DiscreteSAC only: episodes of the energy-aware greedy planner on the training env to
-        put in the replay buffer and keep for the ``bc_coef`` term (:mod:`sb3_ecpp.demonstrations`; 0: none)
-    :param pretrain_steps: behaviour-cloning steps of the actor on the demonstrations before learning
+    :param config: a :class:`~sb3_ecpp.recipe.TrainConfig` (e.g. ``PRESETS["recipe"]``) or an algorithm's name
+        (:data:`~sb3_ecpp.recipe.ALGORITHM_NAMES`): ``TrainConfig(algo=name, demonstrations=0, pretrain_steps=0,
+        bc_coef=0, eval_freq=0)``
+    :param env_kwargs: the env (:class:`~sb3_ecpp.envs.EnergyCoverageEnv` keyword arguments)
+    :param timesteps: env steps to train for
+    :param out: the run's folder (None: nothing written)
+    :param seed: seed of the model, the env and the demonstrations
+    :param choices: :class:`~sb3_ecpp.recipe.TrainConfig` fields that replace the config's (``view="global"``,
+        ``demonstrations=1``, ``overrides={...}``, ...). ``deterministic_eval`` left None samples DiscreteSAC's policy
+        and takes the greedy action of the others: on the map it was trained and selected on, DiscreteSAC's greedy
+        action did as well or better (benchmarks/results/training_budget.md); on maps it never saw it can cycle
+        between covered cells, where the sampled policy moves on.
     :return: the model and its configuration (what ``config.yaml`` holds)
     """
-    if isinstance(algo, TrainConfig):
-        return train_model(**algo.train_model_kwargs(), env_kwargs=algo.env_kwargs(env_kwargs), timesteps=timesteps,
-                           out=out, seed=seed, tensorboard_log=tensorboard_log, device=device,
-                           progress_bar=progress_bar, verbose=verbose, extra_callbacks=extra_callbacks,
-                           _resume=_resume)
-    env_kwargs = recipe_env_kwargs(env_kwargs, view)
+    base = config if isinstance(config, TrainConfig) else TrainConfig(algo=config, demonstrations=0,
+                                                                      pretrain_steps=0, bc_coef=0.0, eval_freq=0)
+    unknown = sorted(set(choices) - {f.name for f in dataclasses.fields(TrainConfig)})
+    if unknown:
+        raise TypeError(f"train_model() got unknown choices {unknown}; TrainConfig has "
+                        f"{', '.join(f.name for f in dataclasses.fields(TrainConfig))}")
+    if choices.get("overrides") is None:
+        choices.pop("overrides", None)
+    chosen = base.replace(**choices)
+    algo, view, extractor, history, paper = chosen.algo, chosen.view, chosen.extractor, chosen.history, chosen.paper
+    eval_freq, eval_episodes, deterministic_eval = chosen.eval_freq, chosen.eval_episodes, chosen.deterministic_eval
+    demonstrations, pretrain_steps = chosen.demonstrations, chosen.pretrain_steps
+    overrides = dict(chosen.overrides)
+    if demonstrations and chosen.bc_coef:
+        overrides.setdefault("bc_coef", chosen.bc_coef)
+    env_kwargs = chosen.env_kwargs(env_kwargs)
     if demonstrations < 0 or pretrain_steps < 0:
         raise ValueError(f"demonstrations and pretrain_steps must be >= 0, got {demonstrations} and {pretrain_steps}")
-    if (demonstrations > 0 or pretrain_steps > 0) and algo != "discrete_sac":
-        raise ValueError(f"demonstrations are supported for discrete_sac only, not {algo}")
     if pretrain_steps > 0 and demonstrations < 1:
         raise ValueError("pretrain_steps > 0 needs demonstrations >= 1")
     if deterministic_eval is None:
         deterministic_eval = algo != "discrete_sac"
     arguments = dict(algo=algo, env_kwargs=_plain(env_kwargs), timesteps=timesteps, seed=seed, extractor=extractor,
-                     history=history, paper=paper, overrides=_plain(overrides or {}), view=view, eval_freq=eval_freq,
+                     history=history, paper=paper, overrides=_plain(overrides), view=view, eval_freq=eval_freq,
                      eval_episodes=eval_episodes, deterministic_eval=deterministic_eval,
                      demonstrations=demonstrations, pretrain_steps=pretrain_steps)
     checkpoint_dir = None if out is None else Path(out) / CHECKPOINTS
@@ -314,8 +318,10 @@ def resume_training(out: Path, device: str = "auto", progress_bar: bool = False,
     if not (out / CHECKPOINTS / "latest.zip").exists():
         raise FileNotFoundError(f"--resume {out}: no checkpoint yet (the run stopped before its first one); "
                                 "start it again")
-    return train_model(**config["arguments"], out=out, device=device, progress_bar=progress_bar,
-                       tensorboard_log=tensorboard_log, extra_callbacks=extra_callbacks, _resume=True)
+    arguments = dict(config["arguments"])
+    algo, env_kwargs, timesteps, seed = (arguments.pop(k) for k in ("algo", "env_kwargs", "timesteps", "seed"))
+    return train_model(algo, env_kwargs, timesteps, out, seed=seed, device=device, progress_bar=progress_bar,
+                       tensorboard_log=tensorboard_log, extra_callbacks=extra_callbacks, _resume=True, **arguments)
 
 
 class TrainedPolicy:
