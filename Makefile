@@ -1,4 +1,5 @@
-# Two commands on a fresh machine: `make compare` (the main job) and `make test` (the test suite).
+# Two commands on a fresh machine: `make compare` (the main job) and `make test` (the test suite); `make plan`
+# plans the example field.
 # Each creates the virtual environment on first use, installing the CPU build of PyTorch where no GPU is
 # found (a plain `pip install torch` pulls a CUDA build of several GB), then the package.
 
@@ -7,7 +8,7 @@ PYTHON ?= python3
 TORCH ?= torch==2.13.0
 BIN := $(VENV)/bin
 
-.PHONY: compare test clean-venv
+.PHONY: compare plan test clean-venv
 
 $(BIN)/sb3-ecpp: setup.cfg pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -23,6 +24,9 @@ $(BIN)/sb3-ecpp: setup.cfg pyproject.toml
 
 compare: $(BIN)/sb3-ecpp  ## train DiscreteSAC on Map 1 and compare it with every planner
 	$(BIN)/sb3-ecpp compare
+
+plan: $(BIN)/sb3-ecpp  ## plan the example field shipped with the package (a route with its recharge stops)
+	$(BIN)/sb3-ecpp plan --overwrite
 
 test: $(BIN)/sb3-ecpp  ## the test suite, on 2 processes
 	$(BIN)/python -m pytest -n 2 tests
