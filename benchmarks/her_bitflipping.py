@@ -1,0 +1,61 @@
+"""DiscreteSAC on SB3's own HER test: BitFlipping with 10 bits, SB3's settings for DQN, for several entropy targets.
+
+SB3's `test_performance_her` trains DQN with `HerReplayBuffer(n_sampled_goal=5, "future")`, learning rate 5e-4,
+`train_freq=1`, `learning_starts=100`, batch 32, a 1e5 buffer, for 5 000 steps, and asks for > 90 % success over the
+last 100 training episodes (`model.ep_success_buffer`). The same here with DiscreteSAC in DQN's place, for each
+`target_entropy_ratio`, over seeds.
+
+Usage: python her_bitflipping.py [--ratios 0.5 0.1 0.02] [--seeds 0 1 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch as th
+from stable_baselines3 import HerReplayBuffer
+from stable_baselines3.common.envs import BitFlippingEnv
+
+from _common import write_results
+from sb3_ecpp import DiscreteSAC
+
+
+def run(ratio: float, seed: int) -> float:
+    env = BitFlippingEnv(n_bits=10, continuous=False)
+    model = DiscreteSAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
+                        replay_buffer_kwargs=dict(n_sampled_goal=5, goal_selection_strategy="future"),
+                        learning_rate=5e-4, train_freq=1, learning_starts=100, seed=seed, batch_size=32,
+                        buffer_size=int(1e5), target_entropy_ratio=ratio)
+    model.learn(5_000)
+    return float(np.mean(model.ep_success_buffer))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--ratios", type=float, nargs="+", default=[0.5, 0.1, 0.02])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    args = parser.parse_args()
+    th.set_num_threads(1)
+    rows = []
+    for ratio in args.ratios:
+        begin = time.perf_counter()
+        scores = [run(ratio, seed) for seed in args.seeds]
+        rows.append(dict(target_entropy_ratio=ratio, seeds=len(scores),
+                         training_success_pct=f"{100 * np.mean(scores):.0f} ± {100 * np.std(scores):.0f}",
+                         per_seed=" / ".join(f"{100 * s:.0f}" for s in scores),
+                         reaches_90=sum(s > 0.9 for s in scores),
+                         seconds_per_run=f"{(time.perf_counter() - begin) / len(scores):.0f}"))
+        print(rows[-1], flush=True)
+    write_results("her_bitflipping", "DiscreteSAC on SB3's HER test (BitFlipping, 10 bits)", rows,
+                  ["target_entropy_ratio", "seeds", "training_success_pct", "per_seed", "reaches_90", "seconds_per_run"],
+                  notes="""
+`training_success_pct`: mean ± std over seeds of the success rate of the last 100 training episodes after 5 000 steps
+(SB3's test asks DQN for > 90 %); `reaches_90`: seeds above 90 %. Settings as SB3's test for DQN, DiscreteSAC's own
+defaults otherwise (gamma 0.98, twin critics, (256, 256) MLPs). One core per run.
+""")
+
+
+if __name__ == "__main__":
+    main()
