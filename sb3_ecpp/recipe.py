@@ -149,9 +149,12 @@ class TrainConfig:
         return dataclasses.replace(self, **changes)
 
     def hyperparameters(self) -> Dict[str, Any]:
-        """The algorithm's constructor settings: :func:`hyperparameters`, the cloning weight, the overrides."""
+        """
+        The algorithm's constructor settings: :func:`hyperparameters`, the cloning weight (with demonstrations, unless
+        0, DiscreteSAC's default), then the overrides.
+        """
         settings = hyperparameters(self.algo, self.extractor, self.history, self.paper, self.view)
-        if self.demonstrations:
+        if self.demonstrations and self.bc_coef:
             settings["bc_coef"] = self.bc_coef
         return {**settings, **self.overrides}
 
@@ -160,30 +163,18 @@ class TrainConfig:
         chosen = {**env_kwargs, **({"observation_mode": self.observation_mode} if self.observation_mode else {})}
         return recipe_env_kwargs(chosen, self.view)
 
-    def train_model_kwargs(self) -> Dict[str, Any]:
-        """The keyword arguments of :func:`~sb3_ecpp.training.train_model` that this config sets."""
-        demos = demonstration_kwargs(self.demonstrations, self.pretrain_steps, self.bc_coef) if self.demonstrations \
-            else {}
-        overrides = {**demos.pop("overrides", {}), **self.overrides}
-        return dict(demos, algo=self.algo, view=self.view, extractor=self.extractor, history=self.history,
-                    paper=self.paper, eval_freq=self.eval_freq, eval_episodes=self.eval_episodes,
-                    deterministic_eval=self.deterministic_eval, overrides=overrides)
-
     def to_dict(self) -> Dict[str, Any]:
         return dataclasses.asdict(self)
 
     @classmethod
     def from_arguments(cls, arguments: Dict[str, Any]) -> "TrainConfig":
         """
-        The config of a run from :func:`~sb3_ecpp.training.train_model`'s arguments (``config.yaml``'s
-        ``arguments``): the inverse of :meth:`train_model_kwargs`.
+        The config of a run from the arguments :func:`~sb3_ecpp.training.train_model` records (``config.yaml``'s
+        ``arguments``, where the cloning weight is one of the overrides).
         """
         overrides = dict(arguments.get("overrides") or {})
         demonstrations = int(arguments.get("demonstrations", 0))
-        bc_coef = float(overrides.pop("bc_coef", DEMONSTRATION_DEFAULTS["bc_coef"])) if demonstrations else \
-            DEMONSTRATION_DEFAULTS["bc_coef"]
-        if not demonstrations and "bc_coef" in overrides:
-            bc_coef = float(overrides.pop("bc_coef"))
+        bc_coef = float(overrides.pop("bc_coef", DEMONSTRATION_DEFAULTS["bc_coef"]))
         return cls(algo=arguments.get("algo", "discrete_sac"), view=arguments.get("view", "egocentric"),
                    extractor=arguments.get("extractor", "mlp"), history=int(arguments.get("history", 1)),
                    paper=bool(arguments.get("paper", False)),
@@ -231,8 +222,7 @@ def zoo_hyperparameters(config: TrainConfig = PRESETS["recipe"],
     egocentric window as an ``env_wrapper``, the observation mode as ``env_kwargs``. The Zoo cannot start from
     planner episodes, so the demonstrations and the cloning weight are left out.
     """
-    settings = hyperparameters(config.algo, config.extractor, config.history, config.paper, config.view)
-    settings.update(config.overrides)
+    settings = config.replace(demonstrations=0).hyperparameters()
     entry: Dict[str, Any] = {"policy": settings.pop("policy")}
     if config.view == "egocentric":
         entry["env_wrapper"] = [{"sb3_ecpp.envs.wrappers.EgocentricView": {"radius": EGOCENTRIC_RADIUS}}]

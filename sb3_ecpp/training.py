@@ -146,8 +146,7 @@ def train_model(
         if not _resume:
             (out / "config.yaml").write_text(yaml.safe_dump(dict(status="running", arguments=arguments),
                                                             sort_keys=False))
-    settings = hyperparameters(algo, extractor, history, paper, view)
-    settings.update(overrides or {})
+    settings = chosen.hyperparameters()
     shield = algo not in MASK_AWARE and not paper
     factory = make_env_factory(env_kwargs, history, shield, view)
     env = make_vec_env(factory, n_envs=1, seed=seed)
