@@ -91,8 +91,7 @@ class RecordedEpisode:
 
         info = {k: v.item() if isinstance(v, np.generic) else v for k, v in self.info.items()
                 if isinstance(v, (bool, int, float, str, np.generic))}
-        return {"map": format_map(self.grid_map), "base": list(self.grid_map.base),
-                "trajectory": [list(map(int, c)) for c in self.trajectory],
+        return {"map": format_map(self.grid_map), "trajectory": [list(map(int, c)) for c in self.trajectory],
                 "covered": np.asarray(self.covered, dtype=int).tolist(),
                 "recharge_points": [list(map(int, c)) for c in self.recharge_points], "info": info}
 
@@ -104,6 +103,25 @@ class RecordedEpisode:
                    np.asarray(data["covered"], dtype=bool), [tuple(c) for c in data["recharge_points"]], data["info"])
 
 
+def predict_action(method: Any, obs: Any, world: Any, episode_start: bool, deterministic: bool = True,
+                   takes_masks: Optional[bool] = None) -> int:
+    """
+    ``method``'s action for one observation of one env, as an ``int``: with the env's action masks when the method
+    takes them (:func:`takes_action_masks`), and ``episode_start`` when its ``predict`` takes that.
+
+    :param world: the unwrapped env (its ``action_masks()``)
+    :param takes_masks: whether to pass masks (default: :func:`takes_action_masks`; pass it to ask only once)
+    """
+    if takes_masks is None:
+        takes_masks = takes_action_masks(method)
+    kwargs = {"action_masks": world.action_masks()} if takes_masks else {}
+    try:
+        action, _ = method.predict(obs, deterministic=deterministic, episode_start=np.array([episode_start]), **kwargs)
+    except TypeError:  # a predict without episode_start
+        action, _ = method.predict(obs, deterministic=deterministic, **kwargs)
+    return int(np.asarray(action).reshape(-1)[0])
+
+
 def record_episode(method: Any, env_factory: Callable[[], gym.Env], seed: int = 0,
                    deterministic: bool = True) -> RecordedEpisode:
     """Run one episode of ``method`` (SB3's ``predict``) on ``env_factory()`` and keep what its picture needs."""
@@ -111,16 +129,11 @@ def record_episode(method: Any, env_factory: Callable[[], gym.Env], seed: int = 
     obs, _ = env.reset(seed=seed)
     world = env.unwrapped
     takes_masks = takes_action_masks(method)
-    done, info = False, {}
-    start = True
+    done, info, start = False, {}, True
     while not done:
-        kwargs = {"action_masks": world.action_masks()} if takes_masks else {}
-        try:
-            action, _ = method.predict(obs, deterministic=deterministic, episode_start=np.array([start]), **kwargs)
-        except TypeError:  # a predict without episode_start
-            action, _ = method.predict(obs, deterministic=deterministic, **kwargs)
+        action = predict_action(method, obs, world, start, deterministic, takes_masks)
         start = False
-        obs, _, terminated, truncated, info = env.step(int(np.asarray(action).reshape(-1)[0]))
+        obs, _, terminated, truncated, info = env.step(action)
         done = terminated or truncated
     episode = RecordedEpisode(world.grid_map, list(world.trajectory), np.array(world.covered, dtype=bool),
                               list(world.recharge_points), dict(info))

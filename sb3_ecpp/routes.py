@@ -19,7 +19,7 @@ import numpy as np
 from tqdm import tqdm
 
 from sb3_ecpp.envs.grid import Cell
-from sb3_ecpp.evaluation import takes_action_masks
+from sb3_ecpp.evaluation import predict_action, takes_action_masks
 
 #: What happens at a waypoint: the start on the base, a move, a recharge on a charger, the end of the mission.
 EVENTS = ("start", "move", "recharge", "end")
@@ -69,11 +69,10 @@ def plan_route(planner: Any, env: Any, seed: int = 0, progress_bar: bool = False
     start = True
     with tqdm(total=world.max_steps, desc="planning", unit="step", disable=not progress_bar) as bar:
         while True:
-            kwargs = {"action_masks": world.action_masks()} if takes_masks else {}
-            action, _ = planner.predict(obs, episode_start=np.array([start]), deterministic=True, **kwargs)
+            action = predict_action(planner, obs, world, start, takes_masks=takes_masks)
             start = False
             recharges, energy_before = info.get("recharges", 0), float(world.energy)
-            obs, _, terminated, truncated, info = env.step(int(np.asarray(action).reshape(-1)[0]))
+            obs, _, terminated, truncated, info = env.step(action)
             bar.update(1)
             if world.position != cells[-1]:
                 recharged = info["recharges"] > recharges
