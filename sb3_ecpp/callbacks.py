@@ -113,7 +113,8 @@ class EpisodeLogCallback(BaseCallback):
     """
     Append every finished training episode to a CSV file as it ends (``timestep, episode, return, length`` and the
     coverage metrics), so the curves of a long run are on disk whatever stops it; a resumed run appends to the same
-    file and numbers its episodes on from the last row.
+    file and numbers its episodes on from the last row. Return and length are SB3's ``Monitor``'s (``info["episode"]``;
+    empty for envs without a ``Monitor``).
 
     :param path: the CSV file (created with a header when missing)
     """
@@ -124,8 +125,6 @@ class EpisodeLogCallback(BaseCallback):
         super().__init__(verbose)
         self.path = Path(path)
         self.episodes = 0
-        self._returns: Optional[np.ndarray] = None
-        self._lengths: Optional[np.ndarray] = None
 
     def _on_training_start(self) -> None:
         if self.path.exists():
@@ -134,21 +133,16 @@ class EpisodeLogCallback(BaseCallback):
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self.path.write_text(",".join(self.COLUMNS) + "\n")
-        self._returns = np.zeros(self.training_env.num_envs)
-        self._lengths = np.zeros(self.training_env.num_envs, dtype=int)
 
     def _on_step(self) -> bool:
-        assert self._returns is not None and self._lengths is not None
-        self._returns += np.asarray(self.locals["rewards"], dtype=float)
-        self._lengths += 1
         rows = []
-        for i, (done, info) in enumerate(zip(self.locals["dones"], self.locals["infos"])):
+        for done, info in zip(self.locals["dones"], self.locals["infos"]):
             if done:
                 self.episodes += 1
-                values = [self.num_timesteps, self.episodes, f"{self._returns[i]:.4f}", int(self._lengths[i])]
+                monitor = info.get("episode", {})
+                values = [self.num_timesteps, self.episodes, monitor.get("r", ""), monitor.get("l", "")]
                 values += [float(info.get(key, float("nan"))) for key in ROLLOUT_KEYS]
                 rows.append(",".join(str(v) for v in values))
-                self._returns[i], self._lengths[i] = 0.0, 0
         if rows:
             with open(self.path, "a") as f:
                 f.write("\n".join(rows) + "\n")
