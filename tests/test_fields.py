@@ -37,7 +37,7 @@ def square(x0, y0, x1, y1):
     return [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
 
 
-def test_field_geojson(lonlat: bool, **changes):
+def field_geojson(lonlat: bool, **changes):
     """A 30 x 20 m field in UTM metres (or lon/lat): a hole, a pond, a base and two chargers."""
     shift = lambda pts: [(E0 + x, N0 + y) for x, y in pts]  # noqa: E731
     geometries = dict(
@@ -63,11 +63,8 @@ def test_field_geojson(lonlat: bool, **changes):
     return data
 
 
-test_field_geojson.__test__ = False  # a helper, not a test
-
-
 def test_a_projected_field_rasterises_to_free_cells_inside_the_boundary_and_outside_the_obstacles():
-    field = field_from_geojson(test_field_geojson(lonlat=False), cell_size=1.0)
+    field = field_from_geojson(field_geojson(lonlat=False), cell_size=1.0)
     grid = field.grid_map
     assert grid.shape == (20, 30) and field.georeference.crs == UTM
     # 600 cells less the hole (4 x 4) and the pond (6 x 5)
@@ -77,13 +74,13 @@ def test_a_projected_field_rasterises_to_free_cells_inside_the_boundary_and_outs
     inside = [field.boundary.contains(Point(a, b)) and not field.obstacles.contains(Point(a, b)) for a, b in zip(x, y)]
     assert all(inside)
     # at 2 m cells the grid halves and the georeference scales with it
-    coarse = field_from_geojson(test_field_geojson(lonlat=False), cell_size=2.0)
+    coarse = field_from_geojson(field_geojson(lonlat=False), cell_size=2.0)
     assert coarse.grid_map.shape == (10, 15)
 
 
 def test_a_lonlat_field_is_projected_to_its_utm_zone_and_gives_the_same_grid():
-    projected = field_from_geojson(test_field_geojson(lonlat=False))
-    geographic = field_from_geojson(test_field_geojson(lonlat=True))
+    projected = field_from_geojson(field_geojson(lonlat=False))
+    geographic = field_from_geojson(field_geojson(lonlat=True))
     assert geographic.georeference.crs == UTM  # the UTM zone found from the field's centre
     assert geographic.grid_map.shape == projected.grid_map.shape
     # the same field to within the projection's round trip (a cell may differ on the exact edges)
@@ -93,7 +90,7 @@ def test_a_lonlat_field_is_projected_to_its_utm_zone_and_gives_the_same_grid():
 
 @pytest.mark.parametrize("lonlat", [False, True])
 def test_a_planned_route_round_trips_through_geojson_and_csv(tmp_path, lonlat):
-    field = field_from_geojson(test_field_geojson(lonlat=lonlat), cell_size=1.0)
+    field = field_from_geojson(field_geojson(lonlat=lonlat), cell_size=1.0)
     env = EnergyCoverageEnv(map=field.grid_map, max_energy=60.0)
     route = plan_route(GreedyPlanner(env), env)
     assert route.info["success"] and route.info["recharges"] >= 1
@@ -153,7 +150,7 @@ def test_the_grid_can_turn_along_the_field():
 
 
 def bad(**changes):
-    return test_field_geojson(lonlat=False, **changes)
+    return field_geojson(lonlat=False, **changes)
 
 
 def with_features(*extra, drop=()):
@@ -234,13 +231,13 @@ def test_plan_with_no_field_plans_the_example_field(tmp_path, capsys):
 
 def test_plan_a_user_field_with_the_shipped_learned_planner(tmp_path, capsys):
     path = tmp_path / "my_field.geojson"
-    path.write_text(json.dumps(test_field_geojson(lonlat=True)))
+    path.write_text(json.dumps(field_geojson(lonlat=True)))
     out = tmp_path / "plan"
     assert main(["plan", str(path), "--planner", "learned", "--max-energy", "60", "--out", str(out)]) == 0
     assert "coverage       100.0 %" in capsys.readouterr().out
     lines = [f for f in json.loads((out / "route.geojson").read_text())["features"]
              if f["geometry"]["type"] == "LineString"]
-    field = Polygon(test_field_geojson(lonlat=True)["features"][0]["geometry"]["coordinates"][0])
+    field = Polygon(field_geojson(lonlat=True)["features"][0]["geometry"]["coordinates"][0])
     assert lines and all(field.contains(Point(c)) for line in lines for c in line["geometry"]["coordinates"])
     with pytest.raises(SystemExit) as exit_info:
         main(["plan", str(path), "--cell-size", "0.01", "--out", str(tmp_path / "again")])
