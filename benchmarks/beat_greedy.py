@@ -1,8 +1,13 @@
 """Does the learned planner beat the greedy planner where the battery binds? Every method on the same unseen fields.
 
-Methods: the learned planner (DiscreteSAC choosing the next cell, `sb3_ecpp.learned_planner`), the greedy planner,
-the tour planner's fast and quality settings, and the previous random-map DiscreteSAC recipe (egocentric window,
-moves; trained here with `benchmarks/generalization.py`'s recipe unless --previous points at a run).
+Methods: the learned planner (DiscreteSAC choosing the next cell, `sb3_ecpp.learned_planner`, its walk re-cut
+into sorties by `sb3_ecpp.planners.sorties`), the greedy planner, the tour planner's fast and quality settings, and
+the previous random-map DiscreteSAC recipe (egocentric window, moves; trained here with
+`benchmarks/generalization.py`'s recipe unless --previous points at a run). Two rows of the ablation beside them:
+`learned_own_sorties` (the policy's walk as it chose its charger detours) and `greedy_resplit` (greedy's walk re-cut
+the same way: what the re-cut alone gives). `learned_search` plans 1 + 7 walks (the 7 sampling the policy at
+temperature 0.3) and keeps the shortest; `learned_search_uniform` is the same search with uniform samples (the
+control: what the policy adds to the search), on the 15x15 fields.
 
 Fields: 50 unseen 15x15 maps (generator seeds 10000+, never drawn in training) and Maps 1-3, at E_max 100 and 40;
 10 unseen 30x30 fields with 3 chargers, and 50x50 / 100x100 fields, each with E_max = 2 * (largest return distance)
@@ -16,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import time
 from pathlib import Path
 from typing import Dict, List
 
@@ -24,11 +30,15 @@ from tqdm import tqdm
 
 from _common import RESULTS, write_results
 from sb3_ecpp.envs import EnergyCoverageEnv, builtin_map, generate_map
-from sb3_ecpp.evaluation import evaluate
-from sb3_ecpp.planners import PLANNERS, LearnedPlanner, lower_bound
+from sb3_ecpp.evaluation import evaluate, record_episode
+from sb3_ecpp.planners import PLANNERS, GreedyPlanner, LearnedPlanner, lower_bound
+from sb3_ecpp.planners.sorties import shorten_walk
+from sb3_ecpp.planners.tour import moves_per_charge, simulate_walk
 
 RUNS = Path(__file__).resolve().parent / "runs"
 CHARGERS = {30: 3, 50: 6, 100: 12}
+#: Walks the learned planner's search samples besides its first one (``LearnedPlanner(samples=...)``).
+SEARCH_SAMPLES = 7
 #: Where the tour's all-pairs distances stop fitting this machine's time: no tour rows above this many cells.
 TOUR_MAX_CELLS = 3_000
 
@@ -71,18 +81,58 @@ def previous_recipe(path: Path, timesteps: int):
     return TrainedPolicy.load(path, device="cpu")
 
 
+class TimedPredict:
+    """A method whose ``predict`` calls are timed: the planning time of an episode, without the env's own steps."""
+
+    def __init__(self, method) -> None:
+        self.method, self.seconds = method, 0.0
+
+    def __getattr__(self, name: str):
+        return getattr(self.method, name)
+
+    def predict(self, *args, **kwargs):
+        begin = time.perf_counter()
+        out = self.method.predict(*args, **kwargs)
+        self.seconds += time.perf_counter() - begin
+        return out
+
+
 def run_method(name: str, grid_map, max_energy: float, model, previous) -> dict:
     factory = lambda: EnergyCoverageEnv(map=grid_map, max_energy=max_energy)  # noqa: E731
     deterministic = True
     if name == "learned":
         method = LearnedPlanner(model, factory())
+    elif name == "learned_search":
+        method = LearnedPlanner(model, factory(), samples=SEARCH_SAMPLES, seed=0)
+    elif name == "learned_search_uniform":  # the control: the same search, its samples blind to the policy
+        method = LearnedPlanner(model, factory(), samples=SEARCH_SAMPLES, temperature=1e6, seed=0)
+    elif name == "learned_own_sorties":
+        method = LearnedPlanner(model, factory(), shorten=False)
     elif name == "previous_recipe":
         method, factory, deterministic = previous.model, previous.env_factory(
             dict(map=grid_map, max_energy=max_energy)), previous.deterministic
     else:
         method = PLANNERS[name](factory())
-    result = evaluate(method, factory, n_episodes=1, deterministic=deterministic)
-    return {**result.episodes[0], "plan_s": result.wall_time_s}
+    timed = TimedPredict(method)
+    result = evaluate(timed, factory, n_episodes=1, deterministic=deterministic)
+    return {**result.episodes[0], "plan_s": timed.seconds, "episode_s": result.wall_time_s}
+
+
+def greedy_resplit(grid_map, max_energy: float, greedy: dict) -> dict:
+    """The ablation's classical control: greedy's own walk, its charger detours re-cut by the sortie program."""
+    factory = lambda: EnergyCoverageEnv(map=grid_map, max_energy=max_energy)  # noqa: E731
+    env = factory()
+    walk = record_episode(GreedyPlanner(env), factory).trajectory
+    covered = np.zeros_like(grid_map.free)
+    covered[grid_map.base] = True
+    L = moves_per_charge(max_energy, env.energy_per_move, env.min_energy)
+    begin = time.perf_counter()
+    shorter = shorten_walk(walk, grid_map.free, grid_map.chargers, covered, L)
+    seconds = time.perf_counter() - begin
+    check = simulate_walk(shorter, grid_map.free, grid_map.chargers, covered, L)
+    assert check["violations"] == 0 and check["complete"] and check["ends_on_charger"] and check["adjacent"], check
+    return {**greedy, "path_length": float(len(shorter) - 1), "plan_s": greedy["plan_s"] + seconds,
+            "episode_s": greedy["episode_s"] + seconds}
 
 
 def main() -> None:
@@ -116,22 +166,30 @@ def main() -> None:
     model = DiscreteSAC.load(args.model, device="cpu")
     previous = None if args.no_previous else previous_recipe(Path(args.previous), args.previous_timesteps)
     sets = field_sets(args.maps, args.large, args.sizes, args.fields)
+    for name in ("learned", "tour"):  # warm up: the first call of torch and of LKH in a process is slower
+        run_method(name, builtin_map("map1"), 40.0, model, previous)
     raw: List[dict] = []
     jobs = [(label, i, g, e) for label, fields in sets.items() for i, (g, e) in enumerate(fields)]
     for label, index, grid_map, max_energy in tqdm(jobs, desc="fields"):
-        methods = ["learned", "greedy"]
+        methods = ["learned", "learned_search", "learned_own_sorties", "greedy"]
+        if grid_map.n_free <= 400:
+            methods.insert(2, "learned_search_uniform")
         if grid_map.n_free <= TOUR_MAX_CELLS:
             methods.append("tour")
         if label.startswith("Maps") or (grid_map.n_free <= 400 and index < args.quality_fields):
             methods.append("tour_quality")  # 20 s per plan: Maps 1-3 and the first unseen fields only
         if previous is not None:
             methods.append("previous_recipe")
-        bound = lower_bound(grid_map)
+        bound = lower_bound(grid_map, moves_per_charge(max_energy, 1.0, 10.0))
         for name in methods:
-            episode = run_method(name, grid_map, max_energy, model, previous)
-            raw.append(dict(set=label, field=index, cells=grid_map.n_free, E_max=max_energy, method=name,
-                            lower_bound=bound, **{k: episode[k] for k in ("coverage_pct", "violations", "stranded",
-                                                                        "success", "path_length", "plan_s")}))
+            episodes = {name: run_method(name, grid_map, max_energy, model, previous)}
+            if name == "greedy":
+                episodes["greedy_resplit"] = greedy_resplit(grid_map, max_energy, episodes["greedy"])
+            for method, episode in episodes.items():
+                raw.append(dict(set=label, field=index, cells=grid_map.n_free, E_max=max_energy, method=method,
+                                lower_bound=bound, **{k: episode[k] for k in (
+                                    "coverage_pct", "violations", "stranded", "success", "path_length", "plan_s",
+                                    "episode_s")}))
     RESULTS.mkdir(parents=True, exist_ok=True)
     with open(RESULTS / f"{args.name}_runs.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(raw[0]))
@@ -139,14 +197,17 @@ def main() -> None:
         writer.writerows(raw)
     rows = summarize(raw)
     columns = ["set", "method", "fields", "coverage_pct", "violations", "stranded", "success_pct", "path",
-               "vs_greedy", "vs_tour", "vs_tour_quality", "gap_to_bound_pct", "plan_s"]
+               "vs_greedy", "vs_tour", "vs_tour_quality", "gap_to_bound_pct", "plan_s", "time_vs_tour"]
     notes = """
 One episode per field and method. `path`: mean moves; `vs_greedy`, `vs_tour`, `vs_tour_quality`: the mean over
 fields of the path divided by that method's path on the same field (only where both ran; `tour` is the fast
-setting, `tour_quality` 20 s of polishing, run on Maps 1-3 and the first unseen 15x15 fields only); `gap_to_bound_pct`: mean of path / `lower_bound` - 1 (the bound ignores
-the battery). `plan_s`: wall time of the whole episode on one core, planning and stepping the env (the tour plans
-once at the start; greedy and the learned planner decide at every step or target). Coverage, violations and
-stranded are means over fields; a violation is a step that ends in an unsafe state. Per-field rows:
+setting, `tour_quality` 20 s of polishing, run on Maps 1-3 and the first unseen 15x15 fields only);
+`gap_to_bound_pct`: mean of path / `lower_bound(grid_map, L)` - 1 (cells, parity, dead ends and the battery's
+far-cell bound: the best walks lie above it where the battery binds). `plan_s`: seconds the method spent in
+`predict()` over the episode on one core, the env's own steps left out (the tour and the learned planner plan the
+whole walk at the start, greedy decides at every step); `time_vs_tour`: the mean over fields of plan_s / the fast
+tour's. Coverage, violations and stranded are means over fields; a violation is a step that ends in an unsafe
+state. Per-field rows:
 `""" + f"{args.name}_runs.csv`."
     path = write_results(args.name, "Learned planner against greedy and the tour planner", rows, columns, notes)
     plot_frontier(raw, RESULTS / f"{args.name}.png")
@@ -165,7 +226,9 @@ def plot_frontier(raw: List[dict], filename: Path) -> None:
     figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.8 * rows), squeeze=False)
     for ax in axes.flat[len(labels):]:
         ax.set_visible(False)
-    colours = {"learned": "tab:red", "greedy": "tab:blue", "tour": "tab:green", "tour_quality": "darkgreen",
+    colours = {"learned": "tab:red", "learned_search": "darkred", "learned_search_uniform": "orchid",
+               "learned_own_sorties": "salmon", "greedy": "tab:blue",
+               "greedy_resplit": "lightskyblue", "tour": "tab:green", "tour_quality": "darkgreen",
                "previous_recipe": "tab:gray"}
     for ax, label in zip(axes.flat, labels):
         for method, colour in colours.items():
@@ -180,7 +243,7 @@ def plot_frontier(raw: List[dict], filename: Path) -> None:
         ax.xaxis.set_minor_formatter(NullFormatter())
         ax.margins(x=0.3, y=0.15)
         ax.set_title(label, fontsize=8)
-        ax.set_xlabel("seconds per field (one core)")
+        ax.set_xlabel("planning seconds per field (one core)")
         ax.set_ylabel("path / lower bound")
     figure.tight_layout()
     figure.savefig(filename, dpi=110)
@@ -201,9 +264,8 @@ def summarize(raw: List[dict]) -> List[dict]:
             if not mine:
                 continue
 
-            def ratio(other: str) -> str:
-                pairs = [f[method]["path_length"] / f[other]["path_length"] for f in fields
-                         if method in f and other in f]
+            def ratio(other: str, key: str = "path_length") -> str:
+                pairs = [float(f[method][key]) / float(f[other][key]) for f in fields if method in f and other in f]
                 return f"{np.mean(pairs):.3f}" if pairs else ""
 
             get = lambda key: np.array([m[key] for m in mine], dtype=float)  # noqa: E731
@@ -213,7 +275,7 @@ def summarize(raw: List[dict]) -> List[dict]:
                 success_pct=f"{100 * get('success').mean():.0f}", path=f"{get('path_length').mean():.1f}",
                 vs_greedy=ratio("greedy"), vs_tour=ratio("tour"), vs_tour_quality=ratio("tour_quality"),
                 gap_to_bound_pct=f"{100 * np.mean(get('path_length') / get('lower_bound') - 1):.1f}",
-                plan_s=f"{get('plan_s').mean():.3f}",
+                plan_s=f"{get('plan_s').mean():.3f}", time_vs_tour=ratio("tour", "plan_s"),
             ))
     return rows
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import inspect
 import os
 import time
 from pathlib import Path
@@ -43,8 +44,10 @@ SCORE_RANGES = {"CartPole-v1": (0.0, 475.0), "Acrobot-v1": (-500.0, -100.0), "Mo
                 "LunarLander-v3": (-200.0, 200.0)}
 #: DiscreteSAC's one setting for every task (its CartPole setting of benchmarks/discrete_sac_cartpole.py).
 DISCRETE_SAC = dict(learning_rate=1e-3, batch_size=64, buffer_size=100_000, learning_starts=1_000, tau=0.01,
-                    train_freq=1, gradient_steps=1, target_entropy_ratio=0.5, policy_kwargs=dict(net_arch=[256, 256]))
-RUN_COLUMNS = ["task", "algo", "seed", "timesteps", "final_return", "wall_s", "steps_per_s"]
+                    train_freq=1, gradient_steps=1, policy_kwargs=dict(net_arch=[256, 256]))
+#: DiscreteSAC's own default of ``target_entropy_ratio`` (the runs CSV records the ratio of each run).
+DEFAULT_RATIO = inspect.signature(DiscreteSAC).parameters["target_entropy_ratio"].default
+RUN_COLUMNS = ["task", "algo", "target_entropy_ratio", "seed", "timesteps", "final_return", "wall_s", "steps_per_s"]
 
 
 def zoo_settings(algo: str, task: str) -> Dict[str, Any]:
@@ -63,18 +66,18 @@ def zoo_settings(algo: str, task: str) -> Dict[str, Any]:
     return entry
 
 
-def settings(algo: str, task: str) -> Dict[str, Any]:
+def settings(algo: str, task: str, ratio: float) -> Dict[str, Any]:
     zoo = zoo_settings("dqn", task)
     if algo == "discrete_sac":
-        return dict(DISCRETE_SAC, gamma=zoo["gamma"], n_timesteps=zoo["n_timesteps"])
+        return dict(DISCRETE_SAC, target_entropy_ratio=ratio, gamma=zoo["gamma"], n_timesteps=zoo["n_timesteps"])
     return zoo_settings(algo, task)
 
 
 ALGOS = {"discrete_sac": DiscreteSAC, "dqn": DQN, "qrdqn": QRDQN}
 
 
-def run(task: str, algo: str, seed: int) -> Dict[str, Any]:
-    kwargs = settings(algo, task)
+def run(task: str, algo: str, seed: int, ratio: float) -> Dict[str, Any]:
+    kwargs = settings(algo, task, ratio)
     timesteps = int(kwargs.pop("n_timesteps"))
     env = make_vec_env(task, n_envs=1, seed=seed)
     begin = time.perf_counter()
@@ -83,7 +86,8 @@ def run(task: str, algo: str, seed: int) -> Dict[str, Any]:
     wall = time.perf_counter() - begin
     eval_env = make_vec_env(task, n_envs=1, seed=10_000 + seed)
     score, _ = evaluate_policy(model, eval_env, n_eval_episodes=10, deterministic=True)
-    return dict(task=task, algo=algo, seed=seed, timesteps=timesteps, final_return=f"{score:.1f}",
+    return dict(task=task, algo=algo, target_entropy_ratio=ratio if algo == "discrete_sac" else "", seed=seed,
+                timesteps=timesteps, final_return=f"{score:.1f}",
                 wall_s=f"{wall:.0f}", steps_per_s=f"{timesteps / wall:.0f}")
 
 
@@ -120,22 +124,26 @@ and QR-DQN one network.
 """)
 
 
+def method_label(run: Dict[str, str]) -> str:
+    """The algorithm, with DiscreteSAC's entropy ratio."""
+    return f"discrete_sac (ratio {float(run['target_entropy_ratio']):g})" if run["algo"] == "discrete_sac" else run["algo"]
+
+
 def summarize(raw: List[Dict[str, str]]) -> List[Dict[str, Any]]:
     rows = []
     for task in TASKS:
         dqn = [float(r["final_return"]) for r in raw if r["task"] == task and r["algo"] == "dqn"]
-        for algo in ALGOS:
-            runs = [r for r in raw if r["task"] == task and r["algo"] == algo]
-            if not runs:
-                continue
+        labels = sorted({method_label(r) for r in raw if r["task"] == task}, key=lambda a: (a == "dqn", a))
+        for label in labels:
+            runs = [r for r in raw if r["task"] == task and method_label(r) == label]
             scores = np.array([float(r["final_return"]) for r in runs])
             low, high = SCORE_RANGES[task]
-            row = dict(task=task, algo=algo, seeds=len(runs), timesteps=runs[0]["timesteps"],
+            row = dict(task=task, algo=label, seeds=len(runs), timesteps=runs[0]["timesteps"],
                        final_return=f"{scores.mean():.1f} ± {scores.std():.1f}",
                        per_seed=" / ".join(f"{s:.0f}" for s in scores),
                        wall_s=f"{np.mean([float(r['wall_s']) for r in runs]):.0f}",
                        steps_per_s=f"{np.mean([float(r['steps_per_s']) for r in runs]):.0f}")
-            if algo != "dqn" and dqn:
+            if label != "dqn" and dqn:
                 bar = np.mean(dqn) - 0.05 * (high - low)
                 row["target"] = f">= {bar:.1f}: {'met' if scores.mean() >= bar else 'missed'}"
             rows.append(row)
@@ -147,6 +155,8 @@ def main() -> None:
     parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--algos", nargs="+", default=list(ALGOS), choices=list(ALGOS))
+    parser.add_argument("--target-entropy-ratio", type=float, nargs="+", default=[DEFAULT_RATIO],
+                        help=f"DiscreteSAC's target_entropy_ratio, one run per value (default {DEFAULT_RATIO})")
     parser.add_argument("--speed", action="store_true", help="measure the cost per gradient step instead")
     parser.add_argument("--summary-only", action="store_true", help="write the table from the runs so far, run nothing")
     args = parser.parse_args()
@@ -156,7 +166,7 @@ def main() -> None:
         return
     runs_file = RESULTS / "discrete_sac_classic_runs.csv"
     raw: List[Dict[str, str]] = list(csv.DictReader(open(runs_file))) if runs_file.exists() else []
-    done = {(r["task"], r["algo"], int(r["seed"])) for r in raw}
+    done = {(r["task"], method_label(r), int(r["seed"])) for r in raw}
     if args.summary_only:
         args.seeds = []
     with open(runs_file, "a", newline="") as f:
@@ -165,10 +175,12 @@ def main() -> None:
             writer.writeheader()
         for seed in args.seeds:  # seed by seed: a stopped benchmark has every task at some seeds
             for task in args.tasks:
-                for algo in args.algos:
-                    if (task, algo, seed) in done:
+                for algo, ratio in [(a, r) for a in args.algos
+                                    for r in (args.target_entropy_ratio if a == "discrete_sac" else [""])]:
+                    key = {"algo": algo, "target_entropy_ratio": str(ratio)}
+                    if (task, method_label(key), seed) in done:
                         continue
-                    row = run(task, algo, seed)
+                    row = run(task, algo, seed, float(ratio) if ratio != "" else DEFAULT_RATIO)
                     writer.writerow(row)
                     f.flush()
                     raw.append({k: str(v) for k, v in row.items()})
@@ -178,8 +190,8 @@ def main() -> None:
 Per (task, algorithm): mean ± std over seeds of the final score (10 deterministic evaluation episodes), the seeds'
 scores, wall seconds and env steps per second of training on one core (torch on 1 thread; {os.cpu_count()} cores, other
 jobs may have run beside it). DQN and QR-DQN: the RL Zoo's hyperparameters of each task (`rl_zoo3/hyperparams/`).
-DiscreteSAC: `{DISCRETE_SAC}` with the Zoo's gamma of the task. `target`: DiscreteSAC's and QR-DQN's mean against
-DQN's mean - 5 % of the task's score range `{SCORE_RANGES}`. Per-run rows: `discrete_sac_classic_runs.csv`.
+DiscreteSAC: `{DISCRETE_SAC}` with the Zoo's gamma of the task and the `target_entropy_ratio` its row names.
+`target`: DiscreteSAC's and QR-DQN's mean against DQN's mean - 5 % of the task's score range `{SCORE_RANGES}`. Per-run rows: `discrete_sac_classic_runs.csv`.
 """
     print(write_results("discrete_sac_classic", "DiscreteSAC, DQN and QR-DQN on classic discrete tasks",
                         summarize(raw), columns, notes))

@@ -286,12 +286,15 @@ def plan(args: argparse.Namespace) -> int:
     else:
         grid_map, label = args.field, args.field
     env = EnergyCoverageEnv(map=grid_map, max_energy=args.max_energy, min_energy=args.min_energy)
+    if args.samples and not (args.planner == "learned" or Path(args.planner).exists()):
+        raise ValueError(f"--samples is for the learned planner (--planner learned or a model .zip), "
+                         f"not --planner {args.planner}")
     if args.planner == "learned":
-        planner = LearnedPlanner("learned-planner-v1", env)
+        planner = LearnedPlanner("learned-planner-v1", env, samples=args.samples, seed=args.seed)
     elif args.planner in PLANNERS:
         planner = PLANNERS[args.planner](env, seed=args.seed)
     elif Path(args.planner).exists():
-        planner = LearnedPlanner(args.planner, env)
+        planner = LearnedPlanner(args.planner, env, samples=args.samples, seed=args.seed)
     else:
         raise ValueError(f"--planner {args.planner!r} is neither learned, a planner ({', '.join(PLANNERS)}) nor a "
                          "model file")
@@ -437,6 +440,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planner", default="tour",
                    help="tour, tour_quality, greedy, learned (the shipped policy, no training), another planner, or "
                         "a learned planner's model .zip (default: tour)")
+    p.add_argument("--samples", type=COUNT, default=0,
+                   help="learned planner: walks sampled from the policy besides its first, the shortest kept "
+                        "(7 gives shorter paths at about eight times the planning time; default: 0)")
     p.add_argument("--max-energy", type=POSITIVE, default=100.0, help="battery capacity E_max (default: 100)")
     p.add_argument("--min-energy", type=NON_NEGATIVE, default=10.0, help="reserve e_min (default: 10)")
     p.add_argument("--cell-size", type=POSITIVE, default=1.0, help="cell width in metres (default: 1)")

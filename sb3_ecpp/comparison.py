@@ -80,6 +80,7 @@ def compare_methods(
     """
     from sb3_ecpp.envs import EnergyCoverageEnv
     from sb3_ecpp.planners import PLANNERS, lower_bound
+    from sb3_ecpp.planners.tour import moves_per_charge
     from sb3_ecpp.training import make_env_factory
 
     out = Path(out)
@@ -116,7 +117,8 @@ def compare_methods(
         recorded[name] = record_episode(method, factory, seed=seed, deterministic=deterministic)
         path.write_text(json.dumps({"episodes_asked": n_episodes, "seed": seed, "result": results[name].to_dict(),
                                     "recorded": recorded[name].to_dict()}))
-    rows = comparison_rows(results, map_label, None if world.random_map else lower_bound(world.grid_map))
+    moves = moves_per_charge(world.max_energy, world.energy_per_move, world.min_energy)
+    rows = comparison_rows(results, map_label, None if world.random_map else lower_bound(world.grid_map, moves))
     config = trained.config
     demos = config.get("demonstrations") or {}
     demo_text = (f", starting from {demos['episodes']} greedy-planner episode{'s' if demos['episodes'] > 1 else ''}"

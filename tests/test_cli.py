@@ -199,14 +199,14 @@ def test_a_broken_run_folder_is_one_line_naming_the_file(tmp_path, capsys, confi
     assert "model.zip is not a discrete_sac model saved by SB3" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("planner", ["tour", "learned"])
+@pytest.mark.parametrize("planner", ["tour", "learned", "learned --samples 3"])
 def test_plan_writes_waypoints_a_route_picture_and_a_summary(tmp_path, capsys, planner):
     import csv
 
     from sb3_ecpp.envs import builtin_map
 
-    out = tmp_path / planner
-    assert main(["plan", "map2", "--planner", planner, "--max-energy", "40", "--cell-size", "2", "--out",
+    out = tmp_path / planner.replace(" ", "_")
+    assert main(["plan", "map2", "--planner", *planner.split(), "--max-energy", "40", "--cell-size", "2", "--out",
                  str(out)]) == 0
     assert "coverage       100.0 %" in capsys.readouterr().out
     assert (out / "route.png").read_bytes()[:4] == b"\x89PNG" and (out / "summary.txt").exists()
@@ -218,6 +218,12 @@ def test_plan_writes_waypoints_a_route_picture_and_a_summary(tmp_path, capsys, p
     assert all(grid_map.chargers[c] for c, r in zip(cells, rows) if r["event"] == "recharge")
     assert all(grid_map.free[c] for c in cells)
     assert float(rows[1]["x_m"]) - float(rows[0]["x_m"]) in (0.0, 2.0, -2.0)  # cells of 2 m
+
+
+def test_plan_samples_only_for_the_learned_planner(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["plan", "map2", "--planner", "greedy", "--samples", "3", "--out", str(tmp_path / "p")])
+    assert "--samples is for the learned planner" in capsys.readouterr().err
 
 
 def test_train_interrupted_after_its_first_checkpoint_keeps_it_and_resumes(tmp_path):

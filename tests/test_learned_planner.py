@@ -106,8 +106,12 @@ def test_the_learned_planner_and_its_env_make_the_same_walk(cloned_model):
     info = run_episode(env, lambda obs, mask: int(model.predict(obs[None], deterministic=True,
                                                                  action_masks=mask[None])[0][0]))
     factory = lambda: EnergyCoverageEnv(map=grid_map, max_energy=40.0)  # noqa: E731
-    episode = evaluate(LearnedPlanner(model, factory()), factory, n_episodes=1).episodes[0]
-    assert episode["path_length"] == info["path_length"]
+    own = evaluate(LearnedPlanner(model, factory(), shorten=False), factory, n_episodes=1).episodes[0]
+    assert own["path_length"] == info["path_length"]
+    planner = LearnedPlanner(model, factory())
+    shortened = evaluate(planner, factory, n_episodes=1).episodes[0]
+    assert shortened["success"] == 1.0 and shortened["violations"] == 0
+    assert shortened["path_length"] <= own["path_length"] and planner.last_plan_time_s > 0
 
 
 def test_a_model_of_another_env_is_refused():
@@ -156,3 +160,32 @@ def test_a_truncated_choice_episode_reports_its_final_choices_and_then_needs_a_r
     assert not terminated and info["action_masks"].shape == (9,) and info["action_masks"].any()
     with pytest.raises(gymnasium.error.ResetNeeded):
         env.step(0)
+
+
+def test_the_search_keeps_the_shortest_of_its_walks_and_is_seeded(cloned_model):
+    model, _ = cloned_model
+    factory = lambda: EnergyCoverageEnv(map="map3", max_energy=40.0)  # noqa: E731
+    first = evaluate(LearnedPlanner(model, factory()), factory, n_episodes=1).episodes[0]
+    searched = [evaluate(LearnedPlanner(model, factory(), samples=4, seed=1), factory, n_episodes=1).episodes[0]
+                for _ in range(2)]
+    assert all(e["success"] == 1.0 and e["violations"] == 0 and e["stranded"] == 0 for e in searched)
+    assert searched[0]["path_length"] == searched[1]["path_length"] <= first["path_length"]
+
+
+def test_the_search_settings_are_checked(cloned_model):
+    model, _ = cloned_model
+    env = EnergyCoverageEnv(map="map1")
+    with pytest.raises(ValueError, match="samples must be a whole number >= 0"):
+        LearnedPlanner(model, env, samples=-1)
+    with pytest.raises(ValueError, match="temperature must be a finite number > 0"):
+        LearnedPlanner(model, env, samples=2, temperature=0.0)
+
+    class PredictOnly:  # SB3's predict() and nothing else: no logits to sample from
+        action_space = model.action_space
+
+        def predict(self, observation, **kwargs):
+            return model.predict(observation, **kwargs)
+
+    assert LearnedPlanner(PredictOnly(), env).samples == 0
+    with pytest.raises(ValueError, match="samples=2 needs the actor's logits"):
+        LearnedPlanner(PredictOnly(), env, samples=2)

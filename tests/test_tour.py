@@ -56,7 +56,7 @@ def test_quality_walk_is_the_brute_force_optimum_and_the_bound_holds(name):
     plan = plan_tour(grid_map.free, grid_map.chargers, grid_map.base, covered, moves, setting="quality",
                      time_limit=1.0)
     assert plan.length == optimum
-    assert lower_bound(grid_map) <= optimum
+    assert lower_bound(grid_map) <= lower_bound(grid_map, moves) <= optimum
     check = simulate_walk(plan.walk, grid_map.free, grid_map.chargers, covered, moves)
     assert check == {"length": optimum, "violations": 0, "complete": True, "ends_on_charger": True, "adjacent": True}
 
@@ -68,6 +68,19 @@ def test_dead_ends_raise_the_lower_bound():
     assert grid_map.n_free - 1 == 8
     assert lower_bound(grid_map) == 8 + 1 + 1 + 3
     assert shortest_covering_walk(grid_map, 90) == 16  # and back to the base, the only charger
+
+
+def test_the_battery_bound_is_exact_on_a_corridor_and_holds_where_the_battery_binds():
+    # a corridor with its charger at one end: the tip is reached and left through the same cells, which only
+    # the battery's bound sees (parity and cells - 1 allow a walk that never comes back)
+    corridor = parse_map("B.......\n")
+    assert lower_bound(corridor) == 8 and lower_bound(corridor, 14) == 14 == shortest_covering_walk(corridor, 14)
+    grid_map = EnergyCoverageEnv(map="map1").grid_map
+    moves = moves_per_charge(40.0, 1.0, 10.0)
+    covered = np.zeros_like(grid_map.free)
+    covered[grid_map.base] = True
+    tour = plan_tour(grid_map.free, grid_map.chargers, grid_map.base, covered, moves)
+    assert lower_bound(grid_map) < lower_bound(grid_map, moves) <= tour.length
 
 
 def test_an_infeasible_map_gets_a_clear_error_naming_the_cell():
@@ -85,7 +98,8 @@ def test_tour_planner_covers_generated_maps_safely_and_no_longer_than_greedy(max
         tour = evaluate(TourPlanner(factory()), factory, n_episodes=1).episodes[0]
         greedy = evaluate(PLANNERS["greedy"](factory()), factory, n_episodes=1).episodes[0]
         assert tour["success"] == 1.0 and tour["violations"] == 0 and tour["stranded"] == 0
-        assert lower_bound(grid_map) <= tour["path_length"] <= greedy["path_length"]
+        moves = moves_per_charge(max_energy, 1.0, 10.0)
+        assert lower_bound(grid_map, moves) <= tour["path_length"] <= greedy["path_length"]
 
 
 def test_tour_planner_replans_from_a_state_it_did_not_start_from():

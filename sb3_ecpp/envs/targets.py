@@ -164,6 +164,7 @@ class TargetChooser:
         r0, c0 = divmod(position, n_cols)
         hr, hc = heading
         norm = (hr * hr + hc * hc) ** 0.5
+        pockets: Dict[int, int] = {}
         for i, cell in enumerate(targets):
             d = dist[cell]
             r, c = divmod(cell, n_cols)
@@ -179,7 +180,7 @@ class TargetChooser:
                 sum(1 for n in self.diagonals[cell] if not covered[n]) / 4.0,
                 sum(1 for n in around if not covered[n]) / 24.0,
                 len(neighbours) / 4.0,
-                self._pocket(cell, covered) / POCKET_LIMIT,
+                self._pocket(cell, covered, pockets) / POCKET_LIMIT,
                 (home[cell] - home[position]) / L,
                 float(self.is_charger[cell]),
                 dr / L,
@@ -200,8 +201,15 @@ class TargetChooser:
         )
         return out
 
-    def _pocket(self, cell: int, covered: bytearray) -> int:
-        """Uncovered cells connected to ``cell`` through uncovered cells, counted up to :data:`POCKET_LIMIT`."""
+    def _pocket(self, cell: int, covered: bytearray, known: Dict[int, int]) -> int:
+        """
+        Uncovered cells connected to ``cell`` through uncovered cells, counted up to :data:`POCKET_LIMIT`.
+
+        That count is ``min(size of cell's uncovered region, POCKET_LIMIT)``, the same for every cell the
+        search reaches, so one search answers for all of them: ``known`` keeps those answers for the decision.
+        """
+        if cell in known:
+            return known[cell]
         seen = {cell}
         queue = deque([cell])
         while queue and len(seen) < POCKET_LIMIT:
@@ -209,7 +217,9 @@ class TargetChooser:
                 if not covered[nxt] and nxt not in seen:
                     seen.add(nxt)
                     queue.append(nxt)
-        return min(len(seen), POCKET_LIMIT)
+        count = min(len(seen), POCKET_LIMIT)
+        known.update(dict.fromkeys(seen, count))
+        return count
 
     def _hop(self, position: int, nearest_uncovered: Optional[int]) -> Optional[int]:
         """On a charger with nothing in range: the charger one charge away that is nearest to the work left."""

@@ -396,6 +396,39 @@ class Planner:
         raise NotImplementedError
 
 
+class WalkPlanner(Planner):
+    """
+    A planner that plans the whole walk at the episode start and follows it, one move per ``predict``.
+
+    Subclasses implement :meth:`plan_walk`. Should the robot stand off the walk (a retreat, a collision, a
+    state the plan did not start from), the planner plans again from there.
+    """
+
+    def plan_walk(self, view: View) -> List[Cell]:
+        """The walk from ``view.position`` (included) that covers every uncovered cell and ends on a charger."""
+        raise NotImplementedError
+
+    def start_plan(self, plan: EnvPlan, view: View) -> None:
+        plan.data["walk"] = self.plan_walk(view)
+        plan.data["step"] = 1
+
+    def on_recharged(self, plan: EnvPlan, view: View) -> None:
+        self.start_plan(plan, view)
+
+    def next_action(self, plan: EnvPlan, view: View) -> int:
+        walk: List[Cell] = plan.data["walk"]
+        step: int = plan.data["step"]
+        if step > len(walk) - 1 or walk[step - 1] != view.position:
+            if not view.uncovered.any() and view.chargers[view.position]:
+                return self.finish_action(plan, view)
+            self.start_plan(plan, view)  # off the walk: plan again from here
+            walk, step = plan.data["walk"], 1
+            if len(walk) < 2:
+                return self.finish_action(plan, view)
+        plan.data["step"] = step + 1
+        return action_between(view.position, walk[step])
+
+
 def _unwrap(env: Any) -> Any:
     if env is None:
         return None

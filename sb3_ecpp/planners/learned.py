@@ -1,37 +1,49 @@
-"""A trained target-choice policy behind the planners' ``predict()``: it picks the next cell, the path takes it there."""
+"""A trained target-choice policy behind the planners' ``predict()``: it picks the next cells, the path takes it there."""
 
 from __future__ import annotations
 
-from typing import Any, List, Optional
+import time
+from typing import Any, Callable, List, Optional, Tuple
 
 import numpy as np
 
-from sb3_ecpp.envs.targets import TargetChooser, action_between
-from sb3_ecpp.planners.base import EnvPlan, Planner, View
+from sb3_ecpp.envs.grid import Cell
+from sb3_ecpp.envs.targets import TargetChooser
+from sb3_ecpp.planners.base import View, WalkPlanner
+from sb3_ecpp.planners.sorties import shorten_walk
 from sb3_ecpp.planners.tour import moves_per_charge
 from sb3_ecpp.pretrained import SHIPPED
 
 
-class LearnedPlanner(Planner):
+class LearnedPlanner(WalkPlanner):
     """
     Act with a policy trained on :class:`~sb3_ecpp.envs.targets.TargetChoice` (see
     :mod:`sb3_ecpp.learned_planner`), from the same observations as every planner.
 
-    At each decision it builds the target-choice observation from its view of the field, asks the model for a
-    choice among the energy-safe candidates (masked), and walks the shortest path there, one move per
-    ``predict``; once everything is covered it goes to the nearest charger. Every choice keeps the reserve, so the
-    planner never breaks it, whatever the model does.
+    At the episode start it plans the whole walk: from its view of the field it asks the model, decision
+    after decision, for one of the energy-safe candidates (masked) and extends the walk by the shortest path
+    there, as the :class:`~sb3_ecpp.envs.targets.TargetChoice` env would; once everything is covered the walk
+    goes to the nearest charger. With ``shorten=True`` the walk is then cut into sorties again
+    (:func:`~sb3_ecpp.planners.sorties.shorten_walk`): the same cells in the same order, with the charger
+    detours where they cost least. With ``samples > 0`` it also plans that many walks choosing at random from
+    the policy's distribution sharpened by ``temperature`` (a search guided by the policy) and keeps the
+    shortest walk of all. It then follows the walk one move per ``predict``. Every choice keeps the reserve,
+    so the planner never breaks it, whatever the model does.
 
     :param model: the trained model (anything with SB3's ``predict(obs, action_masks=...)``), the path of a
         DiscreteSAC ``.zip``, or the name of a shipped policy (``"learned-planner-v1"``, :mod:`sb3_ecpp.pretrained`)
     :param env: the env it acts on (see :class:`~sb3_ecpp.planners.base.Planner`)
     :param n_candidates: ``K`` the model was trained with (default: read from its action space)
-    :param deterministic: take the most probable choice (False: sample it)
-    :param kwargs: the energy parameters, ``seed`` and ``observation_mode`` of the base class
+    :param deterministic: the first walk takes the most probable choice (False: samples it, with ``predict``)
+    :param shorten: re-cut each walk into sorties (False: the policy's own charger detours)
+    :param samples: walks sampled besides the first one (needs a DiscreteSAC model: its actor's logits)
+    :param temperature: the sampled walks choose with probabilities ``softmax(logits / temperature)``
+    :param kwargs: the energy parameters, ``seed`` (of the sampled walks) and ``observation_mode`` of the base
+        class
     """
 
     def __init__(self, model: Any, env: Any = None, n_candidates: Optional[int] = None, deterministic: bool = True,
-                 **kwargs: Any) -> None:
+                 shorten: bool = True, samples: int = 0, temperature: float = 0.3, **kwargs: Any) -> None:
         super().__init__(env, **kwargs)
         if isinstance(model, str) and model in SHIPPED:
             from sb3_ecpp.pretrained import load
@@ -48,57 +60,116 @@ class LearnedPlanner(Planner):
         if self.n_candidates < 1 or (n_actions and n_actions != self.n_candidates + 1):
             raise ValueError(f"the model has {n_actions} actions: it was not trained on a TargetChoice env with "
                              f"{self.n_candidates} candidates")
+        if int(samples) != samples or samples < 0:
+            raise ValueError(f"samples must be a whole number >= 0, got {samples!r}")
+        if not (np.isfinite(temperature) and temperature > 0):
+            raise ValueError(f"temperature must be a finite number > 0, got {temperature!r}")
         self.model = model
         self.deterministic = deterministic
+        self.shorten = shorten
+        self.samples = int(samples)
+        self.temperature = float(temperature)
+        self._logits = _logits_function(model)
+        if self.samples and self._logits is None:
+            raise ValueError(f"samples={samples} needs the actor's logits of a DiscreteSAC model; "
+                             f"{type(model).__name__} has none")
         self.decisions = 0
+        self.last_plan_time_s = 0.0
 
     def __repr__(self) -> str:
-        return f"LearnedPlanner(n_candidates={self.n_candidates}, deterministic={self.deterministic})"
+        return (f"LearnedPlanner(n_candidates={self.n_candidates}, deterministic={self.deterministic}, "
+                f"shorten={self.shorten}, samples={self.samples}, temperature={self.temperature})")
 
-    def start_plan(self, plan: EnvPlan, view: View) -> None:
+    def plan_walk(self, view: View) -> List[Cell]:
+        """The shortest of the policy's walks from ``view`` (see the class docstring); its time is
+        ``last_plan_time_s``."""
+        begin = time.perf_counter()
         L = moves_per_charge(self.max_energy, self.energy_per_move, self.min_energy)
-        plan.data["chooser"] = TargetChooser(view.free, view.chargers, view.return_distance, L, self.n_candidates)
-        plan.data["path"] = []
-        plan.data["heading"] = (0, 0)
-        plan.data["from"] = None
-
-    def on_recharged(self, plan: EnvPlan, view: View) -> None:
-        plan.data["path"] = []
-
-    def next_action(self, plan: EnvPlan, view: View) -> int:
-        chooser: TargetChooser = plan.data["chooser"]
-        n_cols = chooser.n_cols
-        here = view.position[0] * n_cols + view.position[1]
-        path: List[int] = plan.data["path"]
-        if path and path[0] not in chooser.neighbours[here]:
-            path.clear()  # off the planned path (a retreat, a collision): decide again
-        if not path:
-            covered = bytearray(view.covered.ravel().astype(np.uint8).tobytes())
-            if not view.uncovered.any():
-                path.extend(chooser.path_home(here, covered))
-                if not path:
-                    return self.finish_action(plan, view)
-            else:
-                path.extend(self._decide(plan, chooser, here, covered, view))
-        nxt = path.pop(0)
-        return action_between(here, nxt, n_cols)
-
-    def _decide(self, plan: EnvPlan, chooser: TargetChooser, here: int, covered: bytearray, view: View) -> List[int]:
-        L = chooser.moves
+        chooser = TargetChooser(view.free, view.chargers, view.return_distance, L, self.n_candidates)
         if view.chargers[view.position]:
-            moves_used = 0
+            start_moves = 0
         else:
             left = int(np.floor((view.energy - self.min_energy) / self.energy_per_move + 1e-9))
-            moves_used = max(L - left, 0)
-        start = plan.data["from"]
-        if start is not None and start != here:
-            r0, c0 = divmod(start, chooser.n_cols)
-            r1, c1 = divmod(here, chooser.n_cols)
-            plan.data["heading"] = (r1 - r0, c1 - c0)
-        decision = chooser.decide(here, moves_used, covered, int(view.covered[view.free].sum()), plan.data["heading"])
-        action, _ = self.model.predict(decision.observation[None], deterministic=self.deterministic,
-                                       action_masks=decision.mask[None])
-        self.decisions += 1
-        plan.data["from"] = here
-        path = chooser.path(decision, int(np.asarray(action).reshape(-1)[0]), here, covered)
-        return path or chooser.path_home(here, covered)
+            start_moves = min(max(L - left, 0), L)
+        choosers = [self._first_choice()] + [self._sampled_choice()] * self.samples
+        best: Optional[List[Cell]] = None
+        for choose in choosers:
+            walk, complete = self._rollout(view, chooser, start_moves, choose)
+            if self.shorten and complete:
+                walk = shorten_walk(walk, view.free, view.chargers, view.covered, L, start_moves)
+            if best is None or (complete and len(walk) < len(best)):
+                best = walk
+        self.last_plan_time_s = time.perf_counter() - begin
+        assert best is not None
+        return best
+
+    def _rollout(self, view: View, chooser: TargetChooser, moves_used: int,
+                 choose: Callable[[np.ndarray, np.ndarray], int]) -> Tuple[List[Cell], bool]:
+        """One walk of choices, as the TargetChoice env makes it; and whether it covers every free cell."""
+        n_cols = chooser.n_cols
+        here = view.position[0] * n_cols + view.position[1]
+        covered = bytearray(view.covered.ravel().astype(np.uint8).tobytes())
+        covered[here] = 1
+        n_covered = sum(covered)
+        heading = (0, 0)
+        walk = [here]
+        limit = 20 * chooser.n_free  # a policy that loops forever still ends (its walk is then incomplete)
+        while n_covered < chooser.n_free and len(walk) < limit:
+            decision = chooser.decide(here, moves_used, covered, n_covered, heading)
+            self.decisions += 1
+            path = chooser.path(decision, choose(decision.observation, decision.mask), here, covered)
+            if not path:  # on a charger with nothing left in reach: the battery cannot cover the rest
+                break
+            for cell in path:
+                n_covered += 1 - covered[cell]
+                covered[cell] = 1
+                moves_used = 0 if chooser.is_charger[cell] else moves_used + 1
+            (r0, c0), (r1, c1) = divmod(here, n_cols), divmod(path[-1], n_cols)
+            heading, here = (r1 - r0, c1 - c0), path[-1]
+            walk += path
+        walk += chooser.path_home(here, covered)
+        return [divmod(cell, n_cols) for cell in walk], n_covered == chooser.n_free
+
+    def _first_choice(self) -> Callable[[np.ndarray, np.ndarray], int]:
+        """The first walk's choice: the masked argmax of the actor's logits (the same choice as a deterministic
+        ``predict``, without its per-call checks and mode switches, which cost more than the network on one
+        observation), or the model's ``predict``."""
+        logits = self._logits
+        if self.deterministic and logits is not None:
+            return lambda observation, mask: int(np.argmax(np.where(mask, logits(observation), -np.inf)))
+
+        def predict(observation: np.ndarray, mask: np.ndarray) -> int:
+            action, _ = self.model.predict(observation[None], deterministic=self.deterministic,
+                                           action_masks=mask[None])
+            return int(np.asarray(action).reshape(-1)[0])
+
+        return predict
+
+    def _sampled_choice(self) -> Callable[[np.ndarray, np.ndarray], int]:
+        logits, rng, temperature = self._logits, self.rng, self.temperature
+        assert logits is not None
+
+        def sample(observation: np.ndarray, mask: np.ndarray) -> int:
+            scaled = np.where(mask, logits(observation) / temperature, -np.inf)
+            weights = np.exp(scaled - scaled.max())
+            return int(rng.choice(len(weights), p=weights / weights.sum()))
+
+        return sample
+
+
+def _logits_function(model: Any) -> Optional[Callable[[np.ndarray], np.ndarray]]:
+    """``logits(observation)`` of a DiscreteSAC actor, in evaluation mode; None for another model."""
+    policy = getattr(model, "policy", None)
+    actor = getattr(policy, "actor", None)
+    if actor is None or not hasattr(actor, "logits"):
+        return None
+    import torch as th
+
+    policy.set_training_mode(False)
+    device = policy.device  # read once: the property walks the parameters
+
+    def logits(observation: np.ndarray) -> np.ndarray:
+        with th.no_grad():
+            return actor.logits(th.as_tensor(observation[None], device=device))[0].cpu().numpy().astype(np.float64)
+
+    return logits

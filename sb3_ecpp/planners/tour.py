@@ -30,12 +30,12 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from sb3_ecpp.envs.grid import MOVES, Cell, GridMap, bfs_distances, descend
-from sb3_ecpp.planners.base import EnvPlan, Planner, View, action_between
+from sb3_ecpp.planners.base import View, WalkPlanner
+from sb3_ecpp.planners.sorties import INF as _INF
+from sb3_ecpp.planners.sorties import OrderCosts, Split, charger_chain, charger_hops, split_order
 
 #: The two time budgets of :class:`TourPlanner`: the covering walk cut into sorties, or that polished.
 SETTINGS = ("fast", "quality")
-
-_INF = np.iinfo(np.int64).max // 4
 
 
 class InfeasibleMapError(ValueError):
@@ -102,10 +102,7 @@ def build_problem(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: 
     is_charger = chargers[rows, cols]
     charger_nodes = np.flatnonzero(is_charger)
     home = distance[:, charger_nodes].min(axis=1) if len(charger_nodes) else np.full(len(cells), _INF)
-    legs = distance[np.ix_(charger_nodes, charger_nodes)]
-    hop = np.where(legs <= moves, legs, _INF)
-    for k in range(len(charger_nodes)):  # Floyd-Warshall over legs one battery long
-        hop = np.minimum(hop, hop[:, k : k + 1] + hop[k : k + 1, :])
+    hop = charger_hops(distance[np.ix_(charger_nodes, charger_nodes)], moves)
     return Problem(cells, len(targets), distance, charger_nodes, home, is_charger, hop, moves, start_moves, fields,
                    {cell: i for i, cell in enumerate(cells)})
 
@@ -185,106 +182,25 @@ def greedy_order(problem: Problem, free: np.ndarray, chargers: np.ndarray, cover
 
 
 # ---------------------------------------------------------------------- 2. safe sorties
-@dataclass
-class Split:
-    """The sorties of one visit order: its length and, for each leg, the charger chain inserted (or none)."""
-
-    length: int
-    detours: List[Optional[Tuple[int, int]]]  # per leg i -> i+1: (first, last) charger node of the chain
-
-
 def split_into_sorties(problem: Problem, order: Sequence[int]) -> Optional[Split]:
     """
-    The shortest safe walk that visits ``order`` in turn, by dynamic programming over the moves since the last
-    charge. Between two consecutive cells the walk goes straight, or through one charger, or through a chain of
-    chargers one battery apart; it ends on the nearest charger. None if no safe walk follows this order.
+    The shortest safe walk that visits ``order`` (node indices) in turn (:func:`~sb3_ecpp.planners.sorties.
+    split_order`); its detours name charger indices into ``problem.charger_nodes``. None if no safe walk
+    follows this order.
     """
-    L, dist, home = problem.moves, problem.distance, problem.home
-    chargers, hop = problem.charger_nodes, problem.hop
-    ks = np.arange(L + 1)
-    cost = np.full(L + 1, _INF, dtype=np.int64)  # cost[k]: shortest walk so far that has used k moves of charge
-    k0 = 0 if problem.is_charger[order[0]] else problem.start_moves
-    if k0 + home[order[0]] > L:
-        return None
-    cost[k0] = 0
-    steps: List[Tuple[np.ndarray, np.ndarray]] = []  # per leg: previous state, and chain (c1 * m + c2) or -1
-    for a, b in zip(order[:-1], order[1:]):
-        d = int(dist[a, b])
-        new = np.full(L + 1, _INF, dtype=np.int64)
-        prev = np.full(L + 1, -1, dtype=np.int64)
-        chain = np.full(L + 1, -1, dtype=np.int64)
-        if d <= L:  # straight: k -> k + d
-            src = ks[: L + 1 - d]
-            new[src + d] = np.where(cost[src] < _INF, cost[src] + d, _INF)
-            prev[src + d] = src
-        # through chargers: a first charger c1 reached with k + d(a, c1) <= L, a chain to c2, then on to b
-        prefix = np.minimum.accumulate(cost)
-        prefix_arg = np.maximum.accumulate(np.where(cost == prefix, ks, 0))
-        to_first = dist[a, chargers]
-        budget = np.clip(L - to_first, 0, L)
-        reach = np.where((to_first <= L) & (prefix[budget] < _INF), prefix[budget] + to_first, _INF)
-        through = reach[:, None] + hop  # (c1, c2)
-        c1_best = through.argmin(axis=0)
-        at_c2 = through[c1_best, np.arange(len(chargers))]
-        onward = dist[chargers, b]
-        for c2 in np.flatnonzero((at_c2 < _INF) & (onward <= L)):
-            k_new, total = int(onward[c2]), int(at_c2[c2] + onward[c2])
-            if total < new[k_new]:
-                new[k_new], prev[k_new] = total, prefix_arg[budget[c1_best[c2]]]
-                chain[k_new] = c1_best[c2] * len(chargers) + c2
-        if problem.is_charger[b]:  # arriving on a charger refills: every state becomes k = 0
-            j = int(new.argmin())
-            new, prev, chain = _only_state_zero(new[j], prev[j], chain[j], L)
-        new[ks + home[b] > L] = _INF  # the way home must still fit from b
-        steps.append((prev, chain))
-        cost = new
-    if cost.min() >= _INF:
-        return None
-    k = int(cost.argmin())
-    length = int(cost[k] + home[order[-1]])
-    detours: List[Optional[Tuple[int, int]]] = []
-    for prev, chain in reversed(steps):
-        code = int(chain[k])
-        detours.append(None if code < 0 else (int(chargers[code // len(chargers)]), int(chargers[code % len(chargers)])))
-        k = int(prev[k])
-    detours.reverse()
-    return Split(length, detours)
-
-
-def _only_state_zero(value: int, prev: int, chain: int, L: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-    arrays = (np.full(L + 1, _INF, dtype=np.int64), np.full(L + 1, -1, dtype=np.int64),
-              np.full(L + 1, -1, dtype=np.int64))
-    arrays[0][0], arrays[1][0], arrays[2][0] = value, prev, chain
-    return arrays
-
-
-def charger_chain(problem: Problem, first: int, last: int) -> List[int]:
-    """The charger nodes from ``first`` to ``last`` over legs of at most ``L`` moves, fewest moves in all."""
-    nodes = list(problem.charger_nodes)
-    i, j = nodes.index(first), nodes.index(last)
-    legs = problem.distance[np.ix_(problem.charger_nodes, problem.charger_nodes)]
-    best = {i: 0}
-    before: Dict[int, int] = {}
-    todo = {i}
-    while todo:  # Dijkstra on a handful of chargers
-        u = min(todo, key=best.__getitem__)
-        todo.discard(u)
-        for v in range(len(nodes)):
-            if v != u and legs[u, v] <= problem.moves and best[u] + legs[u, v] < best.get(v, _INF):
-                best[v], before[v] = best[u] + int(legs[u, v]), u
-                todo.add(v)
-    chain = [j]
-    while chain[-1] != i:
-        chain.append(before[chain[-1]])
-    return [nodes[k] for k in reversed(chain)]
+    order = np.asarray(order)
+    costs = OrderCosts(problem.distance[order[:-1], order[1:]], problem.distance[np.ix_(order, problem.charger_nodes)],
+                       problem.is_charger[order], problem.hop, problem.moves, problem.start_moves)
+    return split_order(costs)
 
 
 def expand_walk(problem: Problem, free: np.ndarray, order: Sequence[int], split: Split) -> List[Cell]:
     """The cells of the walk, start included: shortest paths between the order's cells and its chargers."""
     walk: List[Cell] = [problem.cells[order[0]]]
+    legs = problem.distance[np.ix_(problem.charger_nodes, problem.charger_nodes)]
     for (a, b), detour in zip(zip(order[:-1], order[1:]), split.detours):
-        stops = [] if detour is None else charger_chain(problem, *detour)
-        for node in stops + [b]:
+        chain = [] if detour is None else charger_chain(legs, problem.moves, *detour)
+        for node in [int(problem.charger_nodes[c]) for c in chain] + [b]:
             walk += descend(free, problem.fields[node], walk[-1])
     chargers = [problem.cells[c] for c in problem.charger_nodes]
     walk += descend(free, bfs_distances(free, chargers), walk[-1])
@@ -320,7 +236,7 @@ def simulate_walk(walk: Sequence[Cell], free: np.ndarray, chargers: np.ndarray, 
 
 
 # ---------------------------------------------------------------------- lower bounds
-def lower_bound(grid_map: GridMap) -> int:
+def lower_bound(grid_map: GridMap, moves: Optional[int] = None) -> int:
     """
     A length no safe covering walk from the base can beat: the best of
 
@@ -328,14 +244,39 @@ def lower_bound(grid_map: GridMap) -> int:
     - chessboard parity: moves alternate the colour of the cell, so a walk of ``T`` moves from a cell of colour
       ``A`` stands on ``A`` ``floor(T / 2) + 1`` times and on the other colour ``ceil(T / 2)`` times; both must
       hold every cell of that colour, and the walk ends on a charger, so on a charger's colour.
-
     - dead ends: a pendant path of ``m`` cells (a dead-end cell and the chain of two-neighbour cells leading to
       it) that holds neither the base nor the walk's last cell is left through the way in, ``m`` moves onto
       covered cells; the walk can end in at most one of them, on a charger there.
+    - with ``moves`` (``L``, :func:`moves_per_charge`), the battery: see :func:`sortie_bound`.
 
-    None uses the battery: where it binds the best walks lie above this bound (the tables show by how much).
+    :param grid_map: the field
+    :param moves: the most moves between two charger visits (None: the battery is ignored)
     """
-    return max(_parity_bound(grid_map), _dead_end_bound(grid_map))
+    bound = max(_parity_bound(grid_map), _dead_end_bound(grid_map))
+    return bound if moves is None else max(bound, sortie_bound(grid_map, moves))
+
+
+def sortie_bound(grid_map: GridMap, moves: int) -> int:
+    """
+    The battery's bound. Take the far cells ``R_t`` (``D(c) >= t``, ``D`` the path distance to the nearest
+    charger). A stretch between two charger visits that reaches ``R_t`` needs at least ``t - 1`` moves onto
+    nearer cells before it and ``t`` after it, so it lands on at most ``L - 2t + 1`` far cells: at least
+    ``s = ceil(|R_t| / (L - 2t + 1))`` stretches reach ``R_t``, each with ``2t - 1`` moves onto nearer cells.
+    A walk therefore has at least ``|R_t|`` moves onto far cells and ``max(s * (2t - 1), |near cells| - 1)``
+    onto the others; the bound is the best ``t``.
+    """
+    free = grid_map.free
+    distance = grid_map.return_distance[free]
+    n_cells = int(free.sum())
+    best = n_cells - 1
+    for t in range(1, int(distance.max()) + 1):
+        far = int((distance >= t).sum())
+        room = moves - 2 * t + 1
+        if room < 1:
+            break  # a far cell out of the battery's reach: no safe walk at all (the tour planner says so)
+        stretches = -(-far // room)
+        best = max(best, far + max(stretches * (2 * t - 1), n_cells - far - 1))
+    return best
 
 
 def _dead_end_bound(grid_map: GridMap) -> int:
@@ -466,7 +407,7 @@ def polish(problem: Problem, order: List[int], split: Split, deadline: float, rn
     return best_order, best, restarts
 
 
-class TourPlanner(Planner):
+class TourPlanner(WalkPlanner):
     """
     Plan the whole walk at the episode start, verify it by simulation, and follow it: the near-optimal
     reference every results table reads paths against (see the module docstring for the method).
@@ -522,22 +463,5 @@ class TourPlanner(Planner):
         self.last_plan = found
         return found
 
-    def start_plan(self, plan: EnvPlan, view: View) -> None:
-        plan.data["walk"] = self.plan(view).walk
-        plan.data["step"] = 1
-
-    def on_recharged(self, plan: EnvPlan, view: View) -> None:
-        self.start_plan(plan, view)
-
-    def next_action(self, plan: EnvPlan, view: View) -> int:
-        walk: List[Cell] = plan.data["walk"]
-        step: int = plan.data["step"]
-        if step > len(walk) - 1 or walk[step - 1] != view.position:
-            if not view.uncovered.any() and view.chargers[view.position]:
-                return self.finish_action(plan, view)
-            self.start_plan(plan, view)  # off the walk: plan again from here
-            walk, step = plan.data["walk"], 1
-            if len(walk) < 2:
-                return self.finish_action(plan, view)
-        plan.data["step"] = step + 1
-        return action_between(view.position, walk[step])
+    def plan_walk(self, view: View) -> List[Cell]:
+        return self.plan(view).walk
