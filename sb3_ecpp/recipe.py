@@ -23,6 +23,8 @@ from sb3_ecpp.extractors import CoverageAttentionLSTMExtractor
 #: The algorithms a run may train (their classes: :data:`sb3_ecpp.training.ALGORITHMS`).
 ALGORITHM_NAMES = ("discrete_sac", "dqn", "qrdqn", "ppo", "maskable_ppo")
 
+#: Algorithms that read the env's action masks themselves; the others run behind a SafetyShield.
+MASK_AWARE = {"discrete_sac", "maskable_ppo"}
 #: What the policy sees: the whole field (the paper) or a window centred on the robot (EgocentricView).
 VIEWS = ("global", "egocentric")
 #: Features extractors: the paper's (full attention), its pooled variant, or a plain MLP (egocentric view only).
@@ -206,26 +208,43 @@ ZOO_BUDGETS: Dict[str, float] = {"sb3_ecpp/EnergyCoverage-Map1-v0": 3e4, "sb3_ec
                                  "sb3_ecpp/EnergyCoverage-Map3-v0": 3e4, "sb3_ecpp/EnergyCoverage-v0": 1e5}
 
 
+#: Budgets of the Zoo files that read the whole field (a larger input, slower to learn from).
+ZOO_GLOBAL_BUDGETS: Dict[str, float] = {"sb3_ecpp/EnergyCoverage-Map1-v0": 2e5, "sb3_ecpp/EnergyCoverage-Map2-v0": 3e5,
+                                        "sb3_ecpp/EnergyCoverage-Map3-v0": 3e5, "sb3_ecpp/EnergyCoverage-v0": 1e6}
+
+
 def _zoo_value(value: Any) -> Any:
-    """A setting as the Zoo's YAML holds it: dicts as the ``dict(...)`` strings the Zoo evaluates."""
+    """A setting as the Zoo's YAML holds it: dicts as the ``dict(...)`` strings the Zoo evaluates, classes by name
+    (``sb3_ecpp.zoo`` puts the package's extractor in the Zoo's namespace)."""
     if isinstance(value, dict):
-        return "dict(" + ", ".join(f"{k}={_zoo_value(v) if isinstance(v, dict) else repr(v)}"
+        return "dict(" + ", ".join(f"{k}={_zoo_value(v) if isinstance(v, (dict, type)) else repr(v)}"
                                    for k, v in value.items()) + ")"
+    if isinstance(value, type):
+        return value.__name__
     return value
 
 
-def zoo_hyperparameters(config: TrainConfig = PRESETS["recipe"],
-                        budgets: Optional[Dict[str, float]] = None) -> Dict[str, Dict[str, Any]]:
+def zoo_hyperparameters(config: TrainConfig = PRESETS["recipe"], budgets: Optional[Dict[str, float]] = None,
+                        policy: Optional[str] = None) -> Dict[str, Dict[str, Any]]:
     """
     ``config`` as the RL Zoo's hyperparameter file (``--conf-file``) for the env ids of ``budgets`` (default
     :data:`ZOO_BUDGETS`), each with its ``n_timesteps``: the algorithm's settings, the
-    egocentric window as an ``env_wrapper``, the observation mode as ``env_kwargs``. The Zoo cannot start from
-    planner episodes, so the demonstrations and the cloning weight are left out.
+    egocentric window and (for algorithms that cannot read masks) the SafetyShield as ``env_wrapper``, the
+    observation mode as ``env_kwargs``. The Zoo cannot start from planner episodes, so the demonstrations and the
+    cloning weight are left out.
+
+    :param policy: another policy name (RecurrentPPO's ``CnnLstmPolicy`` on PPO's settings)
     """
     settings = config.replace(demonstrations=0).hyperparameters()
     entry: Dict[str, Any] = {"policy": settings.pop("policy")}
+    if policy is not None:
+        entry["policy"] = policy
+    shielded = config.algo not in MASK_AWARE and not config.paper  # as train_model runs it
+    wrappers: List[Any] = ["sb3_ecpp.envs.wrappers.SafetyShield"] if shielded else []
     if config.view == "egocentric":
-        entry["env_wrapper"] = [{"sb3_ecpp.envs.wrappers.EgocentricView": {"radius": EGOCENTRIC_RADIUS}}]
+        wrappers.append({"sb3_ecpp.envs.wrappers.EgocentricView": {"radius": EGOCENTRIC_RADIUS}})
+    if wrappers:
+        entry["env_wrapper"] = wrappers
     observation = config.env_kwargs({}).get("observation_mode")
     if observation:
         entry["env_kwargs"] = {"observation_mode": observation}
@@ -236,14 +255,23 @@ def zoo_hyperparameters(config: TrainConfig = PRESETS["recipe"],
             for env_id, steps in (budgets or ZOO_BUDGETS).items()}
 
 
-#: The Zoo files written from the recipe: file -> (what it is, its config, its budgets).
+#: The Zoo files written from the recipe: file -> (what it is, its config, its budgets, the Zoo's algorithm, the
+#: policy name if not the config's).
+_GLOBAL_FAST = dict(view="global", extractor="fast", demonstrations=0)
 ZOO_FILES: Dict[str, Any] = {
     "discrete_sac_egocentric.yml": ("the package's recipe (PRESETS['recipe']): the egocentric window read by an MLP",
-                                    PRESETS["recipe"], ZOO_BUDGETS),
+                                    PRESETS["recipe"], ZOO_BUDGETS, "discrete_sac", None),
     "discrete_sac.yml": ("the whole field read by the pooled-attention extractor (fast on CPUs), with the recipe's "
-                         "masks and 3-step returns", TrainConfig(view="global", extractor="fast", demonstrations=0),
-                         {"sb3_ecpp/EnergyCoverage-Map1-v0": 2e5, "sb3_ecpp/EnergyCoverage-Map2-v0": 3e5,
-                          "sb3_ecpp/EnergyCoverage-Map3-v0": 3e5, "sb3_ecpp/EnergyCoverage-v0": 1e6}),
+                         "masks and 3-step returns", TrainConfig(**_GLOBAL_FAST), ZOO_GLOBAL_BUDGETS, "discrete_sac", None),
+    "dqn.yml": ("the whole field read by the pooled-attention extractor, behind the SafetyShield (DQN cannot read "
+                "masks)", TrainConfig(algo="dqn", **_GLOBAL_FAST), ZOO_GLOBAL_BUDGETS, "dqn", None),
+    "qrdqn.yml": ("the whole field read by the pooled-attention extractor, behind the SafetyShield (QR-DQN cannot read "
+                  "masks)", TrainConfig(algo="qrdqn", **_GLOBAL_FAST), ZOO_GLOBAL_BUDGETS, "qrdqn", None),
+    "ppo.yml": ("the whole field read by the pooled-attention extractor, behind the SafetyShield (PPO cannot read "
+                "masks)", TrainConfig(algo="ppo", **_GLOBAL_FAST), ZOO_GLOBAL_BUDGETS, "ppo", None),
+    "ppo_lstm.yml": ("RecurrentPPO (sb3-contrib) with PPO's settings: its own LSTM on top of the pooled-attention "
+                     "extractor, behind the SafetyShield", TrainConfig(algo="ppo", **_GLOBAL_FAST), ZOO_GLOBAL_BUDGETS,
+                     "ppo_lstm", "CnnLstmPolicy"),
 }
 
 
@@ -252,15 +280,16 @@ def write_zoo_files(folder: str = "zoo_configs") -> List[str]:
     import yaml
 
     written = []
-    for name, (what, config, budgets) in ZOO_FILES.items():
+    for name, (what, config, budgets, zoo_algo, policy) in ZOO_FILES.items():
         path = f"{folder}/{name}"
-        header = (f"# RL Zoo hyperparameters for {config.algo}: {what}.\n"
+        header = (f"# RL Zoo hyperparameters for {zoo_algo}: {what}.\n"
                   "# Written from sb3_ecpp/recipe.py by `python -m sb3_ecpp.recipe`; a test fails if it drifts from it.\n"
-                  "# The Zoo cannot start from planner episodes: the recipe's demonstrations are left out.\n"
-                  "# Run: python -m sb3_ecpp.zoo train --algo discrete_sac --env sb3_ecpp/EnergyCoverage-Map1-v0 "
+                  + ("# The Zoo cannot start from planner episodes: the recipe's demonstrations are left out.\n"
+                     if config.algo == "discrete_sac" else "")
+                  + f"# Run: python -m sb3_ecpp.zoo train --algo {zoo_algo} --env sb3_ecpp/EnergyCoverage-Map1-v0 "
                   f"--conf-file {path}\n\n")
         with open(path, "w") as f:
-            f.write(header + yaml.safe_dump(zoo_hyperparameters(config, budgets), sort_keys=False, width=120))
+            f.write(header + yaml.safe_dump(zoo_hyperparameters(config, budgets, policy), sort_keys=False, width=120))
         written.append(path)
     return written
 

@@ -26,6 +26,7 @@ from sb3_ecpp.recipe import (  # noqa: F401  (the recipe's names, also read from
     DEMONSTRATION_DEFAULTS,
     EGOCENTRIC_RADIUS,
     EXTRACTORS,
+    MASK_AWARE,
     OBSERVATION_KEYS,
     PRESETS,
     RANDOM_MAP_DEMONSTRATIONS,
@@ -44,8 +45,6 @@ ALGORITHMS = {
     "ppo": PPO,
     "maskable_ppo": MaskablePPO,
 }
-#: Algorithms that read the env's action masks themselves; the others run behind a SafetyShield.
-MASK_AWARE = {"discrete_sac", "maskable_ppo"}
 def make_env_factory(env_kwargs: Dict[str, Any], history: int = 1, shield: bool = False, view: str = "global",
                      radius: int = EGOCENTRIC_RADIUS):
     """A picklable-enough factory for one training or evaluation env."""

@@ -74,7 +74,7 @@ def test_recipe_learns_the_small_example_map():
 
 
 def test_the_zoo_files_of_the_recipe_are_the_recipe():
-    """zoo_configs/discrete_sac*.yml are written from sb3_ecpp.recipe; they must not drift from it."""
+    """Every file in zoo_configs/ is written from sb3_ecpp.recipe; none may drift from it."""
     from pathlib import Path
 
     import yaml
@@ -82,14 +82,18 @@ def test_the_zoo_files_of_the_recipe_are_the_recipe():
     from sb3_ecpp.recipe import PRESETS, ZOO_FILES, zoo_hyperparameters
 
     folder = Path(__file__).resolve().parent.parent / "zoo_configs"
-    for name, (_, config, budgets) in ZOO_FILES.items():
+    assert sorted(p.name for p in folder.glob("*.yml")) == sorted(ZOO_FILES)
+    for name, (_, config, budgets, _, policy) in ZOO_FILES.items():
         on_disk = yaml.safe_load((folder / name).read_text())
-        assert on_disk == zoo_hyperparameters(config, budgets), f"{name}: regenerate it: python -m sb3_ecpp.recipe"
+        assert on_disk == zoo_hyperparameters(config, budgets, policy), f"{name}: regenerate: python -m sb3_ecpp.recipe"
     on_disk = yaml.safe_load((folder / "discrete_sac_egocentric.yml").read_text())
     entry = on_disk["sb3_ecpp/EnergyCoverage-Map1-v0"]
     recipe = PRESETS["recipe"].hyperparameters()
     assert entry["gamma"] == recipe["gamma"] and entry["n_steps"] == recipe["n_steps"]
     assert entry["env_kwargs"] == {"observation_mode": "frontier"}
+    dqn = yaml.safe_load((folder / "dqn.yml").read_text())["sb3_ecpp/EnergyCoverage-Map1-v0"]
+    assert dqn["env_wrapper"] == ["sb3_ecpp.envs.wrappers.SafetyShield"]  # as sb3-ecpp train --algo dqn runs it
+    assert "features_extractor_class=CoverageAttentionLSTMExtractor" in dqn["policy_kwargs"]
 
 
 def test_a_preset_trains_as_the_command_line_does(tmp_path):
