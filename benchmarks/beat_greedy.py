@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import inspect
 import time
 from pathlib import Path
 from typing import Dict, List
@@ -86,13 +87,18 @@ class TimedPredict:
 
     def __init__(self, method) -> None:
         self.method, self.seconds = method, 0.0
+        if "action_masks" not in inspect.signature(method.predict).parameters:
+            raise TypeError(f"{type(method).__name__}.predict takes no action_masks; time it some other way")
 
     def __getattr__(self, name: str):
         return getattr(self.method, name)
 
-    def predict(self, *args, **kwargs):
+    def predict(self, observation, state=None, episode_start=None, deterministic=True, action_masks=None):
+        # the same signature as the method's: evaluate() passes masks to methods whose predict() names them
         begin = time.perf_counter()
-        out = self.method.predict(*args, **kwargs)
+        kwargs = {} if action_masks is None else {"action_masks": action_masks}
+        out = self.method.predict(observation, state=state, episode_start=episode_start,
+                                  deterministic=deterministic, **kwargs)
         self.seconds += time.perf_counter() - begin
         return out
 
