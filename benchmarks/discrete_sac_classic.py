@@ -2,8 +2,10 @@
 
 Tasks: CartPole-v1, Acrobot-v1, MountainCar-v0, LunarLander-v3 (needs `pip install box2d pygame`; the wheel of
 `box2d` installs here, `gymnasium[box2d]` would build it from source). DQN and QR-DQN use the RL Zoo's tuned
-hyperparameters for each task, read from the installed `rl_zoo3` package; DiscreteSAC uses one setting for every
-task (below; the task's discount factor from the Zoo's DQN entry), the same number of env steps as the Zoo.
+hyperparameters for each task, read from the installed `rl_zoo3` package. DiscreteSAC has no Zoo entry: it takes
+the task's DQN entry for the settings the two algorithms share (learning rate, batch, buffer, learning starts, gamma,
+update schedule, network; `--dsac-settings fixed`: one setting for every task instead), its own defaults for the
+rest (the temperature included), and the same number of env steps as the Zoo.
 The score is the mean return of 10 deterministic evaluation episodes after training (evaluation env seeded
 10000 + seed). Every finished run is appended to `results/discrete_sac_classic_runs.csv` at once, and a run started
 again skips the runs already there, so the benchmark can be stopped and continued (across sessions too).
@@ -47,7 +49,12 @@ DISCRETE_SAC = dict(learning_rate=1e-3, batch_size=64, buffer_size=100_000, lear
                     train_freq=1, gradient_steps=1, policy_kwargs=dict(net_arch=[256, 256]))
 #: DiscreteSAC's own default of ``target_entropy_ratio`` (the runs CSV records the ratio of each run).
 DEFAULT_RATIO = inspect.signature(DiscreteSAC).parameters["target_entropy_ratio"].default
-RUN_COLUMNS = ["task", "algo", "target_entropy_ratio", "seed", "timesteps", "final_return", "wall_s", "steps_per_s"]
+RUN_COLUMNS = ["task", "algo", "target_entropy_ratio", "settings", "seed", "timesteps", "final_return", "wall_s",
+               "steps_per_s"]
+#: What DiscreteSAC takes from the task's DQN entry of the Zoo under ``--dsac-settings zoo_dqn``: the settings both
+#: algorithms have (DQN's exploration schedule and hard target updates have no DiscreteSAC counterpart).
+SHARED_WITH_DQN = ("learning_rate", "batch_size", "buffer_size", "learning_starts", "gamma", "train_freq",
+                   "gradient_steps", "policy_kwargs", "n_timesteps")
 
 
 def zoo_settings(algo: str, task: str) -> Dict[str, Any]:
@@ -66,8 +73,10 @@ def zoo_settings(algo: str, task: str) -> Dict[str, Any]:
     return entry
 
 
-def settings(algo: str, task: str, ratio: float) -> Dict[str, Any]:
+def settings(algo: str, task: str, ratio: float, dsac_settings: str = "zoo_dqn") -> Dict[str, Any]:
     zoo = zoo_settings("dqn", task)
+    if algo == "discrete_sac" and dsac_settings == "zoo_dqn":
+        return dict({k: v for k, v in zoo.items() if k in SHARED_WITH_DQN}, target_entropy_ratio=ratio)
     if algo == "discrete_sac":
         return dict(DISCRETE_SAC, target_entropy_ratio=ratio, gamma=zoo["gamma"], n_timesteps=zoo["n_timesteps"])
     return zoo_settings(algo, task)
@@ -76,8 +85,8 @@ def settings(algo: str, task: str, ratio: float) -> Dict[str, Any]:
 ALGOS = {"discrete_sac": DiscreteSAC, "dqn": DQN, "qrdqn": QRDQN}
 
 
-def run(task: str, algo: str, seed: int, ratio: float) -> Dict[str, Any]:
-    kwargs = settings(algo, task, ratio)
+def run(task: str, algo: str, seed: int, ratio: float, dsac_settings: str) -> Dict[str, Any]:
+    kwargs = settings(algo, task, ratio, dsac_settings)
     timesteps = int(kwargs.pop("n_timesteps"))
     env = make_vec_env(task, n_envs=1, seed=seed)
     begin = time.perf_counter()
@@ -86,8 +95,9 @@ def run(task: str, algo: str, seed: int, ratio: float) -> Dict[str, Any]:
     wall = time.perf_counter() - begin
     eval_env = make_vec_env(task, n_envs=1, seed=10_000 + seed)
     score, _ = evaluate_policy(model, eval_env, n_eval_episodes=10, deterministic=True)
-    return dict(task=task, algo=algo, target_entropy_ratio=ratio if algo == "discrete_sac" else "", seed=seed,
-                timesteps=timesteps, final_return=f"{score:.1f}",
+    dsac = algo == "discrete_sac"
+    return dict(task=task, algo=algo, target_entropy_ratio=ratio if dsac else "",
+                settings=dsac_settings if dsac else "zoo", seed=seed, timesteps=timesteps, final_return=f"{score:.1f}",
                 wall_s=f"{wall:.0f}", steps_per_s=f"{timesteps / wall:.0f}")
 
 
@@ -125,8 +135,10 @@ and QR-DQN one network.
 
 
 def method_label(run: Dict[str, str]) -> str:
-    """The algorithm, with DiscreteSAC's entropy ratio."""
-    return f"discrete_sac (ratio {float(run['target_entropy_ratio']):g})" if run["algo"] == "discrete_sac" else run["algo"]
+    """The algorithm, with DiscreteSAC's entropy ratio and settings."""
+    if run["algo"] != "discrete_sac":
+        return run["algo"]
+    return f"discrete_sac (ratio {float(run['target_entropy_ratio']):g}, {run['settings']})"
 
 
 def summarize(raw: List[Dict[str, str]]) -> List[Dict[str, Any]]:
@@ -157,6 +169,9 @@ def main() -> None:
     parser.add_argument("--algos", nargs="+", default=list(ALGOS), choices=list(ALGOS))
     parser.add_argument("--target-entropy-ratio", type=float, nargs="+", default=[DEFAULT_RATIO],
                         help=f"DiscreteSAC's target_entropy_ratio, one run per value (default {DEFAULT_RATIO})")
+    parser.add_argument("--dsac-settings", choices=["zoo_dqn", "fixed"], default="zoo_dqn",
+                        help="DiscreteSAC's settings: the task's DQN Zoo entry where the two share a setting "
+                             "(default), or one fixed setting for every task")
     parser.add_argument("--speed", action="store_true", help="measure the cost per gradient step instead")
     parser.add_argument("--summary-only", action="store_true", help="write the table from the runs so far, run nothing")
     args = parser.parse_args()
@@ -177,10 +192,10 @@ def main() -> None:
             for task in args.tasks:
                 for algo, ratio in [(a, r) for a in args.algos
                                     for r in (args.target_entropy_ratio if a == "discrete_sac" else [""])]:
-                    key = {"algo": algo, "target_entropy_ratio": str(ratio)}
+                    key = {"algo": algo, "target_entropy_ratio": str(ratio), "settings": args.dsac_settings}
                     if (task, method_label(key), seed) in done:
                         continue
-                    row = run(task, algo, seed, float(ratio) if ratio != "" else DEFAULT_RATIO)
+                    row = run(task, algo, seed, float(ratio) if ratio != "" else DEFAULT_RATIO, args.dsac_settings)
                     writer.writerow(row)
                     f.flush()
                     raw.append({k: str(v) for k, v in row.items()})
@@ -190,8 +205,10 @@ def main() -> None:
 Per (task, algorithm): mean ± std over seeds of the final score (10 deterministic evaluation episodes), the seeds'
 scores, wall seconds and env steps per second of training on one core (torch on 1 thread; {os.cpu_count()} cores, other
 jobs may have run beside it). DQN and QR-DQN: the RL Zoo's hyperparameters of each task (`rl_zoo3/hyperparams/`).
-DiscreteSAC: `{DISCRETE_SAC}` with the Zoo's gamma of the task and the `target_entropy_ratio` its row names.
-`target`: DiscreteSAC's and QR-DQN's mean against DQN's mean - 5 % of the task's score range `{SCORE_RANGES}`. Per-run rows: `discrete_sac_classic_runs.csv`.
+DiscreteSAC (`zoo_dqn`): the task's DQN Zoo entry for the settings both have, `{SHARED_WITH_DQN}`, its own defaults
+otherwise; (`fixed`): `{DISCRETE_SAC}` with the Zoo's gamma; each with the `target_entropy_ratio` its row names.
+`target`: DiscreteSAC's and QR-DQN's mean against DQN's mean - 5 % of the task's score range `{SCORE_RANGES}`.
+Per-run rows: `discrete_sac_classic_runs.csv`.
 """
     print(write_results("discrete_sac_classic", "DiscreteSAC, DQN and QR-DQN on classic discrete tasks",
                         summarize(raw), columns, notes))

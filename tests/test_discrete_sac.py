@@ -73,8 +73,8 @@ def test_masked_target_entropy_follows_the_valid_actions():
 
 def test_default_target_entropy_ratio_and_paper_hyperparameters():
     model = small_model()
-    assert model.target_entropy_ratio == 0.5
-    assert model._max_target_entropy == pytest.approx(0.5 * math.log(2))
+    assert model.target_entropy_ratio == 0.1
+    assert model._max_target_entropy == pytest.approx(0.1 * math.log(2))
     paper = DiscreteSAC("MlpPolicy", "CartPole-v1", **PAPER_HYPERPARAMETERS)
     assert paper.actor.optimizer.param_groups[0]["lr"] == pytest.approx(3e-4)
     assert paper.critic.optimizer.param_groups[0]["lr"] == pytest.approx(3e-3)

@@ -98,7 +98,8 @@ class DiscreteSAC(OffPolicyAlgorithm):
         (counted across calls to ``train()``)
     :param target_entropy: target entropy when learning ``ent_coef``; ``"auto"`` is
         ``target_entropy_ratio * log(n valid actions)``
-    :param target_entropy_ratio: fraction of the maximum entropy used by ``target_entropy="auto"``
+    :param target_entropy_ratio: fraction of the maximum entropy used by ``target_entropy="auto"`` (0.1: the
+        value that worked across the tasks measured, see ``docs/discrete_sac.md``)
     :param use_masking: read ``action_masks()`` from the env and restrict everything to the valid actions
     :param max_grad_norm: clip the gradient norm of every network to this value (None: no clipping)
     :param bc_coef: weight of a behaviour-cloning term ``-log pi(a_demo | s_demo)`` added to the actor loss, on a
@@ -145,7 +146,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
         ent_coef: Union[str, float] = "auto",
         target_update_interval: int = 1,
         target_entropy: Union[str, float] = "auto",
-        target_entropy_ratio: float = 0.5,
+        target_entropy_ratio: float = 0.1,
         use_masking: bool = False,
         max_grad_norm: Optional[float] = None,
         bc_coef: float = 0.0,

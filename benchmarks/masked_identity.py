@@ -1,0 +1,59 @@
+"""DiscreteSAC on sb3-contrib's masked identity test, for several entropy targets.
+
+sb3-contrib checks MaskablePPO on `InvalidActionEnvDiscrete(dim=80, n_invalid_actions=60)` (100-step episodes, reward
+1 for naming the observed state; 60 of the 80 actions masked at each step): `gamma=0.4`, 5 000 steps, then
+`evaluate_policy(..., n_eval_episodes=20, reward_threshold=90)` with the masks. The same here with DiscreteSAC
+(`use_masking=True`, `gamma=0.4`, otherwise its own defaults) for each `target_entropy_ratio`, over seeds.
+
+Usage: python masked_identity.py [--ratios 0.5 0.1 0.02] [--seeds 0 1 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch as th
+from sb3_contrib.common.envs import InvalidActionEnvDiscrete
+from sb3_contrib.common.maskable.evaluation import evaluate_policy
+
+from _common import write_results
+from sb3_ecpp import DiscreteSAC
+
+
+def run(ratio: float, seed: int) -> float:
+    np.random.seed(seed)  # the env draws its masks from numpy's global generator
+    env = InvalidActionEnvDiscrete(dim=80, n_invalid_actions=60)
+    model = DiscreteSAC("MlpPolicy", env, gamma=0.4, seed=seed, use_masking=True, target_entropy_ratio=ratio)
+    model.learn(5_000)
+    score, _ = evaluate_policy(model, InvalidActionEnvDiscrete(dim=80, n_invalid_actions=60), n_eval_episodes=20,
+                               warn=False)
+    return float(score)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--ratios", type=float, nargs="+", default=[0.5, 0.1, 0.02])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    args = parser.parse_args()
+    th.set_num_threads(1)
+    rows = []
+    for ratio in args.ratios:
+        begin = time.perf_counter()
+        scores = [run(ratio, seed) for seed in args.seeds]
+        rows.append(dict(target_entropy_ratio=ratio, seeds=len(scores),
+                         mean_reward=f"{np.mean(scores):.1f} ± {np.std(scores):.1f}",
+                         per_seed=" / ".join(f"{s:.1f}" for s in scores), reaches_90=sum(s >= 90 for s in scores),
+                         seconds_per_run=f"{(time.perf_counter() - begin) / len(scores):.0f}"))
+        print(rows[-1], flush=True)
+    write_results("masked_identity", "DiscreteSAC on sb3-contrib's masked identity test", rows,
+                  ["target_entropy_ratio", "seeds", "mean_reward", "per_seed", "reaches_90", "seconds_per_run"],
+                  notes="""
+`mean_reward`: mean ± std over seeds of the mean reward of 20 evaluation episodes (deterministic, masked) after
+5 000 steps, out of 100 (sb3-contrib asks MaskablePPO for 90); `reaches_90`: seeds at 90 or above. One core per run.
+""")
+
+
+if __name__ == "__main__":
+    main()
