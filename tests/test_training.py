@@ -28,6 +28,8 @@ def test_paper_settings_are_table_1():
     for key, value in PAPER_HYPERPARAMETERS.items():
         assert settings[key] == value, key
     assert "use_masking" not in settings
+    # not Table 1's (it has none) but the ratio every run of the paper's system here has used, whatever the default
+    assert settings["target_entropy_ratio"] == 0.5
 
 
 def test_recipe_rejects_bad_choices():
