@@ -7,7 +7,7 @@ import os
 import platform
 import sys
 from pathlib import Path
-from typing import Dict, List, Sequence
+from typing import Callable, Dict, List, Sequence
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -43,3 +43,21 @@ def fmt(values, digits: int = 1) -> str:
 
     stat = summarize(values)
     return f"{stat.mean:.{digits}f} ± {stat.std:.{digits}f}"
+
+
+def entropy_ratio_sweep(run: Callable[[float, int], float], ratios: Sequence[float], seeds: Sequence[int],
+                        scale: float = 1.0) -> List[Dict]:
+    """One row per ``target_entropy_ratio``: ``run(ratio, seed)`` over the seeds, mean ± std, per seed, seconds."""
+    import time
+
+    import numpy as np
+
+    rows = []
+    for ratio in ratios:
+        begin = time.perf_counter()
+        scores = np.array([run(ratio, seed) for seed in seeds]) * scale
+        rows.append(dict(target_entropy_ratio=ratio, seeds=len(scores), score=f"{scores.mean():.1f} ± {scores.std():.1f}",
+                         per_seed=" / ".join(f"{s:.1f}" for s in scores), reaches_90=int((scores >= 90).sum()),
+                         seconds_per_run=f"{(time.perf_counter() - begin) / len(scores):.0f}"))
+        print(rows[-1], flush=True)
+    return rows

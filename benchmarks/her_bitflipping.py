@@ -11,14 +11,13 @@ Usage: python her_bitflipping.py [--ratios 0.5 0.1 0.02] [--seeds 0 1 2]
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 import torch as th
 from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.envs import BitFlippingEnv
 
-from _common import write_results
+from _common import entropy_ratio_sweep, write_results
 from sb3_ecpp import DiscreteSAC
 
 
@@ -38,21 +37,13 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     args = parser.parse_args()
     th.set_num_threads(1)
-    rows = []
-    for ratio in args.ratios:
-        begin = time.perf_counter()
-        scores = [run(ratio, seed) for seed in args.seeds]
-        rows.append(dict(target_entropy_ratio=ratio, seeds=len(scores),
-                         training_success_pct=f"{100 * np.mean(scores):.0f} ± {100 * np.std(scores):.0f}",
-                         per_seed=" / ".join(f"{100 * s:.0f}" for s in scores),
-                         reaches_90=sum(s > 0.9 for s in scores),
-                         seconds_per_run=f"{(time.perf_counter() - begin) / len(scores):.0f}"))
-        print(rows[-1], flush=True)
+    rows = [{("training_success_pct" if k == "score" else k): v for k, v in row.items()}
+            for row in entropy_ratio_sweep(run, args.ratios, args.seeds, scale=100.0)]
     write_results("her_bitflipping", "DiscreteSAC on SB3's HER test (BitFlipping, 10 bits)", rows,
                   ["target_entropy_ratio", "seeds", "training_success_pct", "per_seed", "reaches_90", "seconds_per_run"],
                   notes="""
 `training_success_pct`: mean ± std over seeds of the success rate of the last 100 training episodes after 5 000 steps
-(SB3's test asks DQN for > 90 %); `reaches_90`: seeds above 90 %. Settings as SB3's test for DQN, DiscreteSAC's own
+(SB3's test asks DQN for > 90 %); `reaches_90`: seeds at 90 % or above. Settings as SB3's test for DQN, DiscreteSAC's own
 defaults otherwise (gamma 0.98, twin critics, (256, 256) MLPs). One core per run.
 """)
 

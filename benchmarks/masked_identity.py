@@ -11,14 +11,13 @@ Usage: python masked_identity.py [--ratios 0.5 0.1 0.02] [--seeds 0 1 2]
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
 import torch as th
 from sb3_contrib.common.envs import InvalidActionEnvDiscrete
 from sb3_contrib.common.maskable.evaluation import evaluate_policy
 
-from _common import write_results
+from _common import entropy_ratio_sweep, write_results
 from sb3_ecpp import DiscreteSAC
 
 
@@ -38,15 +37,8 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     args = parser.parse_args()
     th.set_num_threads(1)
-    rows = []
-    for ratio in args.ratios:
-        begin = time.perf_counter()
-        scores = [run(ratio, seed) for seed in args.seeds]
-        rows.append(dict(target_entropy_ratio=ratio, seeds=len(scores),
-                         mean_reward=f"{np.mean(scores):.1f} ± {np.std(scores):.1f}",
-                         per_seed=" / ".join(f"{s:.1f}" for s in scores), reaches_90=sum(s >= 90 for s in scores),
-                         seconds_per_run=f"{(time.perf_counter() - begin) / len(scores):.0f}"))
-        print(rows[-1], flush=True)
+    rows = [{("mean_reward" if k == "score" else k): v for k, v in row.items()}
+            for row in entropy_ratio_sweep(run, args.ratios, args.seeds, scale=1.0)]
     write_results("masked_identity", "DiscreteSAC on sb3-contrib's masked identity test", rows,
                   ["target_entropy_ratio", "seeds", "mean_reward", "per_seed", "reaches_90", "seconds_per_run"],
                   notes="""
