@@ -22,6 +22,7 @@ import csv
 
 import numpy as np
 
+from sb3_ecpp.comparison import HEURISTIC_PLANNERS
 from _common import fmt, RESULTS, write_results
 from _rl import CLI_RECIPE, run_all, seed_means
 from sb3_ecpp.planners import PLANNERS
@@ -30,7 +31,6 @@ from sb3_ecpp.evaluation import evaluate, summarize
 from sb3_ecpp.paper import paper_cell
 from sb3_ecpp.training import demonstration_kwargs
 
-PLANNER_ORDER = ("rrt", "aco", "pso", "greedy", "boustrophedon")
 #: every policy is evaluated on the map it was trained on, where greedy actions did at least as well as sampled
 #: ones on Map 1 (training_budget.md), so all RL rows act greedily, for checkpoint selection too. On Map 3 one
 #: DiscreteSAC seed of five then cycled (91.3 %); the previous, sampled run of this table had none (README).
@@ -151,7 +151,7 @@ def main() -> None:
     for max_energy in energies:
         for map_name in args.maps:
             env_kwargs = dict(map=map_name, max_energy=max_energy)
-            planner_rows = {name: planner_episodes(name, env_kwargs, args.planner_runs) for name in PLANNER_ORDER}
+            planner_rows = {name: planner_episodes(name, env_kwargs, args.planner_runs) for name in HEURISTIC_PLANNERS}
             greedy_path = float(np.mean([e["path_length"] for e in planner_rows["greedy"]]))
             for method in RL_METHODS:
                 mine = [r for r in runs if r["method"] == method and r["map"] == map_name and r["E_max"] == max_energy]

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from sb3_ecpp.comparison import HEURISTIC_PLANNERS
 from _common import fmt, write_results
 from sb3_ecpp.planners import PLANNERS
 from sb3_ecpp.envs import LAYOUTS, EnergyCoverageEnv, generate_map
@@ -23,7 +24,6 @@ from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.paper import TABLE5
 
 MODEL_DIR = Path(__file__).resolve().parent / "runs" / "generalization"
-PLANNER_NAMES = ("greedy", "boustrophedon", "pso", "aco", "rrt")
 
 
 def main() -> None:
@@ -51,7 +51,7 @@ def main() -> None:
                     skipped += 1
                 else:
                     maps.append(grid_map)
-            methods = {name: None for name in PLANNER_NAMES}
+            methods = {name: None for name in HEURISTIC_PLANNERS}
             if policy is not None:
                 methods = {"discrete_sac (random-map policy)": policy, **methods}
             for name, trained in methods.items():

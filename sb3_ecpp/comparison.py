@@ -19,6 +19,8 @@ from sb3_ecpp.paper import paper_cell
 
 #: The planners every comparison runs beside the learned policy, in table order.
 COMPARED_PLANNERS = ("rrt", "aco", "pso", "greedy", "boustrophedon", "tour", "tour_quality")
+#: The same without the tour planner: the heuristics the paper's tables compare (and greedy, boustrophedon).
+HEURISTIC_PLANNERS = tuple(name for name in COMPARED_PLANNERS if not name.startswith("tour"))
 
 #: Where :func:`compare_methods` keeps each method's evaluation as it finishes (``<name>.json``).
 METHODS_FOLDER = "methods"
