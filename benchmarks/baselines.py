@@ -13,6 +13,7 @@ import argparse
 import numpy as np
 from tqdm import tqdm
 
+from sb3_ecpp.comparison import HEURISTIC_PLANNERS
 from _common import fmt, write_results
 from sb3_ecpp.planners import PLANNERS
 from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
@@ -31,7 +32,7 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=20, help="seeded runs per planner and map (default 20)")
     parser.add_argument("--maps", type=int, default=50, help="generated 15x15 maps (default 50)")
     parser.add_argument("--max-energy", type=float, nargs="+", default=[100.0, 40.0])
-    parser.add_argument("--planners", nargs="+", default=["rrt", "aco", "pso", "greedy", "boustrophedon"])
+    parser.add_argument("--planners", nargs="+", default=list(HEURISTIC_PLANNERS))
     args = parser.parse_args()
     generated = [generate_map(15, layout="strategic", seed=10_000 + i) for i in range(args.maps)]
     rows = []
