@@ -11,7 +11,7 @@ from sb3_ecpp.envs.grid import Cell
 from sb3_ecpp.envs.targets import TargetChooser
 from sb3_ecpp.planners.base import View, WalkPlanner
 from sb3_ecpp.planners.sorties import shorten_walk
-from sb3_ecpp.planners.tour import moves_per_charge
+from sb3_ecpp.planners.tour import moves_per_charge, simulate_walk
 from sb3_ecpp.pretrained import SHIPPED
 
 
@@ -97,6 +97,9 @@ class LearnedPlanner(WalkPlanner):
             walk, complete = self._rollout(view, chooser, start_moves, choose)
             if self.shorten and complete:
                 walk = shorten_walk(walk, view.free, view.chargers, view.covered, L, start_moves)
+                check = simulate_walk(walk, view.free, view.chargers, view.covered, L, start_moves)
+                if check["violations"] or not (check["complete"] and check["ends_on_charger"] and check["adjacent"]):
+                    raise RuntimeError(f"the re-cut walk failed its check {check}: a bug in sb3_ecpp.planners.sorties")
             if best is None or (complete and len(walk) < len(best)):
                 best = walk
         self.last_plan_time_s = time.perf_counter() - begin
