@@ -2,7 +2,8 @@
 
 What is covered here: observation spaces, save/load on every device option with the same predictions, parameters
 in and out, train/eval mode, custom policy architectures, VecNormalize, HER on BitFlipping, several envs of both
-VecEnv kinds, train_freq in episodes, gradient_steps=-1, n_critics, shared extractors, a custom logger. The update
+VecEnv kinds (with invalid-action masks too), train_freq in episodes, gradient_steps=-1, n_critics, shared
+extractors, a custom logger. The update
 math, masks, schedules and the replay buffer are in test_discrete_sac.py.
 """
 
@@ -121,6 +122,37 @@ def test_several_envs_of_both_vec_env_kinds(vec_env_class):
     env = make_vec_env("CartPole-v1", n_envs=2, seed=0, vec_env_cls=vec_env_class)
     model = DiscreteSAC("MlpPolicy", env, seed=0, **TINY).learn(80)
     assert model.num_timesteps >= 80 and model.replay_buffer.n_envs == 2
+    env.close()
+
+
+class HalfMaskedIdentity(IdentityEnv):
+    """IdentityEnv(4) whose actions 0 and 1 are never allowed (the state is drawn from 2 and 3)."""
+
+    def __init__(self):
+        super().__init__(dim=4)
+        self.invalid_taken = 0
+
+    def _choose_next_state(self):
+        self.state = int(self.np_random.integers(2, 4))
+
+    def action_masks(self):
+        return np.array([False, False, True, True])
+
+    def step(self, action):
+        self.invalid_taken += int(action < 2)
+        return super().step(action)
+
+
+@pytest.mark.parametrize("vec_env_class", [DummyVecEnv, SubprocVecEnv])
+def test_invalid_action_masks_reach_the_buffer_from_both_vec_env_kinds(vec_env_class):
+    kwargs = dict(start_method="fork") if vec_env_class is SubprocVecEnv else {}
+    env = vec_env_class([HalfMaskedIdentity, HalfMaskedIdentity], **kwargs)
+    model = DiscreteSAC("MlpPolicy", env, seed=0, use_masking=True, **TINY).learn(200)
+    buffer = model.replay_buffer
+    stored = buffer.action_masks[: buffer.size()]
+    assert not stored[..., :2].any() and stored[..., 2:].all()  # each env's masks, from its own process
+    assert (buffer.actions[: buffer.size()] >= 2).all()  # and no action outside them, exploration included
+    assert sum(env.get_attr("invalid_taken")) == 0
     env.close()
 
 
