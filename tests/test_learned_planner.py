@@ -189,3 +189,18 @@ def test_the_search_settings_are_checked(cloned_model):
     assert LearnedPlanner(PredictOnly(), env).samples == 0
     with pytest.raises(ValueError, match="samples=2 needs the actor's logits"):
         LearnedPlanner(PredictOnly(), env, samples=2)
+
+
+def test_the_numpy_forward_is_the_actors_own(cloned_model):
+    import torch as th
+
+    from sb3_ecpp.planners.learned import _logits_function
+
+    model, _ = cloned_model
+    env = make_target_env({"max_energy": 40.0})
+    observations = np.stack([env.reset(seed=s)[0] for s in range(5)])
+    logits = _logits_function(model)
+    assert logits.__name__ == "numpy_logits"
+    with th.no_grad():
+        expected = model.policy.actor.logits(th.as_tensor(observations)).numpy()
+    np.testing.assert_allclose(np.stack([logits(o) for o in observations]), expected, rtol=1e-5, atol=1e-5)

@@ -91,6 +91,7 @@ class LearnedPlanner(WalkPlanner):
         else:
             left = int(np.floor((view.energy - self.min_energy) / self.energy_per_move + 1e-9))
             start_moves = min(max(L - left, 0), L)
+        self._logits = _logits_function(self.model)  # this plan reads the model's weights as they are now
         choosers = [self._first_choice()] + [self._sampled_choice()] * self.samples
         best: Optional[List[Cell]] = None
         for choose in choosers:
@@ -161,14 +162,40 @@ class LearnedPlanner(WalkPlanner):
 
 
 def _logits_function(model: Any) -> Optional[Callable[[np.ndarray], np.ndarray]]:
-    """``logits(observation)`` of a DiscreteSAC actor, in evaluation mode; None for another model."""
+    """
+    ``logits(observation)`` of a DiscreteSAC actor, in evaluation mode; None for another model. An MLP actor on
+    flat observations (SB3's ``FlattenExtractor``, linear layers and ReLU / Tanh) is computed with numpy on views
+    of its weights: one observation at a time, torch's per-module calls cost several times the arithmetic.
+    """
     policy = getattr(model, "policy", None)
     actor = getattr(policy, "actor", None)
     if actor is None or not hasattr(actor, "logits"):
         return None
     import torch as th
+    from gymnasium import spaces
+    from stable_baselines3.common.preprocessing import is_image_space
+    from stable_baselines3.common.torch_layers import FlattenExtractor
 
     policy.set_training_mode(False)
+    layers = list(getattr(actor, "logits_net", []))
+    numpy_layers = []
+    for layer in layers:
+        if isinstance(layer, th.nn.Linear) and layer.weight.device.type == "cpu":
+            numpy_layers.append(("linear", layer.weight.detach().numpy().T, layer.bias.detach().numpy()))
+        elif isinstance(layer, (th.nn.ReLU, th.nn.Tanh)):
+            numpy_layers.append((type(layer).__name__, None, None))
+        else:
+            break
+    flat_floats = isinstance(policy.observation_space, spaces.Box) and not is_image_space(policy.observation_space)
+    if (flat_floats and isinstance(actor.features_extractor, FlattenExtractor) and layers
+            and len(numpy_layers) == len(layers)):
+        def numpy_logits(observation: np.ndarray) -> np.ndarray:
+            x = np.asarray(observation, dtype=np.float32).reshape(-1)
+            for kind, weight, bias in numpy_layers:
+                x = x @ weight + bias if kind == "linear" else (np.maximum(x, 0.0) if kind == "ReLU" else np.tanh(x))
+            return x.astype(np.float64)
+
+        return numpy_logits
     device = policy.device  # read once: the property walks the parameters
 
     def logits(observation: np.ndarray) -> np.ndarray:
