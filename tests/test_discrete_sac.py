@@ -455,3 +455,12 @@ def test_masks_with_dict_observations():
     assert not model.replay_buffer.action_masks[:300, 0].all()  # the walls were recorded
     with pytest.raises(ValueError, match="n-step returns with action masks need Box observations"):
         DiscreteSAC("MultiInputPolicy", DictGridWithMasks(), use_masking=True, n_steps=3)
+
+
+def test_the_learned_temperature_is_bounded_above():
+    # a temperature far above its bound (as a saturated actor drives it) is brought back to it at the first update
+    model = small_model(ent_coef="auto_100000.0", max_ent_coef=10.0)
+    model.learn(model.learning_starts + 5)
+    assert 9.0 < float(th.exp(model.log_ent_coef.detach())) <= 10.0 + 1e-4  # at the bound, then a few small steps
+    with pytest.raises(ValueError, match="max_ent_coef must be a finite number > 0"):
+        small_model(max_ent_coef=0.0)

@@ -100,6 +100,10 @@ class DiscreteSAC(OffPolicyAlgorithm):
         ``target_entropy_ratio * log(n valid actions)``
     :param target_entropy_ratio: fraction of the maximum entropy used by ``target_entropy="auto"`` (0.1: the
         value that worked across the tasks measured, see ``docs/discrete_sac.md``)
+    :param max_ent_coef: upper bound of the learned temperature. Once the actor's probabilities saturate (a
+        policy that is deterministic to float precision gets no entropy gradient), the temperature loss raises
+        alpha without end until ``exp(log alpha)`` overflows and the targets turn to NaN; the bound stops that
+        and does not bind while the policy can follow its entropy target
     :param use_masking: read ``action_masks()`` from the env and restrict everything to the valid actions
     :param max_grad_norm: clip the gradient norm of every network to this value (None: no clipping)
     :param bc_coef: weight of a behaviour-cloning term ``-log pi(a_demo | s_demo)`` added to the actor loss, on a
@@ -147,6 +151,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
         target_update_interval: int = 1,
         target_entropy: Union[str, float] = "auto",
         target_entropy_ratio: float = 0.1,
+        max_ent_coef: float = 1e3,
         use_masking: bool = False,
         max_grad_norm: Optional[float] = None,
         bc_coef: float = 0.0,
@@ -186,12 +191,15 @@ class DiscreteSAC(OffPolicyAlgorithm):
         )
         if not 0.0 < target_entropy_ratio <= 1.0:
             raise ValueError(f"target_entropy_ratio must lie in (0, 1], got {target_entropy_ratio}")
+        if not (np.isfinite(max_ent_coef) and max_ent_coef > 0):
+            raise ValueError(f"max_ent_coef must be a finite number > 0, got {max_ent_coef}")
         # None: follow learning_rate, also when it is changed later (load(..., learning_rate=x), a new lr_schedule)
         self.critic_learning_rate = critic_learning_rate
         self.ent_coef_learning_rate = ent_coef_learning_rate
         self.ent_coef = ent_coef
         self.target_entropy = target_entropy
         self.target_entropy_ratio = target_entropy_ratio
+        self.max_ent_coef = max_ent_coef
         self.target_update_interval = target_update_interval
         self.use_masking = use_masking
         self.max_grad_norm = max_grad_norm
@@ -306,6 +314,8 @@ class DiscreteSAC(OffPolicyAlgorithm):
                 self.ent_coef_optimizer.zero_grad()
                 ent_coef_loss.backward()
                 self.ent_coef_optimizer.step()
+                with th.no_grad():
+                    self.log_ent_coef.clamp_(max=float(np.log(self.max_ent_coef)))
             else:
                 ent_coef = self.ent_coef_tensor
             ent_coefs.append(ent_coef.item())
