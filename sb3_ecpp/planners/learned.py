@@ -94,6 +94,7 @@ class LearnedPlanner(WalkPlanner):
         self._logits = _logits_function(self.model)  # this plan reads the model's weights as they are now
         choosers = [self._first_choice()] + [self._sampled_choice()] * self.samples
         best: Optional[List[Cell]] = None
+        best_complete = False
         for choose in choosers:
             walk, complete = self._rollout(view, chooser, start_moves, choose)
             if self.shorten and complete:
@@ -101,8 +102,9 @@ class LearnedPlanner(WalkPlanner):
                 check = simulate_walk(walk, view.free, view.chargers, view.covered, L, start_moves)
                 if check["violations"] or not (check["complete"] and check["ends_on_charger"] and check["adjacent"]):
                     raise RuntimeError(f"the re-cut walk failed its check {check}: a bug in sb3_ecpp.planners.sorties")
-            if best is None or (complete and len(walk) < len(best)):
-                best = walk
+            # a complete walk before any incomplete one, then the shorter
+            if best is None or (complete, -len(walk)) > (best_complete, -len(best)):
+                best, best_complete = walk, complete
         self.last_plan_time_s = time.perf_counter() - begin
         assert best is not None
         return best
