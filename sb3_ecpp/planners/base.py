@@ -380,6 +380,16 @@ class Planner:
         """The uncovered free cell closest by path (ties: first in row-major order)."""
         return nearest_target(view.free, view.position, view.uncovered)
 
+    def moves_used(self, view: View, moves: int) -> int:
+        """
+        Moves of charge already spent in ``view``, counted against ``moves`` (``L``, the moves one charge allows):
+        0 on a charger, else ``L`` minus the moves the energy above the reserve still pays for, within [0, L].
+        """
+        if view.chargers[view.position]:
+            return 0
+        left = int(np.floor((view.energy - self.min_energy) / self.energy_per_move + 1e-9))
+        return int(np.clip(moves - left, 0, moves))
+
     def finish_action(self, plan: EnvPlan, view: View) -> int:
         """Everything covered: go back to the nearest charger (success needs the return)."""
         return self.retreat_action(view)

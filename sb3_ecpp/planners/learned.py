@@ -69,8 +69,7 @@ class LearnedPlanner(WalkPlanner):
         self.shorten = shorten
         self.samples = int(samples)
         self.temperature = float(temperature)
-        self._logits = _logits_function(model)
-        if self.samples and self._logits is None:
+        if self.samples and _logits_function(model) is None:
             raise ValueError(f"samples={samples} needs the actor's logits of a DiscreteSAC model; "
                              f"{type(model).__name__} has none")
         self.decisions = 0
@@ -86,13 +85,9 @@ class LearnedPlanner(WalkPlanner):
         begin = time.perf_counter()
         L = moves_per_charge(self.max_energy, self.energy_per_move, self.min_energy)
         chooser = TargetChooser(view.free, view.chargers, view.return_distance, L, self.n_candidates)
-        if view.chargers[view.position]:
-            start_moves = 0
-        else:
-            left = int(np.floor((view.energy - self.min_energy) / self.energy_per_move + 1e-9))
-            start_moves = min(max(L - left, 0), L)
-        self._logits = _logits_function(self.model)  # this plan reads the model's weights as they are now
-        choosers = [self._first_choice()] + [self._sampled_choice()] * self.samples
+        start_moves = self.moves_used(view, L)
+        logits = _logits_function(self.model)  # this plan reads the model's weights as they are now
+        choosers = [self._first_choice(logits)] + [self._sampled_choice(logits)] * self.samples
         best: Optional[List[Cell]] = None
         best_complete = False
         for choose in choosers:
@@ -136,11 +131,10 @@ class LearnedPlanner(WalkPlanner):
         walk += chooser.path_home(here, covered)
         return [divmod(cell, n_cols) for cell in walk], n_covered == chooser.n_free
 
-    def _first_choice(self) -> Callable[[np.ndarray, np.ndarray], int]:
+    def _first_choice(self, logits: Optional[Callable[[np.ndarray], np.ndarray]]) -> Callable[[np.ndarray, np.ndarray], int]:
         """The first walk's choice: the masked argmax of the actor's logits (the same choice as a deterministic
         ``predict``, without its per-call checks and mode switches, which cost more than the network on one
         observation), or the model's ``predict``."""
-        logits = self._logits
         if self.deterministic and logits is not None:
             return lambda observation, mask: int(np.argmax(np.where(mask, logits(observation), -np.inf)))
 
@@ -151,9 +145,9 @@ class LearnedPlanner(WalkPlanner):
 
         return predict
 
-    def _sampled_choice(self) -> Callable[[np.ndarray, np.ndarray], int]:
-        logits, rng, temperature = self._logits, self.rng, self.temperature
-        assert logits is not None
+    def _sampled_choice(self, logits: Optional[Callable[[np.ndarray], np.ndarray]]) -> Callable[[np.ndarray, np.ndarray], int]:
+        rng, temperature = self.rng, self.temperature
+        assert logits is not None  # the constructor refused samples without logits
 
         def sample(observation: np.ndarray, mask: np.ndarray) -> int:
             scaled = np.where(mask, logits(observation) / temperature, -np.inf)

@@ -450,8 +450,7 @@ class TourPlanner(WalkPlanner):
     def plan(self, view: View) -> TourPlan:
         """The verified walk from the state in ``view`` (cached per state)."""
         L = self.moves_per_charge()
-        left = int(np.floor((view.energy - self.min_energy) / self.energy_per_move + 1e-9))
-        start_moves = 0 if view.chargers[view.position] or L is None else int(np.clip(L - left, 0, L))
+        start_moves = 0 if L is None else self.moves_used(view, L)
         key = (np.packbits(view.free).tobytes() + np.packbits(view.chargers).tobytes()
                + np.packbits(view.covered).tobytes() + bytes(str((view.position, start_moves)), "ascii"))
         found = self._plan_cache.get(key)
