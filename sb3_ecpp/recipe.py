@@ -163,6 +163,11 @@ class TrainConfig:
             settings["bc_coef"] = self.bc_coef
         return {**settings, **self.overrides}
 
+    @property
+    def shielded(self) -> bool:
+        """Whether the run trains behind a SafetyShield: algorithms that cannot read masks, outside the paper's system."""
+        return self.algo not in MASK_AWARE and not self.paper
+
     def env_kwargs(self, env_kwargs: Dict[str, Any]) -> Dict[str, Any]:
         """The env settings a run on ``env_kwargs`` uses (the observation mode this config reads)."""
         chosen = {**env_kwargs, **({"observation_mode": self.observation_mode} if self.observation_mode else {})}
@@ -242,8 +247,7 @@ def zoo_hyperparameters(config: TrainConfig = PRESETS["recipe"], budgets: Option
     entry: Dict[str, Any] = {"policy": settings.pop("policy")}
     if policy is not None:
         entry["policy"] = policy
-    shielded = config.algo not in MASK_AWARE and not config.paper  # as train_model runs it
-    wrappers: List[Any] = ["sb3_ecpp.envs.wrappers.SafetyShield"] if shielded else []
+    wrappers: List[Any] = ["sb3_ecpp.envs.wrappers.SafetyShield"] if config.shielded else []
     if config.view == "egocentric":
         wrappers.append({"sb3_ecpp.envs.wrappers.EgocentricView": {"radius": EGOCENTRIC_RADIUS}})
     if wrappers:

@@ -146,8 +146,7 @@ def train_model(
             (out / "config.yaml").write_text(yaml.safe_dump(dict(status="running", arguments=arguments),
                                                             sort_keys=False))
     settings = chosen.hyperparameters()
-    shield = algo not in MASK_AWARE and not paper
-    factory = make_env_factory(env_kwargs, history, shield, view)
+    factory = make_env_factory(env_kwargs, history, chosen.shielded, view)
     env = make_vec_env(factory, n_envs=1, seed=seed)
     policy = settings.pop("policy")
     model = ALGORITHMS[algo](policy, env, seed=seed, tensorboard_log=tensorboard_log, device=device, verbose=verbose,
@@ -213,7 +212,7 @@ def train_model(
     config = dict(status="complete", arguments=arguments,
                   train_config=_plain(TrainConfig.from_arguments(arguments).to_dict()),
                   algo=algo, env_kwargs=_plain(env_kwargs), timesteps=timesteps, seed=seed, extractor=extractor,
-                  history=history, paper=paper, shield=shield, view=view, train_seconds=train_seconds,
+                  history=history, paper=paper, shield=chosen.shielded, view=view, train_seconds=train_seconds,
                   deterministic_eval=deterministic_eval, demonstrations=demo_summary,
                   hyperparameters=_plain({"policy": policy, **settings}))
     if checkpoints is not None:
