@@ -45,19 +45,32 @@ def fmt(values, digits: int = 1) -> str:
     return f"{stat.mean:.{digits}f} ± {stat.std:.{digits}f}"
 
 
-def entropy_ratio_sweep(run: Callable[[float, int], float], ratios: Sequence[float], seeds: Sequence[int],
-                        scale: float = 1.0) -> List[Dict]:
-    """One row per ``target_entropy_ratio``: ``run(ratio, seed)`` over the seeds, mean ± std, per seed, seconds."""
+def entropy_ratio_benchmark(description: str, run: Callable[[float, int], float], name: str, title: str,
+                            score_column: str, notes: str, scale: float = 1.0) -> None:
+    """
+    The command line of a target-entropy sweep (``--ratios``, ``--seeds``): ``run(ratio, seed)`` for each pair on
+    one torch thread, one row per ratio (``score_column``: mean ± std of the scores times ``scale``; the seeds'
+    scores; how many reach 90; seconds per run), written to ``results/<name>.{md,csv}``.
+    """
+    import argparse
     import time
 
     import numpy as np
+    import torch
 
+    parser = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--ratios", type=float, nargs="+", default=[0.5, 0.1, 0.02])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    args = parser.parse_args()
+    torch.set_num_threads(1)
     rows = []
-    for ratio in ratios:
+    for ratio in args.ratios:
         begin = time.perf_counter()
-        scores = np.array([run(ratio, seed) for seed in seeds]) * scale
-        rows.append(dict(target_entropy_ratio=ratio, seeds=len(scores), score=f"{scores.mean():.1f} ± {scores.std():.1f}",
-                         per_seed=" / ".join(f"{s:.1f}" for s in scores), reaches_90=int((scores >= 90).sum()),
-                         seconds_per_run=f"{(time.perf_counter() - begin) / len(scores):.0f}"))
+        scores = np.array([run(ratio, seed) for seed in args.seeds]) * scale
+        rows.append({"target_entropy_ratio": ratio, "seeds": len(scores),
+                     score_column: f"{scores.mean():.1f} ± {scores.std():.1f}",
+                     "per_seed": " / ".join(f"{s:.1f}" for s in scores), "reaches_90": int((scores >= 90).sum()),
+                     "seconds_per_run": f"{(time.perf_counter() - begin) / len(scores):.0f}"})
         print(rows[-1], flush=True)
-    return rows
+    write_results(name, title, rows, ["target_entropy_ratio", "seeds", score_column, "per_seed", "reaches_90",
+                                      "seconds_per_run"], notes)

@@ -10,14 +10,11 @@ Usage: python her_bitflipping.py [--ratios 0.5 0.1 0.02] [--seeds 0 1 2]
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
-import torch as th
 from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.envs import BitFlippingEnv
 
-from _common import entropy_ratio_sweep, write_results
+from _common import entropy_ratio_benchmark
 from sb3_ecpp import DiscreteSAC
 
 
@@ -31,21 +28,16 @@ def run(ratio: float, seed: int) -> float:
     return float(np.mean(model.ep_success_buffer))
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--ratios", type=float, nargs="+", default=[0.5, 0.1, 0.02])
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    args = parser.parse_args()
-    th.set_num_threads(1)
-    rows = [{("training_success_pct" if k == "score" else k): v for k, v in row.items()}
-            for row in entropy_ratio_sweep(run, args.ratios, args.seeds, scale=100.0)]
-    write_results("her_bitflipping", "DiscreteSAC on SB3's HER test (BitFlipping, 10 bits)", rows,
-                  ["target_entropy_ratio", "seeds", "training_success_pct", "per_seed", "reaches_90", "seconds_per_run"],
-                  notes="""
+NOTES = """
 `training_success_pct`: mean ± std over seeds of the success rate of the last 100 training episodes after 5 000 steps
 (SB3's test asks DQN for > 90 %); `reaches_90`: seeds at 90 % or above. Settings as SB3's test for DQN, DiscreteSAC's own
 defaults otherwise (gamma 0.98, twin critics, (256, 256) MLPs). One core per run.
-""")
+"""
+
+
+def main() -> None:
+    entropy_ratio_benchmark(__doc__, run, "her_bitflipping", "DiscreteSAC on SB3's HER test (BitFlipping, 10 bits)",
+                            "training_success_pct", NOTES, scale=100.0)
 
 
 if __name__ == "__main__":

@@ -10,14 +10,11 @@ Usage: python masked_identity.py [--ratios 0.5 0.1 0.02] [--seeds 0 1 2]
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
-import torch as th
 from sb3_contrib.common.envs import InvalidActionEnvDiscrete
 from sb3_contrib.common.maskable.evaluation import evaluate_policy
 
-from _common import entropy_ratio_sweep, write_results
+from _common import entropy_ratio_benchmark
 from sb3_ecpp import DiscreteSAC
 
 
@@ -31,20 +28,15 @@ def run(ratio: float, seed: int) -> float:
     return float(score)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--ratios", type=float, nargs="+", default=[0.5, 0.1, 0.02])
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    args = parser.parse_args()
-    th.set_num_threads(1)
-    rows = [{("mean_reward" if k == "score" else k): v for k, v in row.items()}
-            for row in entropy_ratio_sweep(run, args.ratios, args.seeds, scale=1.0)]
-    write_results("masked_identity", "DiscreteSAC on sb3-contrib's masked identity test", rows,
-                  ["target_entropy_ratio", "seeds", "mean_reward", "per_seed", "reaches_90", "seconds_per_run"],
-                  notes="""
+NOTES = """
 `mean_reward`: mean ± std over seeds of the mean reward of 20 evaluation episodes (deterministic, masked) after
 5 000 steps, out of 100 (sb3-contrib asks MaskablePPO for 90); `reaches_90`: seeds at 90 or above. One core per run.
-""")
+"""
+
+
+def main() -> None:
+    entropy_ratio_benchmark(__doc__, run, "masked_identity", "DiscreteSAC on sb3-contrib's masked identity test",
+                            "mean_reward", NOTES, scale=1.0)
 
 
 if __name__ == "__main__":
