@@ -3,10 +3,11 @@
 Each run is `train_model(PRESETS["paper"], ...)`: the whole field in four planes, the conv + full attention + conv +
 LSTM extractor, Table 1's settings, no masks (`--masks` for the same with action masks, `--extractor fast` for the
 pooled variant, each its own labelled run). A run stops after `--episodes` training episodes (600) or `--timesteps`
-env steps (300 000), whichever comes first. Everything is on disk as it goes, under `runs/paper_system/<run>/`:
-checkpoints every `--eval-freq` steps (the latest with its replay buffer, the best on 5 evaluation episodes) and
-`episodes.csv`, one row per training episode. Stop it at any moment (Ctrl-C, SIGTERM, `timeout`) and run the same
-command again: each run goes on from its latest checkpoint, finished runs are skipped.
+env steps (300 000), whichever comes first; a resumed run obeys the bounds of the command that resumes it
+(`--timesteps 100000` ends it at 100 000 steps, a stated smaller budget). Everything is on disk as it goes, under
+`runs/paper_system/<run>/`: checkpoints every `--eval-freq` steps (the latest with its replay buffer, the best on 5
+evaluation episodes) and `episodes.csv`, one row per training episode. Stop it at any moment (Ctrl-C, SIGTERM,
+`timeout`) and run the same command again: each run goes on from its latest checkpoint, finished runs are skipped.
 
 `--report` writes `results/paper_system.{md,csv,png}` from what is on disk: per run the episodes and steps so far,
 the failed training episodes (the paper's "violations": episodes that end stranded or with a violation), coverage
@@ -54,14 +55,15 @@ EVALUATION_SEED = 50_000
 
 
 class StopAfterEpisodes(BaseCallback):
-    """Stop training once the episode log holds ``episodes`` rows (counted across resumes)."""
+    """Stop training once the episode log holds ``episodes`` rows or ``timesteps`` env steps are done (both counted
+    across resumes, so a resumed run obeys the bounds of the command that resumes it)."""
 
-    def __init__(self, log: EpisodeLogCallback, episodes: int):
+    def __init__(self, log: EpisodeLogCallback, episodes: int, timesteps: int):
         super().__init__()
-        self.log, self.limit = log, episodes
+        self.log, self.limit, self.timesteps = log, episodes, timesteps
 
     def _on_step(self) -> bool:
-        return self.log.episodes < self.limit
+        return self.log.episodes < self.limit and self.num_timesteps < self.timesteps
 
 
 def run_name(map_name: str, args: argparse.Namespace) -> str:
@@ -78,7 +80,7 @@ def train(map_name: str, args: argparse.Namespace) -> None:
             evaluate_best(out, peak_rss_gb=None)  # trained by an earlier process: its memory is not known here
         return
     log = EpisodeLogCallback(out / "episodes.csv")
-    callbacks = [log, StopAfterEpisodes(log, args.episodes)]
+    callbacks = [log, StopAfterEpisodes(log, args.episodes, args.timesteps)]
     if status in ("running", "interrupted") and (out / CHECKPOINTS / "latest.zip").exists():
         print(f"{out.name}: resuming from its latest checkpoint")
         resume_training(out, progress_bar=True, extra_callbacks=callbacks)
