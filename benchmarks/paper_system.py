@@ -132,7 +132,9 @@ def run_rows(folder: Path) -> Optional[Tuple[Dict, List[Dict]]]:
                train_hours=f"{float(seconds) / 3600:.2f}" if seconds else "",
                best_coverage_pct=best.get("best_coverage_pct", ""), best_violations=best.get("best_violations", ""),
                best_path=best.get("best_path_length", ""), peak_rss_gb=best.get("peak_rss_gb", ""),
-               paper_coverage_pct=paper[0], paper_violations=paper[2])
+               paper_coverage_pct=paper[0], paper_violations=paper[2],
+               coverage_below_paper_pp=(f"{float(paper[0]) - float(best['best_coverage_pct']):.1f}"
+                                        if paper[0] != "" and "best_coverage_pct" in best else ""))
     return row, [dict(run=folder.name, **e) for e in episodes]
 
 
@@ -156,14 +158,15 @@ def report() -> None:
         raise SystemExit(f"no runs under {RUNS} yet")
     columns = ["run", "status", "episodes", "timesteps", "failed_episodes", "failed_pct", "coverage_last50_pct",
                "train_hours", "best_coverage_pct", "best_violations", "best_path", "peak_rss_gb",
-               "paper_coverage_pct", "paper_violations"]
+               "paper_coverage_pct", "paper_violations", "coverage_below_paper_pp"]
     write_results("paper_system", "The paper's system at the paper's budget", list(rows.values()), columns, notes=f"""
 Runs of `paper_system.py` as far as they have got (runs no longer on disk keep the rows and curves written before).
 `failed_episodes`: training episodes that ended stranded or with a violation (the paper's "violations" count failed
 episodes over the whole training run, Table 3); `coverage_last50_pct`: mean coverage of the last 50 training
 episodes; `train_hours`: training time on one CPU core; `best_*`: the best checkpoint (5 evaluation episodes every
 5 000 steps) on 20 evaluation episodes once the run is complete, as the paper's Table 3 reports its final policy;
-`peak_rss_gb`: peak memory of the training process. The paper: Table 3's DiscreteSAC row for the map, trained on an
+`peak_rss_gb`: peak memory of the training process; `coverage_below_paper_pp`: the paper's coverage minus the best
+checkpoint's, in percentage points. The paper: Table 3's DiscreteSAC row for the map, trained on an
 RTX 3090 in 1.8 h with 2.5 GB (Table 4), its curves settling after 400-600 episodes (Figures 3-4). Every training
 episode: `{EPISODES_FILE}`; picture: `paper_system.png`.
 """)
