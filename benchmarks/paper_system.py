@@ -185,10 +185,11 @@ episode: `{EPISODES_FILE}`; picture: `paper_system.png`.
         smooth = lambda v: np.convolve(v, np.ones(window) / window, mode="valid")  # noqa: E731
         left.plot(np.arange(window, len(coverage) + 1), smooth(coverage), label=name)
         right.plot(np.arange(window, len(returns) + 1), smooth(returns), label=name)
-    for map_name in sorted({name.split("_")[0] for name in rows if episodes.get(name)}):
+    maps = sorted({name.split("_")[0] for name in rows if episodes.get(name)})
+    for map_name, style in zip(maps, ["--", ":", "-.", (0, (5, 1, 1, 1))]):
         reported = TABLE3.get(map_name, {}).get("discrete_sac")
         if reported:
-            left.axhline(float(reported[0]), color="black", linestyle="--", linewidth=0.8,
+            left.axhline(float(reported[0]), color="black", linestyle=style, linewidth=0.9,
                          label=f"paper, {map_name}: {reported[0]} % (Table 3)")
     for axes, label in ((left, "coverage % (20-episode mean)"), (right, "episode return (20-episode mean)")):
         axes.axvspan(400, 600, color="grey", alpha=0.2, label="paper: converged by 400-600 episodes")
