@@ -98,8 +98,9 @@ class DiscreteSAC(OffPolicyAlgorithm):
         (counted across calls to ``train()``)
     :param target_entropy: target entropy when learning ``ent_coef``; ``"auto"`` is
         ``target_entropy_ratio * log(n valid actions)``
-    :param target_entropy_ratio: fraction of the maximum entropy used by ``target_entropy="auto"`` (0.1: the
-        value that worked across the tasks measured, see ``docs/discrete_sac.md``), or a schedule of the
+    :param target_entropy_ratio: fraction of the maximum entropy used by ``target_entropy="auto"`` (0.1 suits
+        tasks where one action is right; tasks that need exploring, such as LunarLander, want about 0.5: see
+        ``docs/discrete_sac.md``), or a schedule of the
         remaining progress (1 -> 0) like SB3's learning rates: ``LinearSchedule(0.9, 0.1, 0.2)`` from
         ``stable_baselines3.common.utils`` explores widely first and settles by 20 % of training, as DQN's
         epsilon does
