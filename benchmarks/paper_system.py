@@ -54,7 +54,7 @@ EPISODE_COLUMNS = ["timestep", "episode", "return", "length", "coverage", "viola
 EVALUATION_SEED = 50_000
 
 
-class StopAfterEpisodes(BaseCallback):
+class StopAtBudget(BaseCallback):
     """Stop training once the episode log holds ``episodes`` rows or ``timesteps`` env steps are done (both counted
     across resumes, so a resumed run obeys the bounds of the command that resumes it)."""
 
@@ -80,7 +80,7 @@ def train(map_name: str, args: argparse.Namespace) -> None:
             evaluate_best(out, peak_rss_gb=None)  # trained by an earlier process: its memory is not known here
         return
     log = EpisodeLogCallback(out / "episodes.csv")
-    callbacks = [log, StopAfterEpisodes(log, args.episodes, args.timesteps)]
+    callbacks = [log, StopAtBudget(log, args.episodes, args.timesteps)]
     if status in ("running", "interrupted") and (out / CHECKPOINTS / "latest.zip").exists():
         print(f"{out.name}: resuming from its latest checkpoint")
         resume_training(out, progress_bar=True, extra_callbacks=callbacks)
