@@ -200,6 +200,21 @@ episode: `{EPISODES_FILE}`; picture: `paper_system.png`.
     fig.savefig(RESULTS / "paper_system.png", dpi=90)
 
 
+def check_arguments(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Refuse a map that does not load and a budget that is not positive before any run folder is made."""
+    from sb3_ecpp.envs import MapError
+    from sb3_ecpp.envs.maps import load_map
+
+    for map_name in args.maps:
+        try:
+            load_map(map_name)
+        except MapError as error:
+            parser.error(f"--maps {map_name}: {error}")
+    for flag in ("episodes", "timesteps", "train_freq", "eval_freq"):
+        if getattr(args, flag) < 1:
+            parser.error(f"--{flag.replace('_', '-')} must be a whole number >= 1, got {getattr(args, flag)}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"])
@@ -215,6 +230,7 @@ def main() -> None:
     if args.report:
         report()
         return
+    check_arguments(parser, args)
     torch.set_num_threads(1)
     try:
         for map_name in args.maps:
