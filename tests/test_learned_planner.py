@@ -218,3 +218,73 @@ def test_the_numpy_forward_is_the_actors_own(cloned_model):
     with th.no_grad():
         expected = model.policy.actor.logits(th.as_tensor(observations)).numpy()
     np.testing.assert_allclose(np.stack([logits(o) for o in observations]), expected, rtol=1e-5, atol=1e-5)
+
+
+def _python_and_compiled(model, grid_map, max_energy):
+    """The Python reference walk's decisions and the compiled walk's trace, from the episode start."""
+    from sb3_ecpp.envs.targets import TargetChooser
+    from sb3_ecpp.planners.base import EnvPlan
+    from sb3_ecpp.planners.learned import numpy_layers
+    from sb3_ecpp.planners.rollout import CompiledRollout
+
+    env = EnergyCoverageEnv(map=grid_map, max_energy=max_energy)
+    planner = LearnedPlanner(model, env, compiled=False)
+    obs, _ = env.reset(seed=0)
+    view = planner._decode(obs, EnvPlan(energy=max_energy))
+    chooser = TargetChooser(view.free, view.chargers, view.return_distance,
+                            moves_per_charge(max_energy, 1.0, 10.0), planner.n_candidates)
+    return planner, view, chooser, CompiledRollout(chooser, numpy_layers(model))
+
+
+@pytest.mark.parametrize("size, max_energy, seed", [(15, 40.0, 3), (15, 100.0, 4), (20, 45.0, 5)])
+def test_the_compiled_walk_makes_the_python_walks_decisions(cloned_model, size, max_energy, seed):
+    from sb3_ecpp.planners.learned import _logits_function
+
+    model, _ = cloned_model
+    planner, view, chooser, compiled = _python_and_compiled(model, generate_map(size, seed=seed), max_energy)
+    here = view.position[0] * chooser.n_cols + view.position[1]
+    logits = _logits_function(model)
+    decisions = []
+
+    def record(observation, mask):
+        decisions.append((observation.copy(), mask.copy()))
+        return int(np.argmax(np.where(mask, logits(observation), -np.inf)))
+
+    walk, complete = planner._rollout(view, chooser, 0, record)
+    trace = np.zeros((len(decisions) + 5, chooser.observation_size + chooser.n_actions), dtype=np.float32)
+    cells, compiled_complete = compiled.walk(here, 0, view.covered, trace=trace)
+    assert compiled.decisions == len(decisions) and complete and compiled_complete
+    observations = np.stack([o for o, _ in decisions])
+    masks = np.stack([m for _, m in decisions])
+    np.testing.assert_array_equal(trace[: len(decisions), : chooser.observation_size], observations)
+    np.testing.assert_array_equal(trace[: len(decisions), chooser.observation_size:] > 0.5, masks)
+    assert [divmod(c, chooser.n_cols) for c in cells] == walk
+    # a sampled walk: the same draws give the same choices
+    uniforms = np.random.default_rng(seed).random(20 * chooser.n_free)
+    draws = iter(uniforms)
+
+    def sample(observation, mask, temperature=0.3):
+        scaled = np.where(mask, logits(observation) / temperature, -np.inf)
+        cumulative = np.cumsum(np.exp(scaled - scaled.max()))
+        return min(int(np.searchsorted(cumulative, next(draws) * cumulative[-1], side="right")),
+                   int(np.flatnonzero(mask)[-1]))
+
+    sampled, _ = planner._rollout(view, chooser, 0, sample)
+    cells, _ = compiled.walk(here, 0, view.covered, 0.3, uniforms)
+    assert [divmod(c, chooser.n_cols) for c in cells] == sampled
+
+
+def test_the_compiled_and_the_python_planner_plan_the_same_first_walk(cloned_model):
+    model, _ = cloned_model
+    factory = lambda: EnergyCoverageEnv(map="map2", max_energy=40.0)  # noqa: E731
+    episodes = [evaluate(LearnedPlanner(model, factory(), compiled=compiled), factory, n_episodes=1).episodes[0]
+                for compiled in (True, False)]
+    assert episodes[0]["path_length"] == episodes[1]["path_length"] and episodes[0]["success"] == 1.0
+    from sb3_ecpp.planners.rollout import CompiledRollout
+    from sb3_ecpp.envs.targets import TargetChooser
+
+    chooser = TargetChooser(np.ones((3, 3), bool), np.eye(3, dtype=bool), np.zeros((3, 3), int), 10, 8)
+    with pytest.raises(ValueError, match="cannot compile a layer 'Sigmoid'"):
+        CompiledRollout(chooser, [("linear", np.zeros((113, 9)), np.zeros(9)), ("Sigmoid", None, None)])
+    with pytest.raises(ValueError, match="the network maps 5 inputs to 9 outputs; the decision has 113 and 9"):
+        CompiledRollout(chooser, [("linear", np.zeros((5, 9)), np.zeros(9))])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from functools import partial
 from typing import Any, Callable, List, Optional, Tuple
 
 import numpy as np
@@ -10,7 +11,7 @@ import numpy as np
 from sb3_ecpp.envs.grid import Cell
 from sb3_ecpp.envs.targets import TargetChooser
 from sb3_ecpp.planners.base import View, WalkPlanner
-from sb3_ecpp.planners.sorties import shorten_walk
+from sb3_ecpp.planners.sorties import Recut, charger_fields_of
 from sb3_ecpp.planners.tour import moves_per_charge, simulate_walk
 from sb3_ecpp.pretrained import SHIPPED
 
@@ -41,13 +42,15 @@ class LearnedPlanner(WalkPlanner):
     :param samples: walks sampled besides the first one (needs a DiscreteSAC model: its actor's logits)
     :param temperature: the sampled walks choose with probabilities ``softmax(logits / temperature)``
     :param time_limit: seconds a plan may take before it stops sampling (None: all ``samples`` walks)
+    :param compiled: make the walks with :mod:`sb3_ecpp.planners.rollout` (numba) where the actor is an MLP on
+        flat observations: the same decisions, several times faster (False: in Python, the reference)
     :param kwargs: the energy parameters, ``seed`` (of the sampled walks) and ``observation_mode`` of the base
         class
     """
 
     def __init__(self, model: Any, env: Any = None, n_candidates: Optional[int] = None, deterministic: bool = True,
                  shorten: bool = True, samples: int = 0, temperature: float = 0.3,
-                 time_limit: Optional[float] = None, **kwargs: Any) -> None:
+                 time_limit: Optional[float] = None, compiled: bool = True, **kwargs: Any) -> None:
         super().__init__(env, **kwargs)
         if isinstance(model, str) and model in SHIPPED:
             from sb3_ecpp.pretrained import load
@@ -76,6 +79,7 @@ class LearnedPlanner(WalkPlanner):
         self.samples = int(samples)
         self.temperature = float(temperature)
         self.time_limit = None if time_limit is None else float(time_limit)
+        self.compiled = bool(compiled)
         if self.samples and _logits_function(model) is None:
             raise ValueError(f"samples={samples} needs the actor's logits of a DiscreteSAC model; "
                              f"{type(model).__name__} has none")
@@ -86,7 +90,7 @@ class LearnedPlanner(WalkPlanner):
     def __repr__(self) -> str:
         return (f"LearnedPlanner(n_candidates={self.n_candidates}, deterministic={self.deterministic}, "
                 f"shorten={self.shorten}, samples={self.samples}, temperature={self.temperature}, "
-                f"time_limit={self.time_limit})")
+                f"time_limit={self.time_limit}, compiled={self.compiled})")
 
     def plan_walk(self, view: View) -> List[Cell]:
         """The shortest of the policy's walks from ``view`` (see the class docstring); its time is
@@ -96,28 +100,56 @@ class LearnedPlanner(WalkPlanner):
         chooser = TargetChooser(view.free, view.chargers, view.return_distance, L, self.n_candidates)
         start_moves = self.moves_used(view, L)
         logits = _logits_function(self.model)  # this plan reads the model's weights as they are now
-        choosers = [self._first_choice(logits)] + [self._sampled_choice(logits)] * self.samples
-        best: Optional[List[Cell]] = None
-        best_complete = False
+        layers = numpy_layers(self.model) if self.compiled else None
+        if layers is not None:
+            from sb3_ecpp.planners.rollout import CompiledRollout
+
+            compiled = CompiledRollout(chooser, layers)
+            here = view.position[0] * chooser.n_cols + view.position[1]
+            n_uniforms = 20 * chooser.n_free  # one per decision a walk may make
+
+            def compiled_walk(temperature: float) -> Callable[[], Tuple[List[Cell], bool]]:
+                def walk() -> Tuple[List[Cell], bool]:
+                    uniforms = self.rng.random(n_uniforms) if temperature > 0 else None
+                    before = compiled.decisions
+                    cells, complete = compiled.walk(here, start_moves, view.covered, temperature, uniforms)
+                    self.decisions += compiled.decisions - before
+                    return [divmod(cell, chooser.n_cols) for cell in cells], complete
+                return walk
+
+            first = (compiled_walk(0.0) if self.deterministic
+                     else partial(self._rollout, view, chooser, start_moves, self._first_choice(logits)))
+            rollouts = [first] + [compiled_walk(self.temperature)] * self.samples
+        else:
+            rollouts = ([partial(self._rollout, view, chooser, start_moves, self._first_choice(logits))]
+                        + [partial(self._rollout, view, chooser, start_moves, self._sampled_choice(logits))]
+                        * self.samples)
+        fields = charger_fields_of(view.free, view.chargers) if self.shorten else None
+        best: Optional[Tuple[bool, int, Any]] = None  # (complete, -moves, the walk or its Recut)
         walks, longest = 0, 0.0
-        for choose in choosers:
+        for rollout in rollouts:
             started = time.perf_counter()
             if walks and self.time_limit is not None and started - begin + longest > self.time_limit:
                 break  # the next walk might take as long as the longest so far: it would not fit
-            walk, complete = self._rollout(view, chooser, start_moves, choose)
-            if self.shorten and complete:
-                walk = shorten_walk(walk, view.free, view.chargers, view.covered, L, start_moves)
-                check = simulate_walk(walk, view.free, view.chargers, view.covered, L, start_moves)
-                if check["violations"] or not (check["complete"] and check["ends_on_charger"] and check["adjacent"]):
-                    raise RuntimeError(f"the re-cut walk failed its check {check}: a bug in sb3_ecpp.planners.sorties")
+            walk, complete = rollout()
+            candidate: Any = walk
+            moves = len(walk) - 1
+            if self.shorten and complete:  # only the walk kept is laid out and checked, below
+                candidate = Recut(walk, view.free, view.chargers, view.covered, L, start_moves, fields)
+                moves = candidate.length
             # a complete walk before any incomplete one, then the shorter
-            if best is None or (complete, -len(walk)) > (best_complete, -len(best)):
-                best, best_complete = walk, complete
+            if best is None or (complete, -moves) > best[:2]:
+                best = (complete, -moves, candidate)
             walks, longest = walks + 1, max(longest, time.perf_counter() - started)
+        assert best is not None
+        chosen: List[Cell] = best[2].walk() if isinstance(best[2], Recut) else best[2]
+        if isinstance(best[2], Recut):
+            check = simulate_walk(chosen, view.free, view.chargers, view.covered, L, start_moves)
+            if check["violations"] or not (check["complete"] and check["ends_on_charger"] and check["adjacent"]):
+                raise RuntimeError(f"the re-cut walk failed its check {check}: a bug in sb3_ecpp.planners.sorties")
         self.last_plan_time_s = time.perf_counter() - begin
         self.last_plan_walks = walks
-        assert best is not None
-        return best
+        return chosen
 
     def _rollout(self, view: View, chooser: TargetChooser, moves_used: int,
                  choose: Callable[[np.ndarray, np.ndarray], int]) -> Tuple[List[Cell], bool]:
@@ -174,11 +206,11 @@ class LearnedPlanner(WalkPlanner):
         return sample
 
 
-def _logits_function(model: Any) -> Optional[Callable[[np.ndarray], np.ndarray]]:
+def numpy_layers(model: Any) -> Optional[List[Tuple[str, Optional[np.ndarray], Optional[np.ndarray]]]]:
     """
-    ``logits(observation)`` of a DiscreteSAC actor, in evaluation mode; None for another model. An MLP actor on
-    flat observations (SB3's ``FlattenExtractor``, linear layers and ReLU / Tanh) is computed with numpy on views
-    of its weights: one observation at a time, torch's per-module calls cost several times the arithmetic.
+    A DiscreteSAC actor that is an MLP on flat observations (SB3's ``FlattenExtractor``, linear layers and ReLU /
+    Tanh, on the CPU) as ``(kind, weight (in, out), bias)`` views of its weights, in evaluation mode; None for any
+    other model.
     """
     policy = getattr(model, "policy", None)
     actor = getattr(policy, "actor", None)
@@ -191,20 +223,38 @@ def _logits_function(model: Any) -> Optional[Callable[[np.ndarray], np.ndarray]]
 
     policy.set_training_mode(False)
     layers = list(getattr(actor, "logits_net", []))
-    numpy_layers = []
+    found: List[Tuple[str, Optional[np.ndarray], Optional[np.ndarray]]] = []
     for layer in layers:
         if isinstance(layer, th.nn.Linear) and layer.weight.device.type == "cpu":
-            numpy_layers.append(("linear", layer.weight.detach().numpy().T, layer.bias.detach().numpy()))
+            found.append(("linear", layer.weight.detach().numpy().T, layer.bias.detach().numpy()))
         elif isinstance(layer, (th.nn.ReLU, th.nn.Tanh)):
-            numpy_layers.append((type(layer).__name__, None, None))
+            found.append((type(layer).__name__, None, None))
         else:
-            break
+            return None
     flat_floats = isinstance(policy.observation_space, spaces.Box) and not is_image_space(policy.observation_space)
-    if (flat_floats and isinstance(actor.features_extractor, FlattenExtractor) and layers
-            and len(numpy_layers) == len(layers)):
+    if not (flat_floats and isinstance(actor.features_extractor, FlattenExtractor) and found):
+        return None
+    return found
+
+
+def _logits_function(model: Any) -> Optional[Callable[[np.ndarray], np.ndarray]]:
+    """
+    ``logits(observation)`` of a DiscreteSAC actor, in evaluation mode; None for another model. An MLP actor on
+    flat observations (:func:`numpy_layers`) is computed with numpy on views of its weights: one observation at a
+    time, torch's per-module calls cost several times the arithmetic.
+    """
+    policy = getattr(model, "policy", None)
+    actor = getattr(policy, "actor", None)
+    if actor is None or not hasattr(actor, "logits"):
+        return None
+    import torch as th
+
+    policy.set_training_mode(False)
+    found = numpy_layers(model)
+    if found is not None:
         def numpy_logits(observation: np.ndarray) -> np.ndarray:
             x = np.asarray(observation, dtype=np.float32).reshape(-1)
-            for kind, weight, bias in numpy_layers:
+            for kind, weight, bias in found:
                 x = x @ weight + bias if kind == "linear" else (np.maximum(x, 0.0) if kind == "ReLU" else np.tanh(x))
             return x.astype(np.float64)
 

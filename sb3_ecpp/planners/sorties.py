@@ -14,11 +14,11 @@ and between consecutive cells only, so it runs on fields far too large for all-p
 
 from __future__ import annotations
 
-from bisect import bisect_right
 from dataclasses import dataclass
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
+from numba import njit
 
 from sb3_ecpp.envs.grid import Cell, bfs_distances, descend
 
@@ -68,60 +68,114 @@ def split_order(costs: OrderCosts) -> Optional[Split]:
     straight leg shifts every state alike, so the front stays a short list sorted by ``k`` with costs falling
     as ``k`` rises, and the best state a charger detour can start from is the last one whose ``k`` fits its
     first hop. Ties go as in a full table over ``k``: a detour starts from the most moves used among the
-    shortest, the walk ends in the fewest.
+    shortest, the walk ends in the fewest. The program runs compiled (numba): it is the inner loop of every
+    planner that re-cuts walks.
     """
-    L, hop = costs.moves, costs.hop.tolist()
-    home = costs.home.tolist()
-    legs = costs.leg.tolist()
-    to_charger = costs.to_charger.tolist()
-    is_charger = costs.is_charger.tolist()
     n_chargers = costs.to_charger.shape[1]
-    chargers = range(n_chargers)
-    k0 = 0 if is_charger[0] else costs.start_moves
-    if k0 + home[0] > L:
+    if not n_chargers:
         return None
-    # the front: parallel lists, k rising and cost falling; a node is (leg, chain code, node before) or None
-    ks, values, nodes = [k0], [0], [None]
-    for i, d in enumerate(legs):
-        limit = L - home[i + 1]  # a state after this leg must keep its way home (limit <= L: home >= 0)
-        # through chargers: the best state whose k lets it reach c1, a chain from c1 to c2, then on
-        arrivals = []
-        if n_chargers:
-            first = to_charger[i]
-            reach = []
-            for c1 in chargers:
-                j = bisect_right(ks, L - first[c1]) - 1
-                reach.append((values[j] + first[c1], j) if j >= 0 else (INF, -1))  # j < 0: c1 out of reach
-            onward = to_charger[i + 1]
-            for c2 in chargers:
-                if onward[c2] > limit:
-                    continue
-                total, c1_best = min((reach[c1][0] + hop[c1][c2], c1) for c1 in chargers)
-                if total < INF:
-                    arrivals.append((onward[c2], total + onward[c2], (i, c1_best * n_chargers + c2,
-                                                                       nodes[reach[c1_best][1]])))
-        # straight: every state moves d on
-        shifted = [(k + d, v + d, node) for k, v, node in zip(ks, values, nodes) if k + d <= limit]
-        states = sorted(shifted + arrivals, key=lambda state: (state[0], state[1]))
-        if is_charger[i + 1] and states:  # arriving on a charger refills: the cheapest state, at k = 0
-            best = min(states, key=lambda state: state[1])
-            states = [(0, best[1], best[2])]
-        ks, values, nodes = [], [], []
-        for k, v, node in states:  # the front: no state is longer than one with fewer moves used
-            if not values or (v <= values[-1] and k != ks[-1]):  # sorted by (k, cost): the first k is shortest
-                ks.append(k)
-                values.append(v)
-                nodes.append(node)
-        if not ks:
-            return None
-    best = values.index(values[-1])  # the shortest, with the fewest moves used
-    length = int(values[best] + home[-1])
-    detours: List[Optional[Tuple[int, int]]] = [None] * len(legs)
+    length, detour_first, detour_last = _split_order(
+        np.ascontiguousarray(costs.leg, dtype=np.int64), np.ascontiguousarray(costs.to_charger, dtype=np.int64),
+        np.ascontiguousarray(costs.is_charger, dtype=np.bool_), np.ascontiguousarray(costs.hop, dtype=np.int64),
+        int(costs.moves), int(costs.start_moves))
+    if length < 0:
+        return None
+    detours: List[Optional[Tuple[int, int]]] = [
+        None if first < 0 else (int(first), int(last)) for first, last in zip(detour_first.tolist(), detour_last.tolist())]
+    return Split(int(length), detours)
+
+
+@njit(cache=True)
+def _split_order(legs, to_charger, is_charger, hop, L, start_moves):  # pragma: no cover - compiled
+    """split_order's program on arrays: (length, first charger, last charger of each leg's chain, -1: none);
+    length -1 when no safe walk follows the order."""
+    n, m = to_charger.shape
+    n_legs = legs.shape[0]
+    detour_first = np.full(n_legs, -1, dtype=np.int64)
+    detour_last = np.full(n_legs, -1, dtype=np.int64)
+    home = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        home[i] = to_charger[i].min()
+    k0 = 0 if is_charger[0] else start_moves
+    if k0 + home[0] > L:
+        return -1, detour_first, detour_last
+    # the nodes of the detours taken: (leg, chain code, node before), -1 ending a chain of nodes
+    node_leg = np.empty(n_legs * m + 1, dtype=np.int64)
+    node_code = np.empty(n_legs * m + 1, dtype=np.int64)
+    node_prev = np.empty(n_legs * m + 1, dtype=np.int64)
+    n_nodes = 0
+    # the front: k rising, cost falling; capacity: every k in 0..L once, plus the arrivals
+    size = L + 2 + m
+    ks = np.empty(size, dtype=np.int64)
+    values = np.empty(size, dtype=np.int64)
+    nodes = np.empty(size, dtype=np.int64)
+    new_k = np.empty(size, dtype=np.int64)
+    new_v = np.empty(size, dtype=np.int64)
+    new_node = np.empty(size, dtype=np.int64)
+    reach_value = np.empty(m, dtype=np.int64)
+    reach_index = np.empty(m, dtype=np.int64)
+    ks[0], values[0], nodes[0] = k0, 0, -1
+    n_front = 1
+    for i in range(n_legs):
+        d = legs[i]
+        limit = L - home[i + 1]
+        # through chargers: the best state whose k lets it reach c1 (the last k <= L - first[c1])
+        for c1 in range(m):
+            j = np.searchsorted(ks[:n_front], L - to_charger[i, c1], side="right") - 1
+            if j >= 0:
+                reach_value[c1], reach_index[c1] = values[j] + to_charger[i, c1], j
+            else:
+                reach_value[c1], reach_index[c1] = INF, -1
+        n_new = 0
+        for k in range(n_front):  # straight: every state moves d on
+            if ks[k] + d <= limit:
+                new_k[n_new], new_v[n_new], new_node[n_new] = ks[k] + d, values[k] + d, nodes[k]
+                n_new += 1
+        for c2 in range(m):
+            if to_charger[i + 1, c2] > limit:
+                continue
+            total, c1_best = INF * 4, -1
+            for c1 in range(m):  # the least total, the lowest c1 on ties (as min over (total, c1))
+                value = reach_value[c1] + hop[c1, c2]
+                if value < total:
+                    total, c1_best = value, c1
+            if total < INF:
+                node_leg[n_nodes], node_code[n_nodes] = i, c1_best * m + c2
+                node_prev[n_nodes] = nodes[reach_index[c1_best]]
+                new_k[n_new], new_v[n_new], new_node[n_new] = to_charger[i + 1, c2], total + to_charger[i + 1, c2], n_nodes
+                n_nodes += 1
+                n_new += 1
+        # stable insertion sort by (k, cost): the straight states before the arrivals on ties
+        for a in range(1, n_new):
+            key_k, key_v, key_node = new_k[a], new_v[a], new_node[a]
+            b = a - 1
+            while b >= 0 and (new_k[b] > key_k or (new_k[b] == key_k and new_v[b] > key_v)):
+                new_k[b + 1], new_v[b + 1], new_node[b + 1] = new_k[b], new_v[b], new_node[b]
+                b -= 1
+            new_k[b + 1], new_v[b + 1], new_node[b + 1] = key_k, key_v, key_node
+        if is_charger[i + 1] and n_new:  # arriving on a charger refills: the cheapest state, at k = 0
+            best = 0
+            for a in range(1, n_new):
+                if new_v[a] < new_v[best]:
+                    best = a
+            new_k[0], new_v[0], new_node[0] = 0, new_v[best], new_node[best]
+            n_new = 1
+        n_front = 0
+        for a in range(n_new):  # the front: no state is longer than one with fewer moves used
+            if n_front == 0 or (new_v[a] <= values[n_front - 1] and new_k[a] != ks[n_front - 1]):
+                ks[n_front], values[n_front], nodes[n_front] = new_k[a], new_v[a], new_node[a]
+                n_front += 1
+        if n_front == 0:
+            return -1, detour_first, detour_last
+    best = 0
+    while values[best] != values[n_front - 1]:  # the shortest, with the fewest moves used
+        best += 1
     node = nodes[best]
-    while node is not None:
-        leg, code, node = node
-        detours[leg] = (code // n_chargers, code % n_chargers)
-    return Split(length, detours)
+    while node >= 0:
+        detour_first[node_leg[node]] = node_code[node] // m
+        detour_last[node_leg[node]] = node_code[node] % m
+        node = node_prev[node]
+    return values[best] + home[n - 1], detour_first, detour_last
 
 
 def charger_chain(charger_distance: np.ndarray, moves: int, first: int, last: int) -> List[int]:
@@ -156,7 +210,7 @@ def first_visits(walk: Sequence[Cell], covered: np.ndarray) -> List[int]:
 
 
 def shorten_walk(walk: Sequence[Cell], free: np.ndarray, chargers: np.ndarray, covered: np.ndarray, moves: int,
-                 start_moves: int = 0) -> List[Cell]:
+                 start_moves: int = 0, charger_fields: Optional[np.ndarray] = None) -> List[Cell]:
     """
     The shortest safe walk that covers the cells in the order ``walk`` first covers them, with its charger
     detours where they cost least (never longer than the safe walk given: the program can take the same legs).
@@ -167,38 +221,99 @@ def shorten_walk(walk: Sequence[Cell], free: np.ndarray, chargers: np.ndarray, c
     :param covered: bool grid of the cells covered before the walk
     :param moves: ``L``, the most moves between two charger visits
     :param start_moves: moves used since the last charge at the start
+    :param charger_fields: :func:`charger_fields_of` the field, when the caller re-cuts several walks on it
     :return: the new walk (start included), or ``walk`` itself when nothing shorter follows the same order
     """
-    charger_cells = [tuple(int(v) for v in c) for c in np.argwhere(chargers & free)]
-    fields = np.stack([bfs_distances(free, [c]) for c in charger_cells])  # (m, rows, cols)
-    walk = [tuple(c) for c in walk]
-    indices = first_visits(walk, covered)
-    order = [walk[i] for i in indices]
-    rows, cols = np.array([c[0] for c in order]), np.array([c[1] for c in order])
-    stretch = np.diff(indices)  # the walk's own way between two first visits bounds the leg: search no further
-    leg = np.empty(len(order) - 1, dtype=np.int64)
-    for i, (a, b) in enumerate(zip(order[:-1], order[1:])):
-        adjacent = abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1
-        leg[i] = 1 if adjacent else bfs_distances(free, [b], max_distance=int(stretch[i]))[a]
-    charger_distance = fields[:, [c[0] for c in charger_cells], [c[1] for c in charger_cells]].astype(np.int64)
-    costs = OrderCosts(leg, fields[:, rows, cols].T.astype(np.int64), chargers[rows, cols],
-                       charger_hops(charger_distance, moves), moves, start_moves)
-    split = split_order(costs)
-    if split is None or split.length >= len(walk) - 1:
-        return walk
-    out: List[Cell] = [order[0]]
-    for i, ((a, b), detour) in enumerate(zip(zip(order[:-1], order[1:]), split.detours)):
-        if detour is not None:
-            for c in charger_chain(charger_distance, moves, *detour):
-                out += descend(free, fields[c], out[-1])
-            last = detour[1]
-            out += _reversed_descent(free, fields[last], b)
-        elif abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1:
-            out.append(b)
-        else:
-            out += descend(free, bfs_distances(free, [b], max_distance=int(leg[i])), out[-1])
-    out += descend(free, fields.min(axis=0), out[-1])
-    return out
+    return Recut(walk, free, chargers, covered, moves, start_moves, charger_fields).walk()
+
+
+class Recut:
+    """
+    :func:`shorten_walk` in two steps: the constructor runs the sortie program (``length``: the new walk's
+    moves), :meth:`walk` lays out the cells. A search that re-cuts many walks lays out only the one it keeps.
+    The parameters are :func:`shorten_walk`'s.
+    """
+
+    def __init__(self, walk: Sequence[Cell], free: np.ndarray, chargers: np.ndarray, covered: np.ndarray,
+                 moves: int, start_moves: int = 0, charger_fields: Optional[np.ndarray] = None) -> None:
+        self.free, self.moves = free, moves
+        charger_cells = [tuple(int(v) for v in c) for c in np.argwhere(chargers & free)]
+        self.fields = charger_fields_of(free, chargers) if charger_fields is None else charger_fields
+        self.given = [tuple(c) for c in walk]
+        indices = first_visits(self.given, covered)
+        self.order = [self.given[i] for i in indices]
+        rows, cols = np.array([c[0] for c in self.order]), np.array([c[1] for c in self.order])
+        stretch = np.diff(indices)  # the walk's own way between two first visits bounds the leg: search no further
+        self.leg = _leg_lengths(np.ascontiguousarray(free, dtype=np.bool_).ravel(), free.shape[1],
+                                rows * free.shape[1] + cols, stretch.astype(np.int64))
+        self.charger_distance = self.fields[:, [c[0] for c in charger_cells],
+                                            [c[1] for c in charger_cells]].astype(np.int64)
+        costs = OrderCosts(self.leg, self.fields[:, rows, cols].T.astype(np.int64), chargers[rows, cols],
+                           charger_hops(self.charger_distance, moves), moves, start_moves)
+        split = split_order(costs)
+        self.split = None if split is None or split.length >= len(self.given) - 1 else split
+        #: moves of the walk :meth:`walk` returns
+        self.length = len(self.given) - 1 if self.split is None else self.split.length
+
+    def walk(self) -> List[Cell]:
+        """The re-cut walk (start included), or the walk given when nothing shorter follows its order."""
+        if self.split is None:
+            return self.given
+        free, fields, order = self.free, self.fields, self.order
+        out: List[Cell] = [order[0]]
+        for i, ((a, b), detour) in enumerate(zip(zip(order[:-1], order[1:]), self.split.detours)):
+            if detour is not None:
+                for c in charger_chain(self.charger_distance, self.moves, *detour):
+                    out += descend(free, fields[c], out[-1])
+                out += _reversed_descent(free, fields[detour[1]], b)
+            elif abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1:
+                out.append(b)
+            else:
+                out += descend(free, bfs_distances(free, [b], max_distance=int(self.leg[i])), out[-1])
+        out += descend(free, fields.min(axis=0), out[-1])
+        return out
+
+
+def charger_fields_of(free: np.ndarray, chargers: np.ndarray) -> np.ndarray:
+    """(m, rows, cols): the path distance of every cell from each charger, chargers in row-major order."""
+    return np.stack([bfs_distances(free, [tuple(int(v) for v in c)]) for c in np.argwhere(chargers & free)])
+
+
+@njit(cache=True)
+def _leg_lengths(free, n_cols, order, stretch):  # pragma: no cover - compiled
+    """Path distance between consecutive cells of ``order`` (flat), each found within its ``stretch`` moves."""
+    n_cells = free.shape[0]
+    n_rows = n_cells // n_cols
+    legs = np.empty(order.shape[0] - 1, dtype=np.int64)
+    stamp = np.zeros(n_cells, dtype=np.int64)
+    dist = np.zeros(n_cells, dtype=np.int64)
+    queue = np.empty(n_cells, dtype=np.int64)
+    for i in range(order.shape[0] - 1):
+        a, b = order[i], order[i + 1]
+        if abs(a // n_cols - b // n_cols) + abs(a % n_cols - b % n_cols) == 1:
+            legs[i] = 1
+            continue
+        legs[i] = -1
+        stamp[b], dist[b], queue[0] = i + 1, 0, b
+        head, tail = 0, 1
+        while head < tail and legs[i] < 0:
+            cell = queue[head]
+            head += 1
+            if dist[cell] >= stretch[i]:
+                break
+            r, c = cell // n_cols, cell % n_cols
+            for nxt in (cell - n_cols, cell + n_cols, cell - 1, cell + 1):
+                if ((nxt == cell - n_cols and r == 0) or (nxt == cell + n_cols and r == n_rows - 1)
+                        or (nxt == cell - 1 and c == 0) or (nxt == cell + 1 and c == n_cols - 1)):
+                    continue
+                if free[nxt] and stamp[nxt] != i + 1:
+                    stamp[nxt], dist[nxt] = i + 1, dist[cell] + 1
+                    if nxt == a:
+                        legs[i] = dist[nxt]
+                        break
+                    queue[tail] = nxt
+                    tail += 1
+    return legs
 
 
 def _reversed_descent(free: np.ndarray, field: np.ndarray, goal: Cell) -> List[Cell]:
