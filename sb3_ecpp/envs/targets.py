@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any, Dict, List, Optional, Tuple
 
 import gymnasium as gym
@@ -76,24 +77,26 @@ class TargetChooser:
         self.is_charger = (chargers & free).ravel().tolist()
         self.home = return_distance.ravel().tolist()
         self.n_free = int(free.sum())
-        n_rows, n_cols = free.shape
-        self.neighbours: List[List[int]] = []
-        self.diagonals: List[List[int]] = []
-        self.around: List[List[int]] = []
-        for idx in range(n_rows * n_cols):
-            r, c = divmod(idx, n_cols)
-            self.neighbours.append([
-                (r + dr) * n_cols + c + dc for dr, dc in MOVES
-                if 0 <= r + dr < n_rows and 0 <= c + dc < n_cols and free[r + dr, c + dc]
-            ])
-            self.diagonals.append([
-                (r + dr) * n_cols + c + dc for dr, dc in ((-1, -1), (-1, 1), (1, -1), (1, 1))
-                if 0 <= r + dr < n_rows and 0 <= c + dc < n_cols and free[r + dr, c + dc]
-            ])
-            self.around.append([
-                rr * n_cols + cc for rr in range(max(r - 2, 0), min(r + 3, n_rows))
-                for cc in range(max(c - 2, 0), min(c + 3, n_cols)) if (rr, cc) != (r, c) and free[rr, cc]
-            ])
+        # (cells, k) tables of the free cells around each cell, in the order the lists below give them, -1 after
+        self.neighbour_table, self.neighbour_count = _offset_table(free, MOVES)
+        self.diagonal_table, self.diagonal_count = _offset_table(free, ((-1, -1), (-1, 1), (1, -1), (1, 1)))
+        self.around_table, self.around_count = _offset_table(
+            free, tuple((dr, dc) for dr in range(-2, 3) for dc in range(-2, 3) if (dr, dc) != (0, 0)))
+
+    @cached_property
+    def neighbours(self) -> List[List[int]]:
+        """Free cells one move from each cell (flat indices, in the order of the moves)."""
+        return _rows(self.neighbour_table, self.neighbour_count)
+
+    @cached_property
+    def diagonals(self) -> List[List[int]]:
+        """Free cells diagonally next to each cell."""
+        return _rows(self.diagonal_table, self.diagonal_count)
+
+    @cached_property
+    def around(self) -> List[List[int]]:
+        """Free cells of the 5 x 5 square around each cell (itself left out), row by row."""
+        return _rows(self.around_table, self.around_count)
 
     @property
     def n_actions(self) -> int:
@@ -282,6 +285,26 @@ class TargetChooser:
 
 
 L_INF = 1 << 60
+
+
+def _offset_table(free: np.ndarray, offsets: Tuple[Tuple[int, int], ...]) -> Tuple[np.ndarray, np.ndarray]:
+    """For each cell, the free cells at ``offsets`` (in that order, flat indices) as a row padded with -1, and
+    how many there are."""
+    n_rows, n_cols = free.shape
+    rows, cols = np.divmod(np.arange(n_rows * n_cols), n_cols)
+    table = np.full((n_rows * n_cols, len(offsets)), -1, dtype=np.int64)
+    for k, (dr, dc) in enumerate(offsets):
+        r, c = rows + dr, cols + dc
+        inside = (r >= 0) & (r < n_rows) & (c >= 0) & (c < n_cols)
+        inside[inside] = free[r[inside], c[inside]]
+        table[inside, k] = r[inside] * n_cols + c[inside]
+    order = np.argsort(table < 0, axis=1, kind="stable")  # the cells found first, in offset order
+    table = np.take_along_axis(table, order, axis=1)
+    return table, (table >= 0).sum(axis=1)
+
+
+def _rows(table: np.ndarray, count: np.ndarray) -> List[List[int]]:
+    return [row[:n] for row, n in zip(table.tolist(), count.tolist())]
 
 
 def action_between(cell: int, nxt: int, n_cols: int) -> int:

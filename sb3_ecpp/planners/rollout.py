@@ -31,15 +31,6 @@ _ACTIVATIONS = {"none": 0, "ReLU": 1, "Tanh": 2}
 Layers = Sequence[Tuple[str, Optional[np.ndarray], Optional[np.ndarray]]]
 
 
-def _padded(lists: Sequence[Sequence[int]], width: int) -> Tuple[np.ndarray, np.ndarray]:
-    """A ragged list of cell lists as a (n, width) array padded with -1, and each row's length."""
-    lengths = np.fromiter((len(row) for row in lists), dtype=np.int64, count=len(lists))
-    table = np.full((len(lists), width), -1, dtype=np.int64)
-    for i, row in enumerate(lists):
-        table[i, : len(row)] = row
-    return table, lengths
-
-
 class CompiledRollout:
     """
     Walks of the target-choice decision on one field, compiled.
@@ -51,9 +42,9 @@ class CompiledRollout:
 
     def __init__(self, chooser: TargetChooser, layers: Layers) -> None:
         self.chooser = chooser
-        self.neighbours, self.n_neighbours = _padded(chooser.neighbours, 4)
-        self.diagonals, self.n_diagonals = _padded(chooser.diagonals, 4)
-        self.around, self.n_around = _padded(chooser.around, 24)
+        self.neighbours, self.n_neighbours = chooser.neighbour_table, chooser.neighbour_count
+        self.diagonals, self.n_diagonals = chooser.diagonal_table, chooser.diagonal_count
+        self.around, self.n_around = chooser.around_table, chooser.around_count
         self.home = np.asarray(chooser.home, dtype=np.int64)
         self.is_charger = np.asarray(chooser.is_charger, dtype=np.uint8)
         self.params, self.shapes, self.activations = _flat_mlp(layers)
