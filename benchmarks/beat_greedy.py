@@ -8,8 +8,10 @@ the previous random-map DiscreteSAC recipe (egocentric window, moves; trained he
 the same way: what the re-cut alone gives). `learned_search` plans 1 + 7 walks (the 7 sampling the policy at
 temperature 0.3) and keeps the shortest; `learned_search_uniform` is the same search with uniform samples (the
 control: what the policy adds to the search), on the 15x15 fields. `learned_budget` is the same search given 1/10 of
-the fast tour's planning time on that field (`LearnedPlanner(time_limit=...)`: it samples while another walk fits;
-the first walk is always planned): the learned planner at the time target, on the fields the tour plans.
+the fast tour's planning time on that field (`LearnedPlanner(time_limit=...)`, up to 1 + 63 walks: it samples while
+another walk fits; the first walk is always planned): the learned planner at the time target, on the fields the tour
+plans. The learned planner's walks run compiled (`sb3_ecpp.planners.rollout`); the warm-up before the first field
+compiles them (or loads them from numba's cache), once per process.
 
 Fields: 50 unseen 15x15 maps (generator seeds 10000+, never drawn in training) and Maps 1-3, at E_max 100 and 40;
 10 unseen 30x30 fields with 3 chargers, and 50x50 / 100x100 fields, each with E_max = 2 * (largest return distance)
@@ -44,6 +46,8 @@ CHARGERS = {30: 3, 50: 6, 100: 12}
 SEARCH_SAMPLES = 7
 #: The share of the fast tour's planning time that ``learned_budget`` may spend (the issue's time target).
 TIME_SHARE = 0.1
+#: The most walks ``learned_budget`` samples besides its first; the time share ends it sooner.
+BUDGET_SAMPLES = 63
 #: Where the tour's all-pairs distances stop fitting this machine's time: no tour rows above this many cells.
 TOUR_MAX_CELLS = 3_000
 
@@ -115,7 +119,7 @@ def run_method(name: str, grid_map, max_energy: float, model, previous, time_lim
     elif name == "learned_search":
         method = LearnedPlanner(model, factory(), samples=SEARCH_SAMPLES, seed=0)
     elif name == "learned_budget":
-        method = LearnedPlanner(model, factory(), samples=SEARCH_SAMPLES, seed=0, time_limit=time_limit)
+        method = LearnedPlanner(model, factory(), samples=BUDGET_SAMPLES, seed=0, time_limit=time_limit)
     elif name == "learned_search_uniform":  # the control: the same search, its samples blind to the policy
         method = LearnedPlanner(model, factory(), samples=SEARCH_SAMPLES, temperature=1e6, seed=0)
     elif name == "learned_own_sorties":
@@ -179,7 +183,9 @@ def main() -> None:
     model = DiscreteSAC.load(args.model, device="cpu")
     previous = None if args.no_previous else previous_recipe(Path(args.previous), args.previous_timesteps)
     sets = field_sets(args.maps, args.large, args.sizes, args.fields)
-    for name in ("learned", "tour"):  # warm up: the first call of torch and of LKH in a process is slower
+    # warm up: the first call of torch and of LKH in a process is slower, and the first walk compiles the learned
+    # planner's loop (or loads it from numba's cache): once per process, not per field
+    for name in ("learned", "learned_search", "tour"):
         run_method(name, builtin_map("map1"), 40.0, model, previous)
     raw: List[dict] = []
     jobs = [(label, i, g, e) for label, fields in sets.items() for i, (g, e) in enumerate(fields)]
