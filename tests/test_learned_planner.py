@@ -288,3 +288,21 @@ def test_the_compiled_and_the_python_planner_plan_the_same_first_walk(cloned_mod
         CompiledRollout(chooser, [("linear", np.zeros((113, 9)), np.zeros(9)), ("Sigmoid", None, None)])
     with pytest.raises(ValueError, match="the network maps 5 inputs to 9 outputs; the decision has 113 and 9"):
         CompiledRollout(chooser, [("linear", np.zeros((5, 9)), np.zeros(9))])
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_the_greedy_walk_is_greedys_and_bounds_the_plan(cloned_model, compiled):
+    model, _ = cloned_model
+    factory = lambda: EnergyCoverageEnv(map="map3", max_energy=40.0)  # noqa: E731
+    greedy = evaluate(GreedyPlanner(factory()), factory, n_episodes=1).episodes[0]["path_length"]
+    own = LearnedPlanner(model, factory(), shorten=False, compiled=compiled)
+    alone = evaluate(own, factory, n_episodes=1).episodes[0]["path_length"]
+    with_greedy = LearnedPlanner(model, factory(), shorten=False, greedy_walk=True, compiled=compiled)
+    episode = evaluate(with_greedy, factory, n_episodes=1).episodes[0]
+    assert episode["success"] == 1.0 and episode["violations"] == 0 and with_greedy.last_plan_walks == 2
+    assert episode["path_length"] == min(alone, greedy)
+    assert with_greedy.last_plan_kept == ("greedy" if greedy < alone else "first")
+    # a time limit leaves the greedy walk in: only samples are cut
+    limited = LearnedPlanner(model, factory(), samples=3, greedy_walk=True, time_limit=1e-6, compiled=compiled)
+    evaluate(limited, factory, n_episodes=1)
+    assert limited.last_plan_walks == 2

@@ -29,8 +29,9 @@ class LearnedPlanner(WalkPlanner):
     detours where they cost least. With ``samples > 0`` it also plans that many walks choosing at random from
     the policy's distribution sharpened by ``temperature`` (a search guided by the policy) and keeps the
     shortest walk of all; with ``time_limit`` it starts another sampled walk only while one as long as the
-    longest so far would still fit in the limit (the first walk is always planned in full). It then follows the
-    walk one move per ``predict``. Every choice keeps the reserve, so the planner never breaks it, whatever the
+    longest so far would still fit in the limit (the first walk is always planned in full). With
+    ``greedy_walk=True`` greedy's walk is among them (a fallback, see below). It then follows the walk one move per
+    ``predict``. Every choice keeps the reserve, so the planner never breaks it, whatever the
     model does.
 
     :param model: the trained model (anything with SB3's ``predict(obs, action_masks=...)``), the path of a
@@ -44,13 +45,17 @@ class LearnedPlanner(WalkPlanner):
     :param time_limit: seconds a plan may take before it stops sampling (None: all ``samples`` walks)
     :param compiled: make the walks with :mod:`sb3_ecpp.planners.rollout` (numba) where the actor is an MLP on
         flat observations: the same decisions, several times faster (False: in Python, the reference)
+    :param greedy_walk: also plan the energy-aware greedy planner's walk (the first candidate at every decision, no
+        network) and keep it where it is the shortest: a classical fallback, so that the plan is never longer than
+        greedy's walk re-cut; ``last_plan_kept`` says which walk a plan kept (``"first"``, ``"sample"``, ``"greedy"``)
     :param kwargs: the energy parameters, ``seed`` (of the sampled walks) and ``observation_mode`` of the base
         class
     """
 
     def __init__(self, model: Any, env: Any = None, n_candidates: Optional[int] = None, deterministic: bool = True,
                  shorten: bool = True, samples: int = 0, temperature: float = 0.3,
-                 time_limit: Optional[float] = None, compiled: bool = True, **kwargs: Any) -> None:
+                 time_limit: Optional[float] = None, compiled: bool = True, greedy_walk: bool = False,
+                 **kwargs: Any) -> None:
         super().__init__(env, **kwargs)
         if isinstance(model, str) and model in SHIPPED:
             from sb3_ecpp.pretrained import load
@@ -80,6 +85,8 @@ class LearnedPlanner(WalkPlanner):
         self.temperature = float(temperature)
         self.time_limit = None if time_limit is None else float(time_limit)
         self.compiled = bool(compiled)
+        self.greedy_walk = bool(greedy_walk)
+        self.last_plan_kept = ""
         if self.samples and _logits_function(model) is None:
             raise ValueError(f"samples={samples} needs the actor's logits of a DiscreteSAC model; "
                              f"{type(model).__name__} has none")
@@ -90,7 +97,7 @@ class LearnedPlanner(WalkPlanner):
     def __repr__(self) -> str:
         return (f"LearnedPlanner(n_candidates={self.n_candidates}, deterministic={self.deterministic}, "
                 f"shorten={self.shorten}, samples={self.samples}, temperature={self.temperature}, "
-                f"time_limit={self.time_limit}, compiled={self.compiled})")
+                f"time_limit={self.time_limit}, compiled={self.compiled}, greedy_walk={self.greedy_walk})")
 
     def plan_walk(self, view: View) -> List[Cell]:
         """The shortest of the policy's walks from ``view`` (see the class docstring); its time is
@@ -108,28 +115,32 @@ class LearnedPlanner(WalkPlanner):
             here = view.position[0] * chooser.n_cols + view.position[1]
             n_uniforms = 20 * chooser.n_free  # one per decision a walk may make
 
-            def compiled_walk(temperature: float) -> Callable[[], Tuple[List[Cell], bool]]:
+            def compiled_walk(temperature: float, first_allowed: bool = False) -> Callable[[], Tuple[List[Cell], bool]]:
                 def walk() -> Tuple[List[Cell], bool]:
                     uniforms = self.rng.random(n_uniforms) if temperature > 0 else None
                     before = compiled.decisions
-                    cells, complete = compiled.walk(here, start_moves, view.covered, temperature, uniforms)
+                    cells, complete = compiled.walk(here, start_moves, view.covered, temperature, uniforms,
+                                                    first_allowed=first_allowed)
                     self.decisions += compiled.decisions - before
                     return [divmod(cell, chooser.n_cols) for cell in cells], complete
                 return walk
 
             first = (compiled_walk(0.0) if self.deterministic
                      else partial(self._rollout, view, chooser, start_moves, self._first_choice(logits)))
-            rollouts = [first] + [compiled_walk(self.temperature)] * self.samples
+            greedy = compiled_walk(0.0, first_allowed=True)
+            sampled = [compiled_walk(self.temperature)] * self.samples
         else:
-            rollouts = ([partial(self._rollout, view, chooser, start_moves, self._first_choice(logits))]
-                        + [partial(self._rollout, view, chooser, start_moves, self._sampled_choice(logits))]
-                        * self.samples)
+            first = partial(self._rollout, view, chooser, start_moves, self._first_choice(logits))
+            greedy = partial(self._rollout, view, chooser, start_moves, lambda _, mask: int(np.flatnonzero(mask)[0]))
+            sampled = [partial(self._rollout, view, chooser, start_moves, self._sampled_choice(logits))] * self.samples
+        # the greedy walk right after the first: it is cheap, and a time limit must not leave it out
+        rollouts = [("first", first)] + [("greedy", greedy)] * self.greedy_walk + [("sample", r) for r in sampled]
         fields = charger_fields_of(view.free, view.chargers) if self.shorten else None
-        best: Optional[Tuple[bool, int, Any]] = None  # (complete, -moves, the walk or its Recut)
+        best: Optional[Tuple[bool, int, Any, str]] = None  # (complete, -moves, the walk or its Recut, its kind)
         walks, longest = 0, 0.0
-        for rollout in rollouts:
+        for kind, rollout in rollouts:
             started = time.perf_counter()
-            if walks and self.time_limit is not None and started - begin + longest > self.time_limit:
+            if kind == "sample" and self.time_limit is not None and started - begin + longest > self.time_limit:
                 break  # the next walk might take as long as the longest so far: it would not fit
             walk, complete = rollout()
             candidate: Any = walk
@@ -139,7 +150,7 @@ class LearnedPlanner(WalkPlanner):
                 moves = candidate.length
             # a complete walk before any incomplete one, then the shorter
             if best is None or (complete, -moves) > best[:2]:
-                best = (complete, -moves, candidate)
+                best = (complete, -moves, candidate, kind)
             walks, longest = walks + 1, max(longest, time.perf_counter() - started)
         assert best is not None
         chosen: List[Cell] = best[2].walk() if isinstance(best[2], Recut) else best[2]
@@ -149,6 +160,7 @@ class LearnedPlanner(WalkPlanner):
                 raise RuntimeError(f"the re-cut walk failed its check {check}: a bug in sb3_ecpp.planners.sorties")
         self.last_plan_time_s = time.perf_counter() - begin
         self.last_plan_walks = walks
+        self.last_plan_kept = best[3]
         return chosen
 
     def _rollout(self, view: View, chooser: TargetChooser, moves_used: int,

@@ -10,8 +10,8 @@ Python code stays the reference (``LearnedPlanner(compiled=False)``); ``tests/te
 that both give the same walks.
 
 Only an actor of linear layers with ReLU or Tanh between them (SB3's MLP on flat observations) is compiled.
-The first walk in a process compiles the functions (a few seconds); numba caches the machine code on disk, so
-later processes load it instead.
+The first walk after an install (or a change of this file) compiles the functions, tens of seconds on a small
+CPU; numba caches the machine code on disk, so later processes load it in about a second.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ class CompiledRollout:
     """
     Walks of the target-choice decision on one field, compiled.
 
-    :param chooser: the field's :class:`~sb3_ecpp.envs.targets.TargetChooser` (its arrays are copied once)
+    :param chooser: the field's :class:`~sb3_ecpp.envs.targets.TargetChooser` (its tables are read, not copied)
     :param layers: the actor as ``(kind, weight (in, out), bias)`` triples, ``kind`` ``"linear"``, ``"ReLU"`` or
         ``"Tanh"`` (what :func:`~sb3_ecpp.planners.learned.numpy_layers` returns)
     """
@@ -54,12 +54,15 @@ class CompiledRollout:
                              f"outputs; the decision has {chooser.observation_size} and {chooser.n_actions}")
 
     def walk(self, position: int, moves_used: int, covered: np.ndarray, temperature: float = 0.0,
-             uniforms: Optional[np.ndarray] = None, trace: Optional[np.ndarray] = None) -> Tuple[List[int], bool]:
+             uniforms: Optional[np.ndarray] = None, trace: Optional[np.ndarray] = None,
+             first_allowed: bool = False) -> Tuple[List[int], bool]:
         """
         One walk from flat cell ``position`` (``moves_used`` since the last charge, ``covered`` the flat bool
         grid covered before it): the masked argmax of the logits at each decision (``temperature`` 0), or a draw
         from ``softmax(logits / temperature)`` by inverse CDF with the next of ``uniforms``. ``trace``, a float32
         array of ``(decisions, observation size + K + 1)``, receives each decision's observation and mask (tests).
+        ``first_allowed``: take the first allowed action instead, without the network: the nearest candidate, else
+        the charger -- the energy-aware greedy planner's walk.
 
         :return: the flat cells of the walk (``position`` first, ending on a charger) and whether it covers every
             free cell
@@ -74,7 +77,7 @@ class CompiledRollout:
             self.home, self.is_charger, chooser.n_cols, chooser.moves, chooser.n_candidates, chooser.n_free,
             np.ascontiguousarray(covered, dtype=np.uint8).ravel(), int(position), int(moves_used),
             self.params, self.shapes, self.activations, float(temperature), draws, limit,
-            np.zeros((0, 0), dtype=np.float32) if trace is None else trace)
+            np.zeros((0, 0), dtype=np.float32) if trace is None else trace, bool(first_allowed))
         self.decisions += int(decisions)
         return cells[:length].tolist(), bool(complete)
 
@@ -144,7 +147,7 @@ def _bfs_all(neighbours, n_neighbours, source, dist, queue):
 @njit(cache=True)
 def _walk(neighbours, n_neighbours, diagonals, n_diagonals, around, n_around, home, is_charger, n_cols, L, K,
           n_free, covered0, position, moves_used, params, shapes, activations, temperature, uniforms, limit,
-          trace):
+          trace, first_allowed):
     """TargetChooser.decide / path and LearnedPlanner._rollout in one loop (see their Python for the rules).
     ``trace``: where to write each decision's observation and mask (rows; none if it has no rows)."""
     n_cells = home.shape[0]
@@ -316,14 +319,20 @@ def _walk(neighbours, n_neighbours, diagonals, n_diagonals, around, n_around, ho
             for a in range(K + 1):
                 trace[decision, observation.shape[0] + a] = np.float32(mask[a])
         # ---- the choice
-        logits = _logits(params, shapes, activations, observation)
         action = -1
-        if temperature <= 0.0:
+        if first_allowed:
+            for a in range(K + 1):
+                if mask[a]:
+                    action = a
+                    break
+        elif temperature <= 0.0:
+            logits = _logits(params, shapes, activations, observation)
             best = -np.inf
             for a in range(K + 1):
                 if mask[a] and (action < 0 or np.float64(logits[a]) > best):
                     action, best = a, np.float64(logits[a])
         else:
+            logits = _logits(params, shapes, activations, observation)
             top, last = -np.inf, 0
             for a in range(K + 1):
                 if mask[a]:
@@ -404,5 +413,5 @@ def _path_home(neighbours, n_neighbours, home, covered, here, path):
     return n_path
 
 
-# keep the module's constants and the compiled features in step
+# the compiled loop writes 13 features per candidate, 9 of the state and counts pockets to 32: keep them in step
 assert POCKET_LIMIT == 32 and _N_CANDIDATE_FEATURES == 13 and _N_STATE_FEATURES == 9
