@@ -8,10 +8,12 @@ the previous random-map DiscreteSAC recipe (egocentric window, moves; trained he
 the same way: what the re-cut alone gives). `learned_search` plans 1 + 7 walks (the 7 sampling the policy at
 temperature 0.3) and keeps the shortest; `learned_search_uniform` is the same search with uniform samples (the
 control: what the policy adds to the search), on the 15x15 fields. `learned_budget` is the same search given 1/10 of
-the fast tour's planning time on that field (`LearnedPlanner(time_limit=...)`, up to 1 + 63 walks: it samples while
-another walk fits; the first walk is always planned): the learned planner at the time target, on the fields the tour
-plans. The learned planner's walks run compiled (`sb3_ecpp.planners.rollout`); the warm-up before the first field
-compiles them (or loads them from numba's cache), once per process.
+the fast tour's planning time on that field (`LearnedPlanner(time_limit=...)`, up to 1 + 255 walks: it samples while
+another walk fits; the first walk is always planned): the learned planner at the time target. On 100x100 fields,
+where the tour does not run, it gets greedy's planning time instead. `learned_budget_greedy` adds greedy's walk to
+that search (`LearnedPlanner(greedy_walk=True)`): a classical fallback, not learning; `kept_greedy` counts the
+fields where it was the walk kept. The learned planner's walks run compiled (`sb3_ecpp.planners.rollout`); the
+warm-up before the first field compiles them (or loads them from numba's cache), once per process.
 
 Fields: 50 unseen 15x15 maps (generator seeds 10000+, never drawn in training) and Maps 1-3, at E_max 100 and 40;
 10 unseen 30x30 fields with 3 chargers, and 50x50 / 100x100 fields, each with E_max = 2 * (largest return distance)
@@ -37,6 +39,7 @@ from _common import RESULTS, write_results
 from sb3_ecpp.envs import EnergyCoverageEnv, builtin_map, generate_map
 from sb3_ecpp.evaluation import evaluate, record_episode
 from sb3_ecpp.planners import PLANNERS, GreedyPlanner, LearnedPlanner, lower_bound
+from sb3_ecpp.planners.base import WalkPlanner
 from sb3_ecpp.planners.sorties import shorten_walk
 from sb3_ecpp.planners.tour import moves_per_charge, simulate_walk
 
@@ -47,7 +50,7 @@ SEARCH_SAMPLES = 7
 #: The share of the fast tour's planning time that ``learned_budget`` may spend (the issue's time target).
 TIME_SHARE = 0.1
 #: The most walks ``learned_budget`` samples besides its first; the time share ends it sooner.
-BUDGET_SAMPLES = 63
+BUDGET_SAMPLES = 255
 #: Where the tour's all-pairs distances stop fitting this machine's time: no tour rows above this many cells.
 TOUR_MAX_CELLS = 3_000
 
@@ -120,6 +123,9 @@ def run_method(name: str, grid_map, max_energy: float, model, previous, time_lim
         method = LearnedPlanner(model, factory(), samples=SEARCH_SAMPLES, seed=0)
     elif name == "learned_budget":
         method = LearnedPlanner(model, factory(), samples=BUDGET_SAMPLES, seed=0, time_limit=time_limit)
+    elif name == "learned_budget_greedy":  # the fallback: greedy's walk among the budget's walks
+        method = LearnedPlanner(model, factory(), samples=BUDGET_SAMPLES, seed=0, time_limit=time_limit,
+                                greedy_walk=True)
     elif name == "learned_search_uniform":  # the control: the same search, its samples blind to the policy
         method = LearnedPlanner(model, factory(), samples=SEARCH_SAMPLES, temperature=1e6, seed=0)
     elif name == "learned_own_sorties":
@@ -132,7 +138,11 @@ def run_method(name: str, grid_map, max_energy: float, model, previous, time_lim
     timed = TimedPredict(method)
     result = evaluate(timed, factory, n_episodes=1, deterministic=deterministic)
     walks = getattr(method, "last_plan_walks", "")
-    return {**result.episodes[0], "plan_s": timed.seconds, "episode_s": result.wall_time_s, "walks": walks}
+    # planning: plan_walk() of a planner that plans the walk and follows it; every predict() of one that decides
+    # at each step (greedy, the previous recipe)
+    plan_s = method.planning_seconds if isinstance(method, WalkPlanner) else timed.seconds
+    return {**result.episodes[0], "plan_s": plan_s, "predict_s": timed.seconds, "episode_s": result.wall_time_s,
+            "walks": walks, "kept": getattr(method, "last_plan_kept", "")}
 
 
 def greedy_resplit(grid_map, max_energy: float, greedy: dict) -> dict:
@@ -194,25 +204,28 @@ def main() -> None:
         if grid_map.n_free <= 400:
             methods.insert(2, "learned_search_uniform")
         if grid_map.n_free <= TOUR_MAX_CELLS:
-            methods += ["tour", "learned_budget"]
+            methods.append("tour")
+        methods += ["learned_budget", "learned_budget_greedy"]  # after the tour (or greedy): their time is the base
         if label.startswith("Maps") or (grid_map.n_free <= 400 and index < args.quality_fields):
             methods.append("tour_quality")  # 20 s per plan: Maps 1-3 and the first unseen fields only
         if previous is not None:
             methods.append("previous_recipe")
         bound = lower_bound(grid_map, moves_per_charge(max_energy, 1.0, 10.0))
-        tour_s = None
+        base_s = {}
         for name in methods:
-            time_limit = TIME_SHARE * tour_s if name == "learned_budget" else None
+            time_limit = None
+            if name.startswith("learned_budget"):  # 1/10 of the fast tour's planning; greedy's where no tour runs
+                time_limit = TIME_SHARE * base_s["tour"] if "tour" in base_s else base_s["greedy"]
             episodes = {name: run_method(name, grid_map, max_energy, model, previous, time_limit)}
-            if name == "tour":
-                tour_s = episodes["tour"]["plan_s"]
+            if name in ("tour", "greedy"):
+                base_s[name] = episodes[name]["plan_s"]
             if name == "greedy":
                 episodes["greedy_resplit"] = greedy_resplit(grid_map, max_energy, episodes["greedy"])
             for method, episode in episodes.items():
                 raw.append(dict(set=label, field=index, cells=grid_map.n_free, E_max=max_energy, method=method,
                                 lower_bound=bound, **{k: episode[k] for k in (
                                     "coverage_pct", "violations", "stranded", "success", "path_length", "plan_s",
-                                    "episode_s")}, walks=episode.get("walks", "")))
+                                    "predict_s", "episode_s")}, walks=episode.get("walks", ""), kept=episode.get("kept", "")))
     RESULTS.mkdir(parents=True, exist_ok=True)
     with open(RESULTS / f"{args.name}_runs.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(raw[0]))
@@ -220,17 +233,23 @@ def main() -> None:
         writer.writerows(raw)
     rows = summarize(raw)
     columns = ["set", "method", "fields", "coverage_pct", "violations", "stranded", "success_pct", "path",
-               "vs_greedy", "vs_tour", "vs_tour_quality", "gap_to_bound_pct", "plan_s", "time_vs_tour", "walks"]
+               "vs_greedy", "vs_tour", "vs_tour_quality", "gap_to_bound_pct", "plan_s", "time_vs_tour", "predict_s",
+               "walks", "kept_greedy"]
     notes = """
 One episode per field and method. `path`: mean moves; `vs_greedy`, `vs_tour`, `vs_tour_quality`: the mean over
 fields of the path divided by that method's path on the same field (only where both ran; `tour` is the fast
 setting, `tour_quality` 20 s of polishing, run on Maps 1-3 and the first unseen 15x15 fields only);
 `gap_to_bound_pct`: mean of path / `lower_bound(grid_map, L)` - 1 (cells, parity, dead ends and the battery's
-far-cell bound: the best walks lie above it where the battery binds). `plan_s`: seconds the method spent in
-`predict()` over the episode on one core, the env's own steps left out (the tour and the learned planner plan the
-whole walk at the start, greedy decides at every step); `time_vs_tour`: the mean over fields of plan_s / the fast
-tour's; `walks`: the walks the learned planner planned (its first and the samples). Coverage, violations and
-stranded are means over fields; a violation is a step that ends in an unsafe state. Per-field rows:
+far-cell bound: the best walks lie above it where the battery binds). `plan_s`: planning seconds per field on one
+core: for the tour and the learned planner, which plan the whole walk at the start and then follow it, the time in
+`plan_walk()`; for greedy and the previous recipe, which decide at every step, all of their `predict()` calls;
+`predict_s`: every `predict()` call of the episode (following a walk costs about 0.1 ms a move), the env's own steps
+left out; `time_vs_tour`: the mean over fields of plan_s / the fast tour's (the `learned_budget` rows are given 1/10
+of it; on 100x100 fields, where the tour does not run, greedy's plan_s); `walks`: the walks the learned planner
+planned (its first, greedy's where named, and the samples);
+`kept_greedy`: fields where the `_greedy` rows kept greedy's walk (the fallback), not one of the policy's.
+Coverage, violations and stranded are means over fields; a violation is a step that ends in an unsafe state.
+Per-field rows:
 `""" + f"{args.name}_runs.csv`."
     path = write_results(args.name, "Learned planner against greedy and the tour planner", rows, columns, notes)
     plot_frontier(raw, RESULTS / f"{args.name}.png")
@@ -250,6 +269,7 @@ def plot_frontier(raw: List[dict], filename: Path) -> None:
     for ax in axes.flat[len(labels):]:
         ax.set_visible(False)
     colours = {"learned": "tab:red", "learned_search": "darkred", "learned_budget": "orangered",
+               "learned_budget_greedy": "gold",
                "learned_search_uniform": "orchid",
                "learned_own_sorties": "salmon", "greedy": "tab:blue",
                "greedy_resplit": "lightskyblue", "tour": "tab:green", "tour_quality": "darkgreen",
@@ -300,8 +320,11 @@ def summarize(raw: List[dict]) -> List[dict]:
                 vs_greedy=ratio("greedy"), vs_tour=ratio("tour"), vs_tour_quality=ratio("tour_quality"),
                 gap_to_bound_pct=f"{100 * np.mean(get('path_length') / get('lower_bound') - 1):.1f}",
                 plan_s=f"{get('plan_s').mean():.3f}", time_vs_tour=ratio("tour", "plan_s"),
+                predict_s=f"{get('predict_s').mean():.3f}",
                 walks=f"{np.mean([float(m['walks']) for m in mine]):.1f}" if mine[0].get("walks") not in ("", None)
                 else "",
+                kept_greedy=(f"{sum(m.get('kept') == 'greedy' for m in mine)}/{len(mine)}"
+                             if method.endswith("_greedy") else ""),
             ))
     return rows
 

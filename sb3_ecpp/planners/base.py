@@ -3,6 +3,8 @@ per-env plans reset on episode starts, and the energy-safe retreat-and-resume ru
 
 from __future__ import annotations
 
+import time
+
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Tuple, Union
 
@@ -411,16 +413,21 @@ class WalkPlanner(Planner):
     A planner that plans the whole walk at the episode start and follows it, one move per ``predict``.
 
     Subclasses implement :meth:`plan_walk`. Should the robot stand off the walk (a retreat, a collision, a
-    state the plan did not start from), the planner plans again from there.
+    state the plan did not start from), the planner plans again from there. ``planning_seconds`` adds up the
+    seconds spent in :meth:`plan_walk` (following the walk, one ``predict`` per move, is not planning).
     """
+
+    planning_seconds: float = 0.0
 
     def plan_walk(self, view: View) -> List[Cell]:
         """The walk from ``view.position`` (included) that covers every uncovered cell and ends on a charger."""
         raise NotImplementedError
 
     def start_plan(self, plan: EnvPlan, view: View) -> None:
+        begin = time.perf_counter()
         plan.data["walk"] = self.plan_walk(view)
         plan.data["step"] = 1
+        self.planning_seconds += time.perf_counter() - begin
 
     def on_recharged(self, plan: EnvPlan, view: View) -> None:
         self.start_plan(plan, view)
