@@ -286,15 +286,18 @@ def plan(args: argparse.Namespace) -> int:
     else:
         grid_map, label = args.field, args.field
     env = EnergyCoverageEnv(map=grid_map, max_energy=args.max_energy, min_energy=args.min_energy)
-    if args.samples and not (args.planner == "learned" or Path(args.planner).exists()):
-        raise ValueError(f"--samples is for the learned planner (--planner learned or a model .zip), "
-                         f"not --planner {args.planner}")
+    learned = args.planner == "learned" or (args.planner not in PLANNERS and Path(args.planner).exists())
+    for flag, value in (("--samples", args.samples), ("--time-limit", args.time_limit)):
+        if value and not learned:
+            raise ValueError(f"{flag} is for the learned planner (--planner learned or a model .zip), "
+                             f"not --planner {args.planner}")
+    search = dict(samples=args.samples, seed=args.seed, time_limit=args.time_limit)
     if args.planner == "learned":
-        planner = LearnedPlanner("learned-planner-v1", env, samples=args.samples, seed=args.seed)
+        planner = LearnedPlanner("learned-planner-v1", env, **search)
     elif args.planner in PLANNERS:
         planner = PLANNERS[args.planner](env, seed=args.seed)
     elif Path(args.planner).exists():
-        planner = LearnedPlanner(args.planner, env, samples=args.samples, seed=args.seed)
+        planner = LearnedPlanner(args.planner, env, **search)
     else:
         raise ValueError(f"--planner {args.planner!r} is neither learned, a planner ({', '.join(PLANNERS)}) nor a "
                          "model file")
@@ -443,6 +446,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=COUNT, default=0,
                    help="learned planner: walks sampled from the policy besides its first, the shortest kept "
                         "(7 gives shorter paths at about eight times the planning time; default: 0)")
+    p.add_argument("--time-limit", type=POSITIVE, default=None,
+                   help="learned planner: seconds of planning, sampling walks (up to --samples) while another fits; "
+                        "the first walk is always planned (default: no limit)")
     p.add_argument("--max-energy", type=POSITIVE, default=100.0, help="battery capacity E_max (default: 100)")
     p.add_argument("--min-energy", type=NON_NEGATIVE, default=10.0, help="reserve e_min (default: 10)")
     p.add_argument("--cell-size", type=POSITIVE, default=1.0, help="cell width in metres (default: 1)")

@@ -199,7 +199,7 @@ def test_a_broken_run_folder_is_one_line_naming_the_file(tmp_path, capsys, confi
     assert "model.zip is not a discrete_sac model saved by SB3" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("planner", ["tour", "learned", "learned --samples 3"])
+@pytest.mark.parametrize("planner", ["tour", "learned", "learned --samples 3", "learned --samples 50 --time-limit 0.05"])
 def test_plan_writes_waypoints_a_route_picture_and_a_summary(tmp_path, capsys, planner):
     import csv
 
@@ -220,10 +220,11 @@ def test_plan_writes_waypoints_a_route_picture_and_a_summary(tmp_path, capsys, p
     assert float(rows[1]["x_m"]) - float(rows[0]["x_m"]) in (0.0, 2.0, -2.0)  # cells of 2 m
 
 
-def test_plan_samples_only_for_the_learned_planner(tmp_path, capsys):
+@pytest.mark.parametrize("flag", [["--samples", "3"], ["--time-limit", "0.5"]])
+def test_plan_samples_only_for_the_learned_planner(tmp_path, capsys, flag):
     with pytest.raises(SystemExit):
-        main(["plan", "map2", "--planner", "greedy", "--samples", "3", "--out", str(tmp_path / "p")])
-    assert "--samples is for the learned planner" in capsys.readouterr().err
+        main(["plan", "map2", "--planner", "greedy", *flag, "--out", str(tmp_path / "p")])
+    assert f"{flag[0]} is for the learned planner" in capsys.readouterr().err
 
 
 def test_train_interrupted_after_its_first_checkpoint_keeps_it_and_resumes(tmp_path):
