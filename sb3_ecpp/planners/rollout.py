@@ -10,8 +10,8 @@ Python code stays the reference (``LearnedPlanner(compiled=False)``); ``tests/te
 that both give the same walks.
 
 Only an actor of linear layers with ReLU or Tanh between them (SB3's MLP on flat observations) is compiled.
-The first walk after an install (or a change of this file) compiles the functions, tens of seconds on a small
-CPU; numba caches the machine code on disk, so later processes load it in about a second.
+The first walk after an install (or a change of this file) compiles the functions; numba caches the machine
+code on disk, so later processes load it instead.
 """
 
 from __future__ import annotations
