@@ -45,32 +45,65 @@ def fmt(values, digits: int = 1) -> str:
     return f"{stat.mean:.{digits}f} ± {stat.std:.{digits}f}"
 
 
-def entropy_ratio_benchmark(description: str, run: Callable[[float, int], float], name: str, title: str,
+def parse_ratio(spec: str):
+    """A ``target_entropy_ratio`` on a command line: a number, or ``lin_START_END_FRACTION`` for SB3's
+    ``LinearSchedule(START, END, FRACTION)`` (from START at the first step to END once FRACTION of the steps are done).
+    Raises ``argparse.ArgumentTypeError`` naming the value otherwise."""
+    import argparse
+
+    from stable_baselines3.common.utils import LinearSchedule
+
+    try:
+        if spec.startswith("lin_"):
+            start, end, fraction = (float(v) for v in spec[4:].split("_"))
+            return LinearSchedule(start, end, fraction)
+        return float(spec)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{spec!r} is neither a number nor lin_START_END_FRACTION") from None
+
+
+def entropy_ratio_benchmark(description: str, run: Callable[[object, int], float], name: str, title: str,
                             score_column: str, notes: str, scale: float = 1.0) -> None:
     """
     The command line of a target-entropy sweep (``--ratios``, ``--seeds``): ``run(ratio, seed)`` for each pair on
     one torch thread, one row per ratio (``score_column``: mean ± std of the scores times ``scale``; the seeds'
-    scores; how many reach 90; seconds per run), written to ``results/<name>.{md,csv}``.
+    scores; how many reach 90; seconds per run; the day it ran), written to ``results/<name>.{md,csv}``. Rows of
+    ratios already in ``results/<name>.csv`` and not run again are kept (the table's command line is the latest
+    one's), so a sweep can grow one ratio at a time.
     """
     import argparse
+    import csv
     import time
 
     import numpy as np
     import torch
 
     parser = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--ratios", type=float, nargs="+", default=[0.5, 0.1, 0.02])
+    parser.add_argument("--ratios", type=str, nargs="+", default=["0.5", "0.1", "0.02"],
+                        help="target_entropy_ratio values, one row each: a number, or lin_0.5_0.1_1.0 for a linear "
+                             "schedule from 0.5 to 0.1 over all steps")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--summary-only", action="store_true", help="write the table from the rows so far, run nothing")
     args = parser.parse_args()
+    if args.summary_only:
+        args.ratios = []
+    for spec in args.ratios:
+        try:
+            parse_ratio(spec)
+        except argparse.ArgumentTypeError as error:
+            parser.error(f"--ratios: {error}")
     torch.set_num_threads(1)
-    rows = []
-    for ratio in args.ratios:
+    columns = ["target_entropy_ratio", "seeds", score_column, "per_seed", "reaches_90", "seconds_per_run", "date"]
+    previous = RESULTS / f"{name}.csv"
+    rows = [r for r in csv.DictReader(open(previous)) if r["target_entropy_ratio"] not in args.ratios] \
+        if previous.exists() else []
+    for spec in args.ratios:
         begin = time.perf_counter()
-        scores = np.array([run(ratio, seed) for seed in args.seeds]) * scale
-        rows.append({"target_entropy_ratio": ratio, "seeds": len(scores),
+        scores = np.array([run(parse_ratio(spec), seed) for seed in args.seeds]) * scale
+        rows.append({"target_entropy_ratio": spec, "seeds": len(scores),
                      score_column: f"{scores.mean():.1f} ± {scores.std():.1f}",
                      "per_seed": " / ".join(f"{s:.1f}" for s in scores), "reaches_90": int((scores >= 90).sum()),
-                     "seconds_per_run": f"{(time.perf_counter() - begin) / len(scores):.0f}"})
+                     "seconds_per_run": f"{(time.perf_counter() - begin) / len(scores):.0f}",
+                     "date": datetime.date.today().isoformat()})
         print(rows[-1], flush=True)
-    write_results(name, title, rows, ["target_entropy_ratio", "seeds", score_column, "per_seed", "reaches_90",
-                                      "seconds_per_run"], notes)
+    write_results(name, title, rows, columns, notes)

@@ -36,7 +36,7 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 
-from _common import RESULTS, write_results
+from _common import RESULTS, parse_ratio, write_results
 from sb3_ecpp import DiscreteSAC
 
 TASKS = ("CartPole-v1", "Acrobot-v1", "MountainCar-v0", "LunarLander-v3")
@@ -71,20 +71,6 @@ def zoo_settings(algo: str, task: str) -> Dict[str, Any]:
         start = float(rate[4:])
         entry["learning_rate"] = lambda progress: progress * start  # the Zoo's linear schedule
     return entry
-
-
-def parse_ratio(spec: str) -> Any:
-    """``--target-entropy-ratio`` values: a number, or ``lin_START_END_FRACTION`` for SB3's ``LinearSchedule(START,
-    END, FRACTION)`` (from START at the first step to END once FRACTION of the steps are done)."""
-    from stable_baselines3.common.utils import LinearSchedule
-
-    try:
-        if spec.startswith("lin_"):
-            start, end, fraction = (float(v) for v in spec[4:].split("_"))
-            return LinearSchedule(start, end, fraction)
-        return float(spec)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{spec!r} is neither a number nor lin_START_END_FRACTION") from None
 
 
 def settings(algo: str, task: str, ratio: Any, dsac_settings: str = "zoo_dqn") -> Dict[str, Any]:

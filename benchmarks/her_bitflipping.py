@@ -5,12 +5,15 @@ SB3's `test_performance_her` trains DQN with `HerReplayBuffer(n_sampled_goal=5, 
 last 100 training episodes (`model.ep_success_buffer`). The same here with DiscreteSAC in DQN's place, for each
 `target_entropy_ratio`, over seeds.
 
-Usage: python her_bitflipping.py [--ratios 0.5 0.1 0.02] [--seeds 0 1 2]
+Usage: python her_bitflipping.py [--ratios 0.5 0.1 lin_0.5_0.1_1.0] [--seeds 0 1 2]
 """
 
 from __future__ import annotations
 
+from typing import Union
+
 import numpy as np
+from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.envs import BitFlippingEnv
 
@@ -18,7 +21,7 @@ from _common import entropy_ratio_benchmark
 from sb3_ecpp import DiscreteSAC
 
 
-def run(ratio: float, seed: int) -> float:
+def run(ratio: Union[float, Schedule], seed: int) -> float:
     env = BitFlippingEnv(n_bits=10, continuous=False)
     model = DiscreteSAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
                         replay_buffer_kwargs=dict(n_sampled_goal=5, goal_selection_strategy="future"),

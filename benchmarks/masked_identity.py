@@ -5,12 +5,15 @@ sb3-contrib checks MaskablePPO on `InvalidActionEnvDiscrete(dim=80, n_invalid_ac
 `evaluate_policy(..., n_eval_episodes=20, reward_threshold=90)` with the masks. The same here with DiscreteSAC
 (`use_masking=True`, `gamma=0.4`, otherwise its own defaults) for each `target_entropy_ratio`, over seeds.
 
-Usage: python masked_identity.py [--ratios 0.5 0.1 0.02] [--seeds 0 1 2]
+Usage: python masked_identity.py [--ratios 0.5 0.1 lin_0.5_0.1_1.0] [--seeds 0 1 2]
 """
 
 from __future__ import annotations
 
+from typing import Union
+
 import numpy as np
+from stable_baselines3.common.type_aliases import Schedule
 from sb3_contrib.common.envs import InvalidActionEnvDiscrete
 from sb3_contrib.common.maskable.evaluation import evaluate_policy
 
@@ -18,7 +21,7 @@ from _common import entropy_ratio_benchmark
 from sb3_ecpp import DiscreteSAC
 
 
-def run(ratio: float, seed: int) -> float:
+def run(ratio: Union[float, Schedule], seed: int) -> float:
     np.random.seed(seed)  # the env draws its masks from numpy's global generator
     env = InvalidActionEnvDiscrete(dim=80, n_invalid_actions=60)
     model = DiscreteSAC("MlpPolicy", env, gamma=0.4, seed=seed, use_masking=True, target_entropy_ratio=ratio)
