@@ -62,12 +62,14 @@ def parse_ratio(spec: str):
         raise argparse.ArgumentTypeError(f"{spec!r} is neither a number nor lin_START_END_FRACTION") from None
 
 
-def entropy_ratio_benchmark(description: str, run: Callable[[object, int], float], name: str, title: str,
-                            score_column: str, notes: str, scale: float = 1.0) -> None:
+def entropy_ratio_benchmark(description: str, run: Callable[[object, int], Sequence[float]], name: str, title: str,
+                            score_column: str, notes: str, scale: float = 1.0,
+                            extra_columns: Sequence[str] = ()) -> None:
     """
     The command line of a target-entropy sweep (``--ratios``, ``--seeds``): ``run(ratio, seed)`` for each pair on
     one torch thread, one row per ratio (``score_column``: mean ± std of the scores times ``scale``; the seeds'
-    scores; how many reach 90; seconds per run; the day it ran), written to ``results/<name>.{md,csv}``. Rows of
+    scores; how many reach 90; seconds per run; the day it ran; then mean ± std of each of ``extra_columns``, the
+    further scores ``run`` returns after the first), written to ``results/<name>.{md,csv}``. Rows of
     ratios already in ``results/<name>.csv`` and not run again are kept (the table's command line is the latest
     one's), so a sweep can grow one ratio at a time.
     """
@@ -93,14 +95,17 @@ def entropy_ratio_benchmark(description: str, run: Callable[[object, int], float
         except argparse.ArgumentTypeError as error:
             parser.error(f"--ratios: {error}")
     torch.set_num_threads(1)
-    columns = ["target_entropy_ratio", "seeds", score_column, "per_seed", "reaches_90", "seconds_per_run", "date"]
+    columns = ["target_entropy_ratio", "seeds", score_column, "per_seed", "reaches_90", *extra_columns,
+               "seconds_per_run", "date"]
     previous = RESULTS / f"{name}.csv"
     rows = [r for r in csv.DictReader(open(previous)) if r["target_entropy_ratio"] not in args.ratios] \
         if previous.exists() else []
     for spec in args.ratios:
         begin = time.perf_counter()
-        scores = np.array([run(parse_ratio(spec), seed) for seed in args.seeds]) * scale
-        rows.append({"target_entropy_ratio": spec, "seeds": len(scores),
+        results = np.array([run(parse_ratio(spec), seed) for seed in args.seeds]).reshape(len(args.seeds), -1) * scale
+        scores = results[:, 0]
+        rows.append({**{column: f"{results[:, 1 + i].mean():.1f} ± {results[:, 1 + i].std():.1f}"
+                        for i, column in enumerate(extra_columns)},"target_entropy_ratio": spec, "seeds": len(scores),
                      score_column: f"{scores.mean():.1f} ± {scores.std():.1f}",
                      "per_seed": " / ".join(f"{s:.1f}" for s in scores), "reaches_90": int((scores >= 90).sum()),
                      "seconds_per_run": f"{(time.perf_counter() - begin) / len(scores):.0f}",
