@@ -111,4 +111,8 @@ def entropy_ratio_benchmark(description: str, run: Callable[[object, int], Seque
                      "seconds_per_run": f"{(time.perf_counter() - begin) / len(scores):.0f}",
                      "date": datetime.date.today().isoformat()})
         print(rows[-1], flush=True)
+    # numbers from the largest down, then schedules
+    rows.sort(key=lambda row: (str(row["target_entropy_ratio"]).startswith("lin_"),
+                               -float(row["target_entropy_ratio"]) if not str(row["target_entropy_ratio"]).startswith(
+                                   "lin_") else 0.0, str(row["target_entropy_ratio"])))
     write_results(name, title, rows, columns, notes)
