@@ -225,6 +225,7 @@ def test_gym_make_passes_every_argument_and_custom_maps(tmp_path):
         ({"energy_per_move": 0}, "energy_per_move"),
         ({"min_energy": -1}, "min_energy"),
         ({"charge_rate": 0}, "charge_rate"),
+        ({"charge_rate": 5e-324}, "charge_rate 5e-324 is too small"),  # found by hypothesis: ceil(inf) in step()
         ({"max_energy": 11}, "too small to leave a charger"),
         ({"observation_mode": "rgb"}, "observation_mode must be one of"),
         ({"render_mode": "video"}, "render_mode must be one of"),

@@ -202,6 +202,9 @@ class EnergyCoverageEnv(gym.Env):
             raise ValueError(f"min_energy (e_min) must be >= 0, got {min_energy}")
         if not charge_rate > 0:
             raise ValueError(f"charge_rate must be > 0, got {charge_rate}")
+        if not math.isfinite(max_energy / charge_rate):  # a denormal rate: a recharge would never end
+            raise ValueError(f"charge_rate {charge_rate} is too small: a full recharge (max_energy / charge_rate "
+                             f"steps) would take forever")
         if max_energy < 2 * energy_per_move + min_energy:
             raise ValueError(
                 f"max_energy={max_energy} is too small to leave a charger safely: it must be at least "
