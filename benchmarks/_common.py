@@ -62,6 +62,12 @@ def parse_ratio(spec: str):
         raise argparse.ArgumentTypeError(f"{spec!r} is neither a number nor lin_START_END_FRACTION") from None
 
 
+def _ratio_order(spec: str):
+    """Sort key of a ratio's row: numbers from the largest down, then schedules by name."""
+    is_schedule = spec.startswith("lin_")
+    return is_schedule, 0.0 if is_schedule else -float(spec), spec
+
+
 def entropy_ratio_benchmark(description: str, run: Callable[[object, int], Sequence[float]], name: str, title: str,
                             score_column: str, notes: str, scale: float = 1.0,
                             extra_columns: Sequence[str] = ()) -> None:
@@ -98,21 +104,20 @@ def entropy_ratio_benchmark(description: str, run: Callable[[object, int], Seque
     columns = ["target_entropy_ratio", "seeds", score_column, "per_seed", "reaches_90", *extra_columns,
                "seconds_per_run", "date"]
     previous = RESULTS / f"{name}.csv"
-    rows = [r for r in csv.DictReader(open(previous)) if r["target_entropy_ratio"] not in args.ratios] \
-        if previous.exists() else []
+    rows = []
+    if previous.exists():
+        with open(previous, newline="") as f:
+            rows = [r for r in csv.DictReader(f) if r["target_entropy_ratio"] not in args.ratios]
     for spec in args.ratios:
         begin = time.perf_counter()
         results = np.array([run(parse_ratio(spec), seed) for seed in args.seeds]).reshape(len(args.seeds), -1) * scale
         scores = results[:, 0]
         rows.append({**{column: f"{results[:, 1 + i].mean():.1f} ± {results[:, 1 + i].std():.1f}"
-                        for i, column in enumerate(extra_columns)},"target_entropy_ratio": spec, "seeds": len(scores),
+                        for i, column in enumerate(extra_columns)}, "target_entropy_ratio": spec, "seeds": len(scores),
                      score_column: f"{scores.mean():.1f} ± {scores.std():.1f}",
                      "per_seed": " / ".join(f"{s:.1f}" for s in scores), "reaches_90": int((scores >= 90).sum()),
                      "seconds_per_run": f"{(time.perf_counter() - begin) / len(scores):.0f}",
                      "date": datetime.date.today().isoformat()})
         print(rows[-1], flush=True)
-    # numbers from the largest down, then schedules
-    rows.sort(key=lambda row: (str(row["target_entropy_ratio"]).startswith("lin_"),
-                               -float(row["target_entropy_ratio"]) if not str(row["target_entropy_ratio"]).startswith(
-                                   "lin_") else 0.0, str(row["target_entropy_ratio"])))
+    rows.sort(key=lambda row: _ratio_order(str(row["target_entropy_ratio"])))
     write_results(name, title, rows, columns, notes)
