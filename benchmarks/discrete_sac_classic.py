@@ -8,7 +8,9 @@ update schedule, network; `--dsac-settings fixed`: one setting for every task in
 rest (the temperature included), and the same number of env steps as the Zoo.
 The score is the mean return of 10 deterministic evaluation episodes after training (evaluation env seeded
 10000 + seed). Every finished run is appended to `results/discrete_sac_classic_runs.csv` at once, and a run started
-again skips the runs already there, so the benchmark can be stopped and continued (across sessions too).
+again skips the runs already there, so the benchmark can be stopped and continued (across sessions too). A run
+in progress saves its model and replay buffer every 5 000 env steps under `runs/discrete_sac_classic/` and a stopped
+one goes on from there (a fresh episode, fresh random streams: not bit-for-bit the uninterrupted run).
 
 `--speed` measures instead the cost of one gradient step per env step: each algorithm with `train_freq=1,
 gradient_steps=1`, a (64, 64) MLP and batch 64 on CartPole-v1 for 3 000 steps after 1 000 without updates.
@@ -24,6 +26,7 @@ import argparse
 import csv
 import inspect
 import os
+import shutil
 import time
 from pathlib import Path
 from typing import Any, Dict, List
@@ -38,6 +41,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 from _common import RESULTS, parse_ratio, write_results
 from sb3_ecpp import DiscreteSAC
+from sb3_ecpp.training import LatestCheckpoint
 
 TASKS = ("CartPole-v1", "Acrobot-v1", "MountainCar-v0", "LunarLander-v3")
 #: Each task's score range for the target "DQN's score - 5 % of the range": from the worst return an episode can
@@ -87,19 +91,48 @@ ALGOS = {"discrete_sac": DiscreteSAC, "dqn": DQN, "qrdqn": QRDQN}
 VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "mean_q": dict(target_q="mean")}
 
 
+#: In-progress runs keep their latest model and replay buffer here, so that a stopped run goes on where it was.
+CHECKPOINTS = Path(__file__).resolve().parent / "runs" / "discrete_sac_classic"
+#: Env steps between two checkpoints of a run.
+CHECKPOINT_EVERY = 5_000
+
+
+def checkpoint_folder(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Path:
+    """Where the run's latest checkpoint lives while it trains."""
+    method = f"{algo}_{ratio}_{dsac_settings.replace('/', '-')}" if algo == "discrete_sac" else algo
+    return CHECKPOINTS / f"{task}_{method}_seed{seed}"
+
+
 def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict[str, Any]:
+    """Train one (task, algorithm, seed) and evaluate it; continues from the run's checkpoint if there is one.
+
+    A resumed run starts a fresh episode and its random streams anew, so it is not bit-for-bit the run an
+    uninterrupted one would have been; its wall time adds the seconds spent before the stop.
+    """
     base, _, variant = dsac_settings.partition("/")
     kwargs = settings(algo, task, parse_ratio(ratio), base)
     if algo == "discrete_sac":
         kwargs.update(VARIANTS[variant or "soft"])
     timesteps = int(kwargs.pop("n_timesteps"))
     env = make_vec_env(task, n_envs=1, seed=seed)
+    folder = checkpoint_folder(task, algo, seed, ratio, dsac_settings)
+    done, spent = 0, 0.0
+    if (folder / "latest.yaml").exists():
+        state = yaml.safe_load((folder / "latest.yaml").read_text())
+        done, spent = int(state["step"]), float(state["train_seconds"])
+        model = ALGOS[algo].load(folder / "latest.zip", env=env)
+        model.load_replay_buffer(folder / "latest_replay_buffer.pkl")
+        print(f"{task} {algo} seed {seed}: resuming at step {done} of {timesteps}", flush=True)
+    else:
+        model = ALGOS[algo]("MlpPolicy", env, seed=seed, verbose=0, **kwargs)
+    checkpoint = LatestCheckpoint(folder, CHECKPOINT_EVERY)
+    checkpoint.started -= spent  # its train_seconds count the time before a stop too
     begin = time.perf_counter()
-    model = ALGOS[algo]("MlpPolicy", env, seed=seed, verbose=0, **kwargs)
-    model.learn(timesteps)
-    wall = time.perf_counter() - begin
+    model.learn(timesteps - done, reset_num_timesteps=done == 0, callback=checkpoint)
+    wall = spent + time.perf_counter() - begin
     eval_env = make_vec_env(task, n_envs=1, seed=10_000 + seed)
     score, _ = evaluate_policy(model, eval_env, n_eval_episodes=10, deterministic=True)
+    shutil.rmtree(folder, ignore_errors=True)
     dsac = algo == "discrete_sac"
     return dict(task=task, algo=algo, target_entropy_ratio=ratio if dsac else "",
                 settings=dsac_settings if dsac else "zoo", seed=seed, timesteps=timesteps, final_return=f"{score:.1f}",

@@ -30,3 +30,36 @@ def test_entropy_sweeps_refuse_a_ratio_that_is_neither_a_number_nor_a_schedule(s
     assert result.returncode == 2, result.stderr
     assert "--ratios: 'lin_0.5_x' is neither a number nor lin_START_END_FRACTION" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_classic_benchmark_run_goes_on_from_its_checkpoint(tmp_path, monkeypatch, capsys):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import discrete_sac_classic as classic
+
+    monkeypatch.setattr(classic, "CHECKPOINTS", tmp_path)
+    monkeypatch.setattr(classic, "CHECKPOINT_EVERY", 100)
+    small = dict(n_timesteps=300, learning_starts=50, batch_size=16, buffer_size=1_000, policy_kwargs=dict(net_arch=[8]))
+    monkeypatch.setattr(classic, "settings", lambda *args: dict(small))
+    trained_steps = []
+    monkeypatch.setattr(classic, "evaluate_policy",
+                        lambda model, env, **kwargs: (trained_steps.append(model.num_timesteps), (1.0, 0.0))[1])
+
+    class StoppedAt150(classic.LatestCheckpoint):
+        def _on_step(self) -> bool:
+            super()._on_step()
+            if self.n_calls == 150:
+                raise KeyboardInterrupt
+            return True
+
+    original = classic.LatestCheckpoint
+    monkeypatch.setattr(classic, "LatestCheckpoint", StoppedAt150)
+    with pytest.raises(KeyboardInterrupt):
+        classic.run("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")
+    folder = classic.checkpoint_folder("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")
+    assert "step: 100\n" in (folder / "latest.yaml").read_text()
+
+    monkeypatch.setattr(classic, "LatestCheckpoint", original)
+    row = classic.run("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")
+    assert "resuming at step 100 of 300" in capsys.readouterr().out
+    assert trained_steps == [300] and row["timesteps"] == 300
+    assert not folder.exists()  # a finished run leaves no checkpoint behind
