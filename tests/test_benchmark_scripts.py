@@ -38,7 +38,8 @@ def test_classic_benchmark_run_goes_on_from_its_checkpoint(tmp_path, monkeypatch
 
     monkeypatch.setattr(classic, "CHECKPOINTS", tmp_path)
     monkeypatch.setattr(classic, "CHECKPOINT_EVERY", 100)
-    small = dict(n_timesteps=300, learning_starts=50, batch_size=16, buffer_size=1_000, policy_kwargs=dict(net_arch=[8]))
+    small = dict(n_timesteps=300, learning_starts=50, batch_size=16, buffer_size=1_000,
+                 policy_kwargs=dict(net_arch=[8]))
     monkeypatch.setattr(classic, "settings", lambda *args: dict(small))
     trained_steps = []
     monkeypatch.setattr(classic, "evaluate_policy",
