@@ -54,7 +54,7 @@ DISCRETE_SAC = dict(learning_rate=1e-3, batch_size=64, buffer_size=100_000, lear
 #: DiscreteSAC's own default of ``target_entropy_ratio`` (the runs CSV records the ratio of each run).
 DEFAULT_RATIO = inspect.signature(DiscreteSAC).parameters["target_entropy_ratio"].default
 RUN_COLUMNS = ["task", "algo", "target_entropy_ratio", "settings", "seed", "timesteps", "final_return", "wall_s",
-               "steps_per_s"]
+               "steps_per_s", "train_episodes", "best_train_return", "last100_train_return"]
 #: What DiscreteSAC takes from the task's DQN entry of the Zoo under ``--dsac-settings zoo_dqn``: the settings both
 #: algorithms have (DQN's exploration schedule and hard target updates have no DiscreteSAC counterpart).
 SHARED_WITH_DQN = ("learning_rate", "batch_size", "buffer_size", "learning_starts", "gamma", "train_freq",
@@ -97,6 +97,23 @@ CHECKPOINTS = Path(__file__).resolve().parent / "runs" / "discrete_sac_classic"
 CHECKPOINT_EVERY = 5_000
 
 
+class RunCheckpoint(LatestCheckpoint):
+    """The run's latest checkpoint, with the returns of its training episodes so far (to tell a run that never
+    reached a goal from one that reached it and then lost it)."""
+
+    def __init__(self, folder: Path, every: int, returns: List[float]):
+        super().__init__(folder, every)
+        self.returns = returns
+
+    def _on_step(self) -> bool:
+        self.returns.extend(float(info["episode"]["r"]) for info in self.locals["infos"] if "episode" in info)
+        return super()._on_step()
+
+    def save(self, train_seconds: float) -> None:
+        super().save(train_seconds)
+        (self.folder / "train_returns.yaml").write_text(yaml.safe_dump(self.returns))
+
+
 def checkpoint_folder(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Path:
     """Where the run's latest checkpoint lives while it trains."""
     method = f"{algo}_{ratio}_{dsac_settings.replace('/', '-')}" if algo == "discrete_sac" else algo
@@ -116,16 +133,18 @@ def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict
     timesteps = int(kwargs.pop("n_timesteps"))
     env = make_vec_env(task, n_envs=1, seed=seed)
     folder = checkpoint_folder(task, algo, seed, ratio, dsac_settings)
-    done, spent = 0, 0.0
+    done, spent, returns = 0, 0.0, []
     if (folder / "latest.yaml").exists():
         state = yaml.safe_load((folder / "latest.yaml").read_text())
         done, spent = int(state["step"]), float(state["train_seconds"])
+        if (folder / "train_returns.yaml").exists():
+            returns = yaml.safe_load((folder / "train_returns.yaml").read_text()) or []
         model = ALGOS[algo].load(folder / "latest.zip", env=env)
         model.load_replay_buffer(folder / "latest_replay_buffer.pkl")
         print(f"{task} {algo} seed {seed}: resuming at step {done} of {timesteps}", flush=True)
     else:
         model = ALGOS[algo]("MlpPolicy", env, seed=seed, verbose=0, **kwargs)
-    checkpoint = LatestCheckpoint(folder, CHECKPOINT_EVERY)
+    checkpoint = RunCheckpoint(folder, CHECKPOINT_EVERY, returns)
     checkpoint.started -= spent  # its train_seconds count the time before a stop too
     begin = time.perf_counter()
     model.learn(timesteps - done, reset_num_timesteps=done == 0, callback=checkpoint)
@@ -136,7 +155,9 @@ def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict
     dsac = algo == "discrete_sac"
     return dict(task=task, algo=algo, target_entropy_ratio=ratio if dsac else "",
                 settings=dsac_settings if dsac else "zoo", seed=seed, timesteps=timesteps, final_return=f"{score:.1f}",
-                wall_s=f"{wall:.0f}", steps_per_s=f"{timesteps / wall:.0f}")
+                wall_s=f"{wall:.0f}", steps_per_s=f"{timesteps / wall:.0f}", train_episodes=len(returns),
+                best_train_return=f"{max(returns):.1f}" if returns else "",
+                last100_train_return=f"{np.mean(returns[-100:]):.1f}" if returns else "")
 
 
 def speed() -> None:
@@ -192,6 +213,8 @@ def summarize(raw: List[Dict[str, str]]) -> List[Dict[str, Any]]:
             row = dict(task=task, algo=label, seeds=len(runs), timesteps=runs[0]["timesteps"],
                        final_return=f"{scores.mean():.1f} ± {scores.std():.1f}",
                        per_seed=" / ".join(f"{s:.0f}" for s in scores),
+                       best_train_per_seed=" / ".join(f"{float(r['best_train_return']):.0f}"
+                                                      if r["best_train_return"] else "-" for r in runs),
                        wall_s=f"{np.mean([float(r['wall_s']) for r in runs]):.0f}",
                        steps_per_s=f"{np.mean([float(r['steps_per_s']) for r in runs]):.0f}")
             if label != "dqn" and dqn:
@@ -199,6 +222,22 @@ def summarize(raw: List[Dict[str, str]]) -> List[Dict[str, Any]]:
                 row["target"] = f">= {bar:.1f}: {'met' if scores.mean() >= bar else 'missed'}"
             rows.append(row)
     return rows
+
+
+def read_runs(runs_file: Path) -> List[Dict[str, str]]:
+    """The finished runs; a file written before a column was added is rewritten with it (empty in the old rows)."""
+    if not runs_file.exists():
+        return []
+    with open(runs_file, newline="") as f:
+        reader = csv.DictReader(f)
+        raw = [{column: row.get(column) or "" for column in RUN_COLUMNS} for row in reader]
+        header = reader.fieldnames
+    if header != RUN_COLUMNS:
+        with open(runs_file, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=RUN_COLUMNS)
+            writer.writeheader()
+            writer.writerows(raw)
+    return raw
 
 
 def main() -> None:
@@ -232,7 +271,7 @@ def main() -> None:
         speed()
         return
     runs_file = RESULTS / "discrete_sac_classic_runs.csv"
-    raw: List[Dict[str, str]] = list(csv.DictReader(open(runs_file))) if runs_file.exists() else []
+    raw = read_runs(runs_file)
     done = {(r["task"], method_label(r), int(r["seed"])) for r in raw}
     if args.summary_only:
         args.seeds = []
@@ -252,11 +291,14 @@ def main() -> None:
                     f.flush()
                     raw.append({k: str(v) for k, v in row.items()})
                     print(row, flush=True)
-    columns = ["task", "algo", "seeds", "timesteps", "final_return", "per_seed", "wall_s", "steps_per_s", "target"]
+    columns = ["task", "algo", "seeds", "timesteps", "final_return", "per_seed", "best_train_per_seed", "wall_s",
+               "steps_per_s", "target"]
     notes = f"""
 Per (task, algorithm): mean ± std over seeds of the final score (10 deterministic evaluation episodes), the seeds'
-scores, wall seconds and env steps per second of training on one core (torch on 1 thread; {os.cpu_count()} cores, other
-jobs may have run beside it). DQN and QR-DQN: the RL Zoo's hyperparameters of each task (`rl_zoo3/hyperparams/`).
+scores, each seed's best training-episode return (`-`: a run from before the benchmark recorded it; the runs CSV
+also has the number of training episodes and the mean of the last 100), wall seconds and env steps per second of
+training on one core (torch on 1 thread; {os.cpu_count()} cores, other jobs may have run beside it).
+DQN and QR-DQN: the RL Zoo's hyperparameters of each task (`rl_zoo3/hyperparams/`).
 DiscreteSAC (`zoo_dqn`): the task's DQN Zoo entry for the settings both have, `{SHARED_WITH_DQN}`, its own defaults
 otherwise; (`fixed`): `{DISCRETE_SAC}` with the Zoo's gamma; each with the `target_entropy_ratio` its row names.
 `target`: DiscreteSAC's and QR-DQN's mean against DQN's mean - 5 % of the task's score range `{SCORE_RANGES}`.

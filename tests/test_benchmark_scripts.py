@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
 BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
 
@@ -45,22 +46,37 @@ def test_classic_benchmark_run_goes_on_from_its_checkpoint(tmp_path, monkeypatch
     monkeypatch.setattr(classic, "evaluate_policy",
                         lambda model, env, **kwargs: (trained_steps.append(model.num_timesteps), (1.0, 0.0))[1])
 
-    class StoppedAt150(classic.LatestCheckpoint):
+    class StoppedAt150(classic.RunCheckpoint):
         def _on_step(self) -> bool:
             super()._on_step()
             if self.n_calls == 150:
                 raise KeyboardInterrupt
             return True
 
-    original = classic.LatestCheckpoint
-    monkeypatch.setattr(classic, "LatestCheckpoint", StoppedAt150)
+    original = classic.RunCheckpoint
+    monkeypatch.setattr(classic, "RunCheckpoint", StoppedAt150)
     with pytest.raises(KeyboardInterrupt):
         classic.run("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")
     folder = classic.checkpoint_folder("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")
     assert "step: 100\n" in (folder / "latest.yaml").read_text()
+    episodes_before_stop = len(yaml.safe_load((folder / "train_returns.yaml").read_text()))
 
-    monkeypatch.setattr(classic, "LatestCheckpoint", original)
+    monkeypatch.setattr(classic, "RunCheckpoint", original)
     row = classic.run("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")
     assert "resuming at step 100 of 300" in capsys.readouterr().out
     assert trained_steps == [300] and row["timesteps"] == 300
+    assert row["train_episodes"] > episodes_before_stop > 0 and float(row["best_train_return"]) > 0
     assert not folder.exists()  # a finished run leaves no checkpoint behind
+
+
+def test_classic_benchmark_adds_new_columns_to_an_older_runs_file(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import discrete_sac_classic as classic
+
+    runs_file = tmp_path / "runs.csv"
+    runs_file.write_text("task,algo,target_entropy_ratio,settings,seed,timesteps,final_return,wall_s,steps_per_s\n"
+                         "CartPole-v1,dqn,,zoo,0,50000,500.0,72,695\n")
+    raw = classic.read_runs(runs_file)
+    assert raw[0]["final_return"] == "500.0" and raw[0]["best_train_return"] == ""
+    assert runs_file.read_text().splitlines()[0] == ",".join(classic.RUN_COLUMNS)
+    assert classic.summarize(raw)[0]["best_train_per_seed"] == "-"
