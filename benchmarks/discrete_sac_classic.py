@@ -54,7 +54,8 @@ DISCRETE_SAC = dict(learning_rate=1e-3, batch_size=64, buffer_size=100_000, lear
 #: DiscreteSAC's own default of ``target_entropy_ratio`` (the runs CSV records the ratio of each run).
 DEFAULT_RATIO = inspect.signature(DiscreteSAC).parameters["target_entropy_ratio"].default
 RUN_COLUMNS = ["task", "algo", "target_entropy_ratio", "settings", "seed", "timesteps", "final_return", "wall_s",
-               "steps_per_s", "train_episodes", "best_train_return", "last100_train_return"]
+               "steps_per_s", "train_episodes", "best_train_return", "last100_train_return",
+               "stochastic_return"]
 #: What DiscreteSAC takes from the task's DQN entry of the Zoo under ``--dsac-settings zoo_dqn``: the settings both
 #: algorithms have (DQN's exploration schedule and hard target updates have no DiscreteSAC counterpart).
 SHARED_WITH_DQN = ("learning_rate", "batch_size", "buffer_size", "learning_starts", "gamma", "train_freq",
@@ -151,13 +152,18 @@ def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict
     wall = spent + time.perf_counter() - begin
     eval_env = make_vec_env(task, n_envs=1, seed=10_000 + seed)
     score, _ = evaluate_policy(model, eval_env, n_eval_episodes=10, deterministic=True)
+    # The same policy acting stochastically (DiscreteSAC: sampled from pi; DQN, QR-DQN: epsilon-greedy at the final
+    # exploration rate): tells a policy whose argmax fails from one that fails either way.
+    stochastic, _ = evaluate_policy(model, make_vec_env(task, n_envs=1, seed=20_000 + seed), n_eval_episodes=10,
+                                    deterministic=False)
     shutil.rmtree(folder, ignore_errors=True)
     dsac = algo == "discrete_sac"
     return dict(task=task, algo=algo, target_entropy_ratio=ratio if dsac else "",
                 settings=dsac_settings if dsac else "zoo", seed=seed, timesteps=timesteps, final_return=f"{score:.1f}",
                 wall_s=f"{wall:.0f}", steps_per_s=f"{timesteps / wall:.0f}", train_episodes=len(returns),
                 best_train_return=f"{max(returns):.1f}" if returns else "",
-                last100_train_return=f"{np.mean(returns[-100:]):.1f}" if returns else "")
+                last100_train_return=f"{np.mean(returns[-100:]):.1f}" if returns else "",
+                stochastic_return=f"{stochastic:.1f}")
 
 
 def speed() -> None:
@@ -213,6 +219,8 @@ def summarize(raw: List[Dict[str, str]]) -> List[Dict[str, Any]]:
             row = dict(task=task, algo=label, seeds=len(runs), timesteps=runs[0]["timesteps"],
                        final_return=f"{scores.mean():.1f} ± {scores.std():.1f}",
                        per_seed=" / ".join(f"{s:.0f}" for s in scores),
+                       stochastic_per_seed=" / ".join(f"{float(r['stochastic_return']):.0f}"
+                                                      if r["stochastic_return"] else "-" for r in runs),
                        best_train_per_seed=" / ".join(f"{float(r['best_train_return']):.0f}"
                                                       if r["best_train_return"] else "-" for r in runs),
                        wall_s=f"{np.mean([float(r['wall_s']) for r in runs]):.0f}",
@@ -291,13 +299,15 @@ def main() -> None:
                     f.flush()
                     raw.append({k: str(v) for k, v in row.items()})
                     print(row, flush=True)
-    columns = ["task", "algo", "seeds", "timesteps", "final_return", "per_seed", "best_train_per_seed", "wall_s",
-               "steps_per_s", "target"]
+    columns = ["task", "algo", "seeds", "timesteps", "final_return", "per_seed", "stochastic_per_seed",
+               "best_train_per_seed", "wall_s", "steps_per_s", "target"]
     notes = f"""
 Per (task, algorithm): mean ± std over seeds of the final score (10 deterministic evaluation episodes), the seeds'
-scores, each seed's best training-episode return (`-`: a run from before the benchmark recorded it; the runs CSV
-also has the number of training episodes and the mean of the last 100), wall seconds and env steps per second of
-training on one core (torch on 1 thread; {os.cpu_count()} cores, other jobs may have run beside it).
+scores, each seed's score with the policy acting stochastically (DiscreteSAC sampling from its policy, DQN and QR-DQN
+epsilon-greedy at their final exploration rate; 10 episodes, env seeded 20000 + seed), its best training-episode
+return (`-`: a run from before the benchmark recorded these two; the runs CSV also has the number of training
+episodes and the mean of the last 100), wall seconds and env steps per second of training on one core (torch on 1
+thread; {os.cpu_count()} cores, other jobs may have run beside it).
 DQN and QR-DQN: the RL Zoo's hyperparameters of each task (`rl_zoo3/hyperparams/`).
 DiscreteSAC (`zoo_dqn`): the task's DQN Zoo entry for the settings both have, `{SHARED_WITH_DQN}`, its own defaults
 otherwise; (`fixed`): `{DISCRETE_SAC}` with the Zoo's gamma; each with the `target_entropy_ratio` its row names.

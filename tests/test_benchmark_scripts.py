@@ -64,7 +64,7 @@ def test_classic_benchmark_run_goes_on_from_its_checkpoint(tmp_path, monkeypatch
     monkeypatch.setattr(classic, "RunCheckpoint", original)
     row = classic.run("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")
     assert "resuming at step 100 of 300" in capsys.readouterr().out
-    assert trained_steps == [300] and row["timesteps"] == 300
+    assert trained_steps == [300, 300] and row["timesteps"] == 300
     assert row["train_episodes"] > episodes_before_stop > 0 and float(row["best_train_return"]) > 0
     assert not folder.exists()  # a finished run leaves no checkpoint behind
 
