@@ -55,7 +55,7 @@ DISCRETE_SAC = dict(learning_rate=1e-3, batch_size=64, buffer_size=100_000, lear
 DEFAULT_RATIO = inspect.signature(DiscreteSAC).parameters["target_entropy_ratio"].default
 RUN_COLUMNS = ["task", "algo", "target_entropy_ratio", "settings", "seed", "timesteps", "final_return", "wall_s",
                "steps_per_s", "train_episodes", "best_train_return", "last100_train_return",
-               "stochastic_return"]
+               "stochastic_return", "train_curve"]
 #: What DiscreteSAC takes from the task's DQN entry of the Zoo under ``--dsac-settings zoo_dqn``: the settings both
 #: algorithms have (DQN's exploration schedule and hard target updates have no DiscreteSAC counterpart).
 SHARED_WITH_DQN = ("learning_rate", "batch_size", "buffer_size", "learning_starts", "gamma", "train_freq",
@@ -99,20 +99,40 @@ CHECKPOINT_EVERY = 5_000
 
 
 class RunCheckpoint(LatestCheckpoint):
-    """The run's latest checkpoint, with the returns of its training episodes so far (to tell a run that never
-    reached a goal from one that reached it and then lost it)."""
+    """The run's latest checkpoint, with its training episodes so far as ``[env step at the end, return]`` pairs (to
+    tell a run that never reached a goal from one that reached it and then lost it)."""
 
-    def __init__(self, folder: Path, every: int, returns: List[float]):
+    def __init__(self, folder: Path, every: int, episodes: List[List[float]]):
         super().__init__(folder, every)
-        self.returns = returns
+        self.episodes = episodes
 
     def _on_step(self) -> bool:
-        self.returns.extend(float(info["episode"]["r"]) for info in self.locals["infos"] if "episode" in info)
+        self.episodes.extend([int(self.num_timesteps), float(info["episode"]["r"])]
+                             for info in self.locals["infos"] if "episode" in info)
         return super()._on_step()
 
     def save(self, train_seconds: float) -> None:
         super().save(train_seconds)
-        (self.folder / "train_returns.yaml").write_text(yaml.safe_dump(self.returns))
+        (self.folder / "train_episodes.yaml").write_text(yaml.safe_dump(self.episodes))
+
+
+def training_curve(episodes: List[List[float]], timesteps: int, parts: int = 10) -> str:
+    """Mean return of the training episodes that ended in each tenth of the steps (``-``: none ended there)."""
+    means = []
+    for part in range(parts):
+        low, high = part * timesteps / parts, (part + 1) * timesteps / parts
+        returns = [r for step, r in episodes if low < step <= high]
+        means.append(f"{np.mean(returns):.0f}" if returns else "-")
+    return " / ".join(means)
+
+
+def training_columns(episodes: List[List[float]], timesteps: int) -> Dict[str, Any]:
+    """The runs CSV's summary of the training episodes (empty where there are none on record)."""
+    returns = [r for _, r in episodes]
+    if not returns:
+        return dict(train_episodes="", best_train_return="", last100_train_return="", train_curve="")
+    return dict(train_episodes=len(returns), best_train_return=f"{max(returns):.1f}",
+                last100_train_return=f"{np.mean(returns[-100:]):.1f}", train_curve=training_curve(episodes, timesteps))
 
 
 def checkpoint_folder(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Path:
@@ -134,18 +154,20 @@ def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict
     timesteps = int(kwargs.pop("n_timesteps"))
     env = make_vec_env(task, n_envs=1, seed=seed)
     folder = checkpoint_folder(task, algo, seed, ratio, dsac_settings)
-    done, spent, returns = 0, 0.0, []
+    done, spent, episodes, episodes_complete = 0, 0.0, [], True
     if (folder / "latest.yaml").exists():
         state = yaml.safe_load((folder / "latest.yaml").read_text())
         done, spent = int(state["step"]), float(state["train_seconds"])
-        if (folder / "train_returns.yaml").exists():
-            returns = yaml.safe_load((folder / "train_returns.yaml").read_text()) or []
+        # A checkpoint written before the benchmark recorded training episodes has none of those before the stop.
+        episodes_complete = (folder / "train_episodes.yaml").exists()
+        if episodes_complete:
+            episodes = yaml.safe_load((folder / "train_episodes.yaml").read_text()) or []
         model = ALGOS[algo].load(folder / "latest.zip", env=env)
         model.load_replay_buffer(folder / "latest_replay_buffer.pkl")
         print(f"{task} {algo} seed {seed}: resuming at step {done} of {timesteps}", flush=True)
     else:
         model = ALGOS[algo]("MlpPolicy", env, seed=seed, verbose=0, **kwargs)
-    checkpoint = RunCheckpoint(folder, CHECKPOINT_EVERY, returns)
+    checkpoint = RunCheckpoint(folder, CHECKPOINT_EVERY, episodes)
     checkpoint.started -= spent  # its train_seconds count the time before a stop too
     begin = time.perf_counter()
     model.learn(timesteps - done, reset_num_timesteps=done == 0, callback=checkpoint)
@@ -160,10 +182,8 @@ def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict
     dsac = algo == "discrete_sac"
     return dict(task=task, algo=algo, target_entropy_ratio=ratio if dsac else "",
                 settings=dsac_settings if dsac else "zoo", seed=seed, timesteps=timesteps, final_return=f"{score:.1f}",
-                wall_s=f"{wall:.0f}", steps_per_s=f"{timesteps / wall:.0f}", train_episodes=len(returns),
-                best_train_return=f"{max(returns):.1f}" if returns else "",
-                last100_train_return=f"{np.mean(returns[-100:]):.1f}" if returns else "",
-                stochastic_return=f"{stochastic:.1f}")
+                wall_s=f"{wall:.0f}", steps_per_s=f"{timesteps / wall:.0f}", stochastic_return=f"{stochastic:.1f}",
+                **training_columns(episodes if episodes_complete else [], timesteps))
 
 
 def speed() -> None:
@@ -306,8 +326,9 @@ Per (task, algorithm): mean ± std over seeds of the final score (10 determinist
 scores, each seed's score with the policy acting stochastically (DiscreteSAC sampling from its policy, DQN and QR-DQN
 epsilon-greedy at their final exploration rate; 10 episodes, env seeded 20000 + seed), its best training-episode
 return (`-`: a run from before the benchmark recorded these two; the runs CSV also has the number of training
-episodes and the mean of the last 100), wall seconds and env steps per second of training on one core (torch on 1
-thread; {os.cpu_count()} cores, other jobs may have run beside it).
+episodes, the mean of the last 100 and `train_curve`, the mean return of the training episodes that ended in each
+tenth of the steps), wall seconds and env steps per second of training on one core (torch on 1 thread;
+{os.cpu_count()} cores, other jobs may have run beside it).
 DQN and QR-DQN: the RL Zoo's hyperparameters of each task (`rl_zoo3/hyperparams/`).
 DiscreteSAC (`zoo_dqn`): the task's DQN Zoo entry for the settings both have, `{SHARED_WITH_DQN}`, its own defaults
 otherwise; (`fixed`): `{DISCRETE_SAC}` with the Zoo's gamma; each with the `target_entropy_ratio` its row names.

@@ -33,7 +33,8 @@ def test_entropy_sweeps_refuse_a_ratio_that_is_neither_a_number_nor_a_schedule(s
     assert "Traceback" not in result.stderr
 
 
-def test_classic_benchmark_run_goes_on_from_its_checkpoint(tmp_path, monkeypatch, capsys):
+@pytest.mark.parametrize("episodes_on_record", [True, False])
+def test_classic_benchmark_run_goes_on_from_its_checkpoint(tmp_path, monkeypatch, capsys, episodes_on_record):
     monkeypatch.syspath_prepend(str(BENCHMARKS))
     import discrete_sac_classic as classic
 
@@ -59,13 +60,19 @@ def test_classic_benchmark_run_goes_on_from_its_checkpoint(tmp_path, monkeypatch
         classic.run("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")
     folder = classic.checkpoint_folder("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")
     assert "step: 100\n" in (folder / "latest.yaml").read_text()
-    episodes_before_stop = len(yaml.safe_load((folder / "train_returns.yaml").read_text()))
+    episodes_before_stop = len(yaml.safe_load((folder / "train_episodes.yaml").read_text()))
+    if not episodes_on_record:  # a checkpoint from before the benchmark kept its training episodes
+        (folder / "train_episodes.yaml").unlink()
 
     monkeypatch.setattr(classic, "RunCheckpoint", original)
     row = classic.run("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")
     assert "resuming at step 100 of 300" in capsys.readouterr().out
     assert trained_steps == [300, 300] and row["timesteps"] == 300
-    assert row["train_episodes"] > episodes_before_stop > 0 and float(row["best_train_return"]) > 0
+    if episodes_on_record:
+        assert row["train_episodes"] > episodes_before_stop > 0 and float(row["best_train_return"]) > 0
+        assert len(row["train_curve"].split(" / ")) == 10
+    else:  # part of the training episodes is unknown: no summary of them rather than a wrong one
+        assert row["train_episodes"] == row["best_train_return"] == row["train_curve"] == ""
     assert not folder.exists()  # a finished run leaves no checkpoint behind
 
 
@@ -80,3 +87,12 @@ def test_classic_benchmark_adds_new_columns_to_an_older_runs_file(tmp_path, monk
     assert raw[0]["final_return"] == "500.0" and raw[0]["best_train_return"] == ""
     assert runs_file.read_text().splitlines()[0] == ",".join(classic.RUN_COLUMNS)
     assert classic.summarize(raw)[0]["best_train_per_seed"] == "-"
+
+
+def test_training_curve_averages_the_episodes_ending_in_each_tenth(monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import discrete_sac_classic as classic
+
+    episodes = [[5, -10.0], [10, -20.0], [15, -30.0], [100, 50.0]]
+    assert classic.training_curve(episodes, 100) == "-15 / -30 / - / - / - / - / - / - / - / 50"
+    assert classic.training_columns([], 100)["train_curve"] == ""
