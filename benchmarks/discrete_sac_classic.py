@@ -9,8 +9,8 @@ rest (the temperature included), and the same number of env steps as the Zoo.
 The score is the mean return of 10 deterministic evaluation episodes after training (evaluation env seeded
 10000 + seed). Every finished run is appended to `results/discrete_sac_classic_runs.csv` at once, and a run started
 again skips the runs already there, so the benchmark can be stopped and continued (across sessions too). A run
-in progress saves its model and replay buffer every 5 000 env steps under `runs/discrete_sac_classic/` and a stopped
-one goes on from there (a fresh episode, fresh random streams: not bit-for-bit the uninterrupted run).
+in progress saves its model and replay buffer every 5 000 env steps and at Ctrl-C or SIGTERM under
+`runs/discrete_sac_classic/`, and a stopped one goes on from there (a fresh episode, fresh random streams: not bit-for-bit the uninterrupted run).
 
 `--speed` measures instead the cost of one gradient step per env step: each algorithm with `train_freq=1,
 gradient_steps=1`, a (64, 64) MLP and batch 64 on CartPole-v1 for 3 000 steps after 1 000 without updates.
@@ -41,7 +41,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 from _common import RESULTS, parse_ratio, write_results
 from sb3_ecpp import DiscreteSAC
-from sb3_ecpp.training import LatestCheckpoint
+from sb3_ecpp.training import LatestCheckpoint, _sigterm_as_interrupt
 
 TASKS = ("CartPole-v1", "Acrobot-v1", "MountainCar-v0", "LunarLander-v3")
 #: Each task's score range for the target "DQN's score - 5 % of the range": from the worst return an episode can
@@ -144,8 +144,9 @@ def checkpoint_folder(task: str, algo: str, seed: int, ratio: str, dsac_settings
 def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict[str, Any]:
     """Train one (task, algorithm, seed) and evaluate it; continues from the run's checkpoint if there is one.
 
-    A resumed run starts a fresh episode and its random streams anew, so it is not bit-for-bit the run an
-    uninterrupted one would have been; its wall time adds the seconds spent before the stop.
+    Ctrl-C or SIGTERM saves the run at once. A resumed run starts a fresh episode and its random streams anew, so it
+    is not bit-for-bit the run an uninterrupted one would have been, and one stopped inside a rollout of ``train_freq``
+    steps may train up to ``train_freq - 1`` steps past its budget; its wall time adds the seconds before the stop.
     """
     base, _, variant = dsac_settings.partition("/")
     kwargs = settings(algo, task, parse_ratio(ratio), base)
@@ -170,7 +171,14 @@ def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict
     checkpoint = RunCheckpoint(folder, CHECKPOINT_EVERY, episodes)
     checkpoint.started -= spent  # its train_seconds count the time before a stop too
     begin = time.perf_counter()
-    model.learn(timesteps - done, reset_num_timesteps=done == 0, callback=checkpoint)
+    try:
+        with _sigterm_as_interrupt():
+            model.learn(timesteps - done, reset_num_timesteps=done == 0, callback=checkpoint)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep every step done so far
+        checkpoint.save(time.time() - checkpoint.started)
+        print(f"{task} {algo} seed {seed}: stopped at step {model.num_timesteps} of {timesteps}, saved in {folder}; "
+              f"the same command goes on from there", flush=True)
+        raise
     wall = spent + time.perf_counter() - begin
     eval_env = make_vec_env(task, n_envs=1, seed=10_000 + seed)
     score, _ = evaluate_policy(model, eval_env, n_eval_episodes=10, deterministic=True)
@@ -314,7 +322,11 @@ def main() -> None:
                     key = {"algo": algo, "target_entropy_ratio": str(ratio), "settings": args.dsac_settings}
                     if (task, method_label(key), seed) in done:
                         continue
-                    row = run(task, algo, seed, ratio if ratio != "" else str(DEFAULT_RATIO), args.dsac_settings)
+                    try:
+                        row = run(task, algo, seed, ratio if ratio != "" else str(DEFAULT_RATIO),
+                                  args.dsac_settings)
+                    except KeyboardInterrupt:
+                        raise SystemExit(130) from None
                     writer.writerow(row)
                     f.flush()
                     raw.append({k: str(v) for k, v in row.items()})

@@ -59,15 +59,16 @@ def test_classic_benchmark_run_goes_on_from_its_checkpoint(tmp_path, monkeypatch
     with pytest.raises(KeyboardInterrupt):
         classic.run("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")
     folder = classic.checkpoint_folder("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")
-    assert "step: 100\n" in (folder / "latest.yaml").read_text()
+    assert "step: 150\n" in (folder / "latest.yaml").read_text()  # saved at the stop, not at step 100
     episodes_before_stop = len(yaml.safe_load((folder / "train_episodes.yaml").read_text()))
     if not episodes_on_record:  # a checkpoint from before the benchmark kept its training episodes
         (folder / "train_episodes.yaml").unlink()
 
     monkeypatch.setattr(classic, "RunCheckpoint", original)
     row = classic.run("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")
-    assert "resuming at step 100 of 300" in capsys.readouterr().out
-    assert trained_steps == [300, 300] and row["timesteps"] == 300
+    assert "resuming at step 150 of 300" in capsys.readouterr().out
+    # Resumed mid-way through a rollout of DQN's train_freq (4), it may end up to 3 steps past the budget.
+    assert trained_steps[0] == trained_steps[1] and 300 <= trained_steps[0] < 304 and row["timesteps"] == 300
     if episodes_on_record:
         assert row["train_episodes"] > episodes_before_stop > 0 and float(row["best_train_return"]) > 0
         assert len(row["train_curve"].split(" / ")) == 10
