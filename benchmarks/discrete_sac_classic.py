@@ -10,7 +10,8 @@ The score is the mean return of 10 deterministic evaluation episodes after train
 10000 + seed). Every finished run is appended to `results/discrete_sac_classic_runs.csv` at once, and a run started
 again skips the runs already there, so the benchmark can be stopped and continued (across sessions too). A run
 in progress saves its model and replay buffer every 5 000 env steps and at Ctrl-C or SIGTERM under
-`runs/discrete_sac_classic/`, and a stopped one goes on from there (a fresh episode, fresh random streams: not bit-for-bit the uninterrupted run).
+`runs/discrete_sac_classic/`, and a stopped one goes on from there (a fresh episode, fresh random streams: not
+bit-for-bit the uninterrupted run).
 
 `--speed` measures instead the cost of one gradient step per env step: each algorithm with `train_freq=1,
 gradient_steps=1`, a (64, 64) MLP and batch 64 on CartPole-v1 for 3 000 steps after 1 000 without updates.
