@@ -170,8 +170,7 @@ def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict
     else:
         model = ALGOS[algo]("MlpPolicy", env, seed=seed, verbose=0, **kwargs)
     checkpoint = RunCheckpoint(folder, CHECKPOINT_EVERY, episodes)
-    checkpoint.started -= spent  # its train_seconds count the time before a stop too
-    begin = time.perf_counter()
+    checkpoint.started -= spent  # its clock counts the time before a stop too: the run's wall time
     try:
         with _sigterm_as_interrupt():
             model.learn(timesteps - done, reset_num_timesteps=done == 0, callback=checkpoint)
@@ -180,7 +179,7 @@ def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict
         print(f"{task} {algo} seed {seed}: stopped at step {model.num_timesteps} of {timesteps}, saved in {folder}; "
               f"the same command goes on from there", flush=True)
         raise
-    wall = spent + time.perf_counter() - begin
+    wall = time.time() - checkpoint.started
     eval_env = make_vec_env(task, n_envs=1, seed=10_000 + seed)
     score, _ = evaluate_policy(model, eval_env, n_eval_episodes=10, deterministic=True)
     # The same policy acting stochastically (DiscreteSAC: sampled from pi; DQN, QR-DQN: epsilon-greedy at the final
@@ -236,6 +235,11 @@ def method_label(run: Dict[str, str]) -> str:
     return f"discrete_sac (ratio {ratio if ratio.startswith('lin_') else format(float(ratio), 'g')}, {run['settings']})"
 
 
+def per_seed(runs: List[Dict[str, str]], column: str) -> str:
+    """The runs' values of ``column``, rounded, seed by seed (``-`` where a run has none)."""
+    return " / ".join(f"{float(r[column]):.0f}" if r[column] else "-" for r in runs)
+
+
 def summarize(raw: List[Dict[str, str]]) -> List[Dict[str, Any]]:
     rows = []
     for task in TASKS:
@@ -248,10 +252,8 @@ def summarize(raw: List[Dict[str, str]]) -> List[Dict[str, Any]]:
             row = dict(task=task, algo=label, seeds=len(runs), timesteps=runs[0]["timesteps"],
                        final_return=f"{scores.mean():.1f} ± {scores.std():.1f}",
                        per_seed=" / ".join(f"{s:.0f}" for s in scores),
-                       stochastic_per_seed=" / ".join(f"{float(r['stochastic_return']):.0f}"
-                                                      if r["stochastic_return"] else "-" for r in runs),
-                       best_train_per_seed=" / ".join(f"{float(r['best_train_return']):.0f}"
-                                                      if r["best_train_return"] else "-" for r in runs),
+                       stochastic_per_seed=per_seed(runs, "stochastic_return"),
+                       best_train_per_seed=per_seed(runs, "best_train_return"),
                        wall_s=f"{np.mean([float(r['wall_s']) for r in runs]):.0f}",
                        steps_per_s=f"{np.mean([float(r['steps_per_s']) for r in runs]):.0f}")
             if label != "dqn" and dqn:
