@@ -42,7 +42,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 from _common import RESULTS, parse_ratio, write_results
 from sb3_ecpp import DiscreteSAC
-from sb3_ecpp.training import LatestCheckpoint, _sigterm_as_interrupt
+from sb3_ecpp.training import LatestCheckpoint, SigtermAsInterrupt
 
 TASKS = ("CartPole-v1", "Acrobot-v1", "MountainCar-v0", "LunarLander-v3")
 #: Each task's score range for the target "DQN's score - 5 % of the range": from the worst return an episode can
@@ -172,7 +172,7 @@ def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict
     checkpoint = RunCheckpoint(folder, CHECKPOINT_EVERY, episodes)
     checkpoint.started -= spent  # its clock counts the time before a stop too: the run's wall time
     try:
-        with _sigterm_as_interrupt():
+        with SigtermAsInterrupt():
             model.learn(timesteps - done, reset_num_timesteps=done == 0, callback=checkpoint)
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep every step done so far
         checkpoint.save(time.time() - checkpoint.started)

@@ -194,7 +194,7 @@ def train_model(
     if latest is not None:
         latest.started = start
     try:
-        with _sigterm_as_interrupt():
+        with SigtermAsInterrupt():
             model.learn(timesteps - model.num_timesteps, callback=callbacks, progress_bar=progress_bar,
                         reset_num_timesteps=not _resume, tb_log_name=algo if algo != "discrete_sac" else "DiscreteSAC")
     except KeyboardInterrupt:
@@ -270,8 +270,12 @@ class LatestCheckpoint(BaseCallback):
         (self.folder / "latest.yaml").write_text(yaml.safe_dump(state, sort_keys=False))
 
 
-class _sigterm_as_interrupt:
-    """While training, SIGTERM behaves like Ctrl-C (so that the run is saved); the old handler comes back after."""
+class SigtermAsInterrupt:
+    """
+    Context manager: inside it, SIGTERM raises ``KeyboardInterrupt`` as Ctrl-C does, so that a run stopped by a job
+    scheduler or ``kill`` is saved by the same ``except KeyboardInterrupt`` path; the previous handler comes back on
+    exit. Outside the main thread (where Python cannot set signal handlers) it does nothing.
+    """
 
     def __enter__(self):
         import signal
