@@ -401,6 +401,8 @@ def test_predict_explains_the_gym_reset_tuple_and_refuses_bad_masks_and_nan():
     reset = env.reset(seed=0)
     with pytest.raises(ValueError, match=r"tuple \(observation, info\)"):
         model.predict(reset)
+    with pytest.raises(ValueError, match="mixing Gym API"):  # SB3's own words, which its tests look for
+        model.predict(reset)
     obs = reset[0]
     with pytest.raises(ValueError, match="NaN or infinite"):
         model.predict(np.full_like(obs, np.nan))
@@ -505,3 +507,74 @@ def test_the_learned_temperature_is_bounded_above():
     assert 9.0 < float(th.exp(model.log_ent_coef.detach())) <= 10.0 + 1e-4  # at the bound, then a few small steps
     with pytest.raises(ValueError, match="max_ent_coef must be a finite number > 0"):
         small_model(max_ent_coef=0.0)
+
+
+# ---------------------------------------------------------------- contract defects found with SB3's tests
+def test_masking_with_a_buffer_that_stores_no_masks_is_refused_at_construction():
+    from stable_baselines3.common.buffers import ReplayBuffer
+
+    from sb3_ecpp.envs import EnergyCoverageEnv
+
+    with pytest.raises(ValueError, match="ReplayBuffer stores none"):
+        DiscreteSAC("MlpPolicy", EnergyCoverageEnv(map="map1"), replay_buffer_class=ReplayBuffer, use_masking=True)
+
+
+def test_an_action_space_that_does_not_start_at_zero_is_refused():
+    env = IdentityEnv(space=spaces.Discrete(3, start=1))
+    with pytest.raises(ValueError, match="starts at 1"):
+        small_model(env)
+
+
+def test_a_loaded_run_keeps_its_target_update_schedule(tmp_path):
+    model = small_model(target_update_interval=3, learning_starts=10, seed=0).learn(15)
+    due = model._n_target_updates_due
+    assert due % 3 != 0  # mid-way between two target updates
+    model.save(tmp_path / "m.zip")
+    loaded = DiscreteSAC.load(tmp_path / "m.zip", env=gym.make("CartPole-v1"))
+    assert loaded._n_target_updates_due == due
+
+
+# ---------------------------------------------------------------- diagnostics
+def test_the_update_logs_what_shows_its_stability(tmp_path):
+    from stable_baselines3.common.logger import configure
+
+    from sb3_ecpp.discrete_sac.discrete_sac import DIAGNOSTIC_KEYS
+    from sb3_ecpp.envs import EnergyCoverageEnv
+
+    model = DiscreteSAC("MlpPolicy", EnergyCoverageEnv(map="paper_example", max_energy=28.0), use_masking=True,
+                        learning_starts=20, batch_size=16, policy_kwargs=dict(net_arch=[16]), seed=0)
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(120, log_interval=1)
+    rows = (tmp_path / "progress.csv").read_text().splitlines()
+    header = rows[0].split(",")
+    for key in DIAGNOSTIC_KEYS:
+        assert f"train/{key}" in header, key
+    last = dict(zip(header, rows[-1].split(",")))
+    assert float(last["train/critic_grad_norm"]) > 0 and float(last["train/actor_grad_norm"]) > 0
+    assert 0.0 <= float(last["train/masked_action_prob"]) <= 1.0
+
+
+def test_discounted_returns():
+    from sb3_ecpp.discrete_sac.diagnostics import discounted_returns
+
+    np.testing.assert_allclose(discounted_returns(np.array([1.0, 1.0, 1.0]), 0.5), [1.75, 1.5, 1.0])
+
+
+def test_critic_bias_compares_the_critics_with_the_returns_that_followed(tmp_path):
+    from stable_baselines3.common.logger import configure
+
+    from sb3_ecpp.discrete_sac.diagnostics import CriticBiasCallback
+
+    # IdentityEnv: reward 1 for naming the state, episodes of 5 steps that end by truncation
+    model = small_model(IdentityEnv(dim=2, ep_length=5), learning_starts=10, gamma=0.5, ent_coef=0.0, seed=0)
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    callback = CriticBiasCallback(window=5, max_tail_weight=0.1)
+    model.learn(200, callback=callback, log_interval=1)
+    history = callback.history
+    assert len(history["q_bias"]) == 5
+    # with gamma 0.5 the first two of the 5 steps have tail weights (1/32, 1/16) <= 0.1; returns lie in [0, 2]
+    assert all(0.0 <= r <= 2.0 for r in history["mc_return"])
+    np.testing.assert_allclose(np.array(history["q_estimate"]) - np.array(history["mc_return"]),
+                               np.array(history["q_bias"]), atol=1e-9)
+    header = (tmp_path / "progress.csv").read_text().splitlines()[0]
+    assert "diagnostics/q_bias" in header and "diagnostics/q_bias_relative" in header

@@ -18,7 +18,8 @@ from torch.nn import functional as F
 
 from sb3_ecpp.discrete_sac.buffers import MASKED_BUFFERS, MaskableDictReplayBuffer, MaskableReplayBuffer, with_masks
 from sb3_ecpp.discrete_sac.demonstrations import Demonstrations
-from sb3_ecpp.discrete_sac.policies import CnnPolicy, CoveragePolicy, DiscreteSACPolicy, MlpPolicy, MultiInputPolicy
+from sb3_ecpp.discrete_sac.policies import (CnnPolicy, CoveragePolicy, DiscreteSACPolicy, MlpPolicy, MultiInputPolicy,
+                                            masked_categorical)
 
 SelfDiscreteSAC = TypeVar("SelfDiscreteSAC", bound="DiscreteSAC")
 
@@ -32,6 +33,14 @@ PAPER_HYPERPARAMETERS: Dict[str, Any] = dict(
     batch_size=64,
     tau=0.005,
 )
+
+
+#: Keys the update logs under ``train/`` beside the losses, to show how it behaves: the critics' estimate of the
+#: replayed actions and their target (over- or underestimation that feeds itself shows as a drift of both), the
+#: gap between the twin critics, the entropy target, the gradient norms before clipping, and the probability the
+#: actor puts on actions the masks forbid (with masks).
+DIAGNOSTIC_KEYS = ("q_values", "target_q_values", "critic_disagreement", "target_entropy", "critic_grad_norm",
+                   "actor_grad_norm", "masked_action_prob")
 
 
 def soft_state_value(probs: th.Tensor, log_probs: th.Tensor, q_values: th.Tensor, ent_coef: th.Tensor) -> th.Tensor:
@@ -223,11 +232,22 @@ class DiscreteSAC(OffPolicyAlgorithm):
         self.max_grad_norm = max_grad_norm
         if bc_coef < 0:
             raise ValueError(f"bc_coef must be >= 0, got {bc_coef}")
+        start = int(getattr(getattr(self, "action_space", None), "start", 0))
+        if start != 0:
+            raise ValueError(f"DiscreteSAC needs a Discrete action space that starts at 0, this one starts at {start} "
+                             f"(Discrete({self.action_space.n}, start={start})): wrap the env so that its actions are "
+                             f"0 .. n - 1")
+        if use_masking and replay_buffer_class is not None and not issubclass(replay_buffer_class, MASKED_BUFFERS):
+            raise ValueError(f"use_masking=True needs a replay buffer that stores the action masks "
+                             f"({', '.join(b.__name__ for b in MASKED_BUFFERS)}); {replay_buffer_class.__name__} "
+                             f"stores none, so the update would run over every action")
         self.bc_coef = bc_coef
         self.demonstrations: Optional[Demonstrations] = None
         self.log_ent_coef: Optional[th.Tensor] = None
         self.ent_coef_optimizer: Optional[th.optim.Adam] = None
         self._last_action_masks: Optional[np.ndarray] = None
+        # gradient steps since the last target update, counted across train() calls and kept by save/load
+        self._n_target_updates_due = 0
         if _init_setup_model:
             self._setup_model()
 
@@ -249,7 +269,6 @@ class DiscreteSAC(OffPolicyAlgorithm):
         # Running mean and running var of batch norm layers are copied, not averaged
         self.batch_norm_stats = get_parameters_by_name(self.critic, ["running_"])
         self.batch_norm_stats_target = get_parameters_by_name(self.critic_target, ["running_"])
-        self._n_target_updates_due = 0
 
         n_actions = int(self.action_space.n)
         # "auto": computed per state from the number of valid actions (all of them without masks)
@@ -321,15 +340,18 @@ class DiscreteSAC(OffPolicyAlgorithm):
         return soft_state_value(next_probs, next_log_probs, next_q,
                                 ent_coef if self.critic_entropy else th.zeros_like(ent_coef))
 
-    def _clip(self, parameters: Any) -> None:
-        if self.max_grad_norm is not None:
-            th.nn.utils.clip_grad_norm_(parameters, self.max_grad_norm)
+    def _clip(self, parameters: Any) -> float:
+        """Clip the gradient norm to ``max_grad_norm`` (if set); return the norm before clipping."""
+        max_norm = float("inf") if self.max_grad_norm is None else self.max_grad_norm
+        return float(th.nn.utils.clip_grad_norm_(parameters, max_norm))
 
     # ------------------------------------------------------------------ the update
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         self.policy.set_training_mode(True)
         self._update_learning_rate(None)
         actor_losses, critic_losses, ent_coef_losses, ent_coefs, entropies, bc_losses = [], [], [], [], [], []
+        # What the update does to itself, to see instability rather than guess it (docs/discrete_sac.md)
+        diagnostics: Dict[str, List[float]] = {key: [] for key in DIAGNOSTIC_KEYS}
 
         for _ in range(gradient_steps):
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
@@ -337,13 +359,19 @@ class DiscreteSAC(OffPolicyAlgorithm):
             next_masks = getattr(replay_data, "next_action_masks", None)
             discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
 
-            probs, log_probs = self.actor.action_probs(replay_data.observations, masks)
+            logits = self.actor.logits(replay_data.observations)
+            probs, log_probs = masked_categorical(logits, masks)
             policy_entropy = entropy(probs, log_probs)
+            target = self._target_entropy(masks, batch_size)
+            diagnostics["target_entropy"].append(target.mean().item())
+            if masks is not None:
+                # how much of the unmasked policy sits on actions the masks forbid (the masks hide it from the env)
+                raw = th.softmax(logits.detach(), dim=1)
+                diagnostics["masked_action_prob"].append((raw * (~masks.bool()).float()).sum(dim=1).mean().item())
 
             # Temperature: the exact expectation E_a[-log pi(a|s)] is the entropy of the state
             if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
                 ent_coef = th.exp(self.log_ent_coef.detach())
-                target = self._target_entropy(masks, batch_size)
                 ent_coef_loss = (self.log_ent_coef * (policy_entropy - target).detach()).mean()
                 ent_coef_losses.append(ent_coef_loss.item())
                 self.ent_coef_optimizer.zero_grad()
@@ -369,8 +397,13 @@ class DiscreteSAC(OffPolicyAlgorithm):
             critic_losses.append(critic_loss.item())
             self.critic.optimizer.zero_grad()
             critic_loss.backward()
-            self._clip(self.critic.parameters())
+            diagnostics["critic_grad_norm"].append(self._clip(self.critic.parameters()))
             self.critic.optimizer.step()
+            with th.no_grad():
+                diagnostics["q_values"].append(th.cat(current_q, dim=1).mean().item())
+                diagnostics["target_q_values"].append(target_q.mean().item())
+                diagnostics["critic_disagreement"].append(
+                    (current_q[0] - current_q[-1]).abs().mean().item() if len(current_q) > 1 else 0.0)
 
             # Actor: E_a~pi [alpha * log pi(a|s) - Q(s, a)], with Q detached
             with th.no_grad():
@@ -383,7 +416,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
             actor_losses.append(actor_loss.item())
             self.actor.optimizer.zero_grad()
             actor_loss.backward()
-            self._clip(self.actor.parameters())
+            diagnostics["actor_grad_norm"].append(self._clip(self.actor.parameters()))
             self.actor.optimizer.step()
 
             self._n_target_updates_due += 1
@@ -403,6 +436,9 @@ class DiscreteSAC(OffPolicyAlgorithm):
             self.logger.record("train/ent_coef_loss", float(np.mean(ent_coef_losses)))
         if bc_losses:
             self.logger.record("train/bc_loss", float(np.mean(bc_losses)))
+        for key, values in diagnostics.items():
+            if values:
+                self.logger.record(f"train/{key}", float(np.mean(values)))
 
     # ------------------------------------------------------------------ demonstrations
     def add_demonstrations(self, demonstrations: Demonstrations, to_replay_buffer: bool = True) -> None:

@@ -300,9 +300,9 @@ class DiscreteSACPolicy(BasePolicy):
         """
         if isinstance(observation, tuple) and len(observation) == 2 and isinstance(observation[1], dict):
             raise ValueError(
-                "predict() got a tuple (observation, info): that is what a Gymnasium env's reset() returns, while an "
-                "SB3 VecEnv's reset() returns the observation alone. Pass the observation: obs, info = env.reset(); "
-                "model.predict(obs)"
+                "You have passed a tuple (observation, info) to predict() instead of a Numpy array or a Dict. You "
+                "are probably mixing Gym API with SB3 VecEnv API: `obs, info = env.reset()` (Gym) vs "
+                "`obs = vec_env.reset()` (SB3 VecEnv). Pass the observation: model.predict(obs)"
             )
         self.set_training_mode(False)
         obs_tensor, vectorized_env = self.obs_to_tensor(observation)
