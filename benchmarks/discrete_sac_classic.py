@@ -42,6 +42,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 from _common import RESULTS, parse_ratio, write_results
 from sb3_ecpp import DiscreteSAC
+from sb3_ecpp.files import latest_checkpoint_set
 from sb3_ecpp.training import LatestCheckpoint, SigtermAsInterrupt
 
 TASKS = ("CartPole-v1", "Acrobot-v1", "MountainCar-v0", "LunarLander-v3")
@@ -112,9 +113,8 @@ class RunCheckpoint(LatestCheckpoint):
                              for info in self.locals["infos"] if "episode" in info)
         return super()._on_step()
 
-    def save(self, train_seconds: float) -> None:
-        super().save(train_seconds)
-        (self.folder / "train_episodes.yaml").write_text(yaml.safe_dump(self.episodes))
+    def write_extra(self, folder: Path) -> None:
+        (folder / "train_episodes.yaml").write_text(yaml.safe_dump(self.episodes))
 
 
 def training_curve(episodes: List[List[float]], timesteps: int, parts: int = 10) -> str:
@@ -157,15 +157,16 @@ def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict
     env = make_vec_env(task, n_envs=1, seed=seed)
     folder = checkpoint_folder(task, algo, seed, ratio, dsac_settings)
     done, spent, episodes, episodes_complete = 0, 0.0, [], True
-    if (folder / "latest.yaml").exists():
-        state = yaml.safe_load((folder / "latest.yaml").read_text())
+    latest = latest_checkpoint_set(folder)
+    if latest is not None:
+        state = yaml.safe_load((latest / "state.yaml").read_text())
         done, spent = int(state["step"]), float(state["train_seconds"])
         # A checkpoint written before the benchmark recorded training episodes has none of those before the stop.
-        episodes_complete = (folder / "train_episodes.yaml").exists()
+        episodes_complete = (latest / "train_episodes.yaml").exists()
         if episodes_complete:
-            episodes = yaml.safe_load((folder / "train_episodes.yaml").read_text()) or []
-        model = ALGOS[algo].load(folder / "latest.zip", env=env)
-        model.load_replay_buffer(folder / "latest_replay_buffer.pkl")
+            episodes = yaml.safe_load((latest / "train_episodes.yaml").read_text()) or []
+        model = ALGOS[algo].load(latest / "model.zip", env=env)
+        model.load_replay_buffer(latest / "replay_buffer.pkl")
         print(f"{task} {algo} seed {seed}: resuming at step {done} of {timesteps}", flush=True)
     else:
         model = ALGOS[algo]("MlpPolicy", env, seed=seed, verbose=0, **kwargs)

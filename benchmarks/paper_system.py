@@ -40,6 +40,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from _common import RESULTS, write_results
 from sb3_ecpp.callbacks import EpisodeLogCallback
 from sb3_ecpp.paper import TABLE3
+from sb3_ecpp.files import latest_checkpoint_set
 from sb3_ecpp.recipe import PRESETS
 from sb3_ecpp.training import CHECKPOINTS, TrainingInterrupted, resume_training, train_model
 
@@ -81,7 +82,7 @@ def train(map_name: str, args: argparse.Namespace) -> None:
         return
     log = EpisodeLogCallback(out / "episodes.csv")
     callbacks = [log, StopAtBudget(log, args.episodes, args.timesteps)]
-    if status in ("running", "interrupted") and (out / CHECKPOINTS / "latest.zip").exists():
+    if status in ("running", "interrupted") and latest_checkpoint_set(out / CHECKPOINTS) is not None:
         print(f"{out.name}: resuming from its latest checkpoint")
         resume_training(out, progress_bar=True, extra_callbacks=callbacks)
     else:
@@ -120,9 +121,9 @@ def run_rows(folder: Path) -> Optional[Tuple[Dict, List[Dict]]]:
     coverage = np.array([float(e["coverage"]) for e in episodes]) * 100
     failed = sum(float(e["violations"]) > 0 or float(e["stranded"]) > 0 for e in episodes)
     config = yaml.safe_load((folder / "config.yaml").read_text()) or {}
-    latest = folder / CHECKPOINTS / "latest.yaml"
+    latest = latest_checkpoint_set(folder / CHECKPOINTS)
     seconds = (config.get("train_seconds") if config.get("status") == "complete" else
-               (yaml.safe_load(latest.read_text()) or {}).get("train_seconds") if latest.exists() else None)
+               (yaml.safe_load((latest / "state.yaml").read_text()) or {}).get("train_seconds") if latest else None)
     arguments = config.get("arguments") or {}
     paper = TABLE3.get((arguments.get("env_kwargs") or {}).get("map", ""), {}).get("discrete_sac", ("", "", "", ""))
     best = yaml.safe_load((folder / EVALUATION).read_text()) if (folder / EVALUATION).exists() else {}

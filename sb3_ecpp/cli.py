@@ -272,6 +272,7 @@ def plan(args: argparse.Namespace) -> int:
     With no FIELD it plans the example field shipped with the package.
     """
     from sb3_ecpp.envs import EnergyCoverageEnv, plot_episode
+    from sb3_ecpp.files import replace_folder
     from sb3_ecpp.planners import PLANNERS, LearnedPlanner
     from sb3_ecpp.routes import plan_route, write_route_geojson, write_waypoints
 
@@ -305,19 +306,9 @@ def plan(args: argparse.Namespace) -> int:
     print(f"Planning {label} ({n_rows} x {n_cols} cells of {args.cell_size:g} m, {env.grid_map.n_free} to cover, "
           f"{len(env.grid_map.charger_cells)} chargers) with {args.planner}...")
     route = plan_route(planner, env, seed=args.seed, progress_bar=True)
-    out = Path(args.out)
-    written = [out / "waypoints.csv"]
-    write_waypoints(route, written[0], args.cell_size, georeference)
-    if georeference is not None:
-        written += [out / "route.geojson", out / "route_local.geojson"]
-        write_route_geojson(route, written[1], georeference, lonlat=True)
-        write_route_geojson(route, written[2], georeference, lonlat=False)
     info = route.info
-    written += [out / "route.png", out / "summary.txt"]
-    plot_episode(env.grid_map, route.cells, str(out / "route.png"), covered=env.covered,
-                 recharge_points=env.recharge_points,
-                 title=f"{args.planner} on {env.grid_map.name or label}: {route.moves * args.cell_size:g} m, "
-                       f"{info['recharges']} recharges")
+    names = ["waypoints.csv"] + (["route.geojson", "route_local.geojson"] if georeference is not None else [])
+    names += ["route.png", "summary.txt"]
     rows = [
         ("coverage", f"{100 * info['coverage']:.1f} % ({info['cells_covered']}/{info['reachable_cells']} cells)"),
         ("success", info["success"]), ("violations", info["violations"]), ("stranded", info["stranded"]),
@@ -330,7 +321,20 @@ def plan(args: argparse.Namespace) -> int:
         rows.append(("CRS", f"{georeference.crs} (grid turned {georeference.angle:.1f} degrees from east)"))
     summary = [f"{args.planner} on {label} (E_max {env.max_energy:g}, cells of {args.cell_size:g} m):"]
     summary += [f"  {key:14s} {value}" for key, value in rows]
-    (out / "summary.txt").write_text("\n".join(summary) + "\n")
+
+    def write(folder: Path) -> None:  # the route's files as one set: --out holds the old set or this one
+        write_waypoints(route, folder / "waypoints.csv", args.cell_size, georeference)
+        if georeference is not None:
+            write_route_geojson(route, folder / "route.geojson", georeference, lonlat=True)
+            write_route_geojson(route, folder / "route_local.geojson", georeference, lonlat=False)
+        plot_episode(env.grid_map, route.cells, str(folder / "route.png"), covered=env.covered,
+                     recharge_points=env.recharge_points,
+                     title=f"{args.planner} on {env.grid_map.name or label}: {route.moves * args.cell_size:g} m, "
+                           f"{info['recharges']} recharges")
+        (folder / "summary.txt").write_text("\n".join(summary) + "\n")
+
+    out = replace_folder(args.out, write)
+    written = [out / name for name in names]
     print("\n".join(summary))
     print(f"Written: {', '.join(str(path) for path in written)}")
     return 0 if info["success"] else 1
@@ -517,12 +521,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _check_out(args: argparse.Namespace) -> None:
     """Refuse an ``--out`` that cannot be written, or that holds another run's results, before any work."""
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} is a file, not a folder")
+    from sb3_ecpp.files import MARKER, check_output_folder
+
+    out = check_output_folder(args.out)  # not a system folder, a link or a file
     if getattr(args, "overwrite", True) is False and out.is_dir() and any(out.iterdir()):
         raise ValueError(f"--out {out} already holds results; pass --overwrite to replace them, or choose another "
                          "--out")
+    if args.func is plan and out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists():
+        raise ValueError(f"--out {out} holds files that sb3-ecpp plan did not write; --overwrite replaces only a "
+                         "folder of an earlier plan: choose an empty or new folder")
     try:
         out.mkdir(parents=True, exist_ok=True)
         probe = out / ".sb3-ecpp-write-test"

@@ -29,6 +29,7 @@ METHODS_FOLDER = "methods"
 def _train_or_resume(env_kwargs: Dict[str, Any], timesteps: int, run: Path, training_kwargs: Dict[str, Any],
                      log: Callable[[str], None]):
     """DiscreteSAC for the comparison: the finished run in ``run`` if there is one, resumed if interrupted."""
+    from sb3_ecpp.files import latest_checkpoint_set
     from sb3_ecpp.training import CHECKPOINTS, TrainedPolicy, resume_training, train_model
 
     config_file = run / "config.yaml"
@@ -36,7 +37,7 @@ def _train_or_resume(env_kwargs: Dict[str, Any], timesteps: int, run: Path, trai
     if status == "complete":
         log(f"DiscreteSAC: the finished run in {run} is used")
         return TrainedPolicy.load(run, device=training_kwargs.get("device", "auto"))
-    if status in ("running", "interrupted") and (run / CHECKPOINTS / "latest.zip").exists():
+    if status in ("running", "interrupted") and latest_checkpoint_set(run / CHECKPOINTS) is not None:
         log(f"DiscreteSAC: resuming the run in {run} from its latest checkpoint")
         model, config = resume_training(run, device=training_kwargs.get("device", "auto"),
                                         progress_bar=training_kwargs.get("progress_bar", False),

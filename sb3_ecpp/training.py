@@ -22,6 +22,7 @@ from sb3_ecpp.callbacks import CoverageEvalCallback, CoverageMetricsCallback
 from sb3_ecpp.demonstrations import collect_demonstrations
 from sb3_ecpp.discrete_sac import DiscreteSAC
 from sb3_ecpp.envs import EgocentricView, EnergyCoverageEnv, FrameHistory, SafetyShield
+from sb3_ecpp.files import atomic_write, atomic_write_text, latest_checkpoint_set, write_checkpoint_set
 from sb3_ecpp.recipe import (  # noqa: F401  (the recipe's names, also read from here)
     DEMONSTRATION_DEFAULTS,
     EGOCENTRIC_RADIUS,
@@ -143,8 +144,8 @@ def train_model(
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         if not _resume:
-            (out / "config.yaml").write_text(yaml.safe_dump(dict(status="running", arguments=arguments),
-                                                            sort_keys=False))
+            atomic_write_text(out / "config.yaml", yaml.safe_dump(dict(status="running", arguments=arguments),
+                                                                  sort_keys=False))
     settings = chosen.hyperparameters()
     factory = make_env_factory(env_kwargs, history, chosen.shielded, view)
     env = make_vec_env(factory, n_envs=1, seed=seed)
@@ -154,11 +155,13 @@ def train_model(
     state: Dict[str, Any] = {}
     if _resume:
         assert checkpoint_dir is not None
-        state = yaml.safe_load((checkpoint_dir / "latest.yaml").read_text())
-        model = ALGORITHMS[algo].load(checkpoint_dir / "latest.zip", env=env, device=device,
+        latest_set = latest_checkpoint_set(checkpoint_dir)
+        assert latest_set is not None  # resume_training checked
+        state = yaml.safe_load((latest_set / "state.yaml").read_text())
+        model = ALGORITHMS[algo].load(latest_set / "model.zip", env=env, device=device,
                                       tensorboard_log=tensorboard_log)
-        if hasattr(model, "load_replay_buffer") and (checkpoint_dir / "latest_replay_buffer.pkl").exists():
-            model.load_replay_buffer(checkpoint_dir / "latest_replay_buffer.pkl")
+        if hasattr(model, "load_replay_buffer") and (latest_set / "replay_buffer.pkl").exists():
+            model.load_replay_buffer(latest_set / "replay_buffer.pkl")
     demo_summary = None
     if demonstrations > 0:
         assert isinstance(model, DiscreteSAC)
@@ -201,13 +204,13 @@ def train_model(
         if latest is None:
             raise
         latest.save(time.time() - start)
-        (out / "config.yaml").write_text(yaml.safe_dump(dict(  # type: ignore[operator]
+        atomic_write_text(out / "config.yaml", yaml.safe_dump(dict(  # type: ignore[operator]
             status="interrupted", step=int(model.num_timesteps), arguments=arguments), sort_keys=False))
         raise TrainingInterrupted(out, int(model.num_timesteps), timesteps) from None
     train_seconds = round(time.time() - start, 1)
     if checkpoints is not None and checkpoints.best_parameters is not None:
         if out is not None:
-            model.save(out / "last_model.zip")  # the final weights, before the best checkpoint replaces them
+            atomic_write(out / "last_model.zip", model.save)  # the final weights, before the best checkpoint replaces them
         model.set_parameters(checkpoints.best_parameters, exact_match=True)
     config = dict(status="complete", arguments=arguments,
                   train_config=_plain(TrainConfig.from_arguments(arguments).to_dict()),
@@ -224,12 +227,13 @@ def train_model(
             config["checkpoint"].update(last_coverage_pct=float(checkpoints.last_summary["coverage_pct"].mean),
                                         last_path_length=float(checkpoints.last_summary["path_length"].mean))
     if out is not None:
-        model.save(out / "model.zip")
-        (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+        atomic_write(out / "model.zip", model.save)
+        atomic_write_text(out / "config.yaml", yaml.safe_dump(config, sort_keys=False))
     return model, config
 
 
-#: Where a run keeps its checkpoints: ``best_model.zip`` and ``latest.zip`` / ``latest_replay_buffer.pkl`` / ``latest.yaml``.
+#: Where a run keeps its checkpoints: ``best_model.zip`` and the latest set (``model.zip``, ``replay_buffer.pkl``,
+#: ``state.yaml``) in a folder named by the pointer file ``LATEST`` (:func:`sb3_ecpp.files.write_checkpoint_set`).
 CHECKPOINTS = "checkpoints"
 
 
@@ -243,7 +247,11 @@ class TrainingInterrupted(Exception):
 
 
 class LatestCheckpoint(BaseCallback):
-    """Every ``every`` steps: the latest weights, the replay buffer and the checkpoint selection state, on disk."""
+    """
+    Every ``every`` steps: the latest weights, the replay buffer and the checkpoint selection state, on disk as one
+    set that becomes current only once all of it is written; the previous set stays until then, so a run killed at
+    any moment (``kill -9``, an OOM kill, a power loss) resumes from a complete checkpoint.
+    """
 
     def __init__(self, folder: Path, every: int, selection: Optional[CoverageEvalCallback] = None,
                  pretrain_loss: Optional[float] = None):
@@ -257,17 +265,24 @@ class LatestCheckpoint(BaseCallback):
         return True
 
     def save(self, train_seconds: float) -> None:
-        self.folder.mkdir(parents=True, exist_ok=True)
-        self.model.save(self.folder / "latest.zip")
-        if hasattr(self.model, "save_replay_buffer"):
-            self.model.save_replay_buffer(self.folder / "latest_replay_buffer.pkl")
         state: Dict[str, Any] = dict(step=int(self.model.num_timesteps), train_seconds=round(train_seconds, 1),
                                      pretrain_loss=self.pretrain_loss)
         if self.selection is not None and self.selection.best_timestep is not None:
             state.update(best_step=int(self.selection.best_timestep),
                          best_coverage_pct=float(self.selection.best_score[0]),
                          best_return=float(self.selection.best_score[1]))
-        (self.folder / "latest.yaml").write_text(yaml.safe_dump(state, sort_keys=False))
+
+        def write(folder: Path) -> None:
+            self.model.save(folder / "model.zip")
+            if hasattr(self.model, "save_replay_buffer"):
+                self.model.save_replay_buffer(folder / "replay_buffer.pkl")
+            (folder / "state.yaml").write_text(yaml.safe_dump(state, sort_keys=False))
+            self.write_extra(folder)
+
+        write_checkpoint_set(self.folder, state["step"], write)
+
+    def write_extra(self, folder: Path) -> None:
+        """Write what a subclass needs to resume into the new set's ``folder`` (nothing here)."""
 
 
 class SigtermAsInterrupt:
@@ -316,7 +331,7 @@ def resume_training(out: Path, device: str = "auto", progress_bar: bool = False,
         raise ValueError(f"--resume {out}: config.yaml holds no run arguments (written by an older version?)")
     if config.get("status") == "complete":
         raise ValueError(f"--resume {out}: that run is complete ({config['arguments']['timesteps']} steps)")
-    if not (out / CHECKPOINTS / "latest.zip").exists():
+    if latest_checkpoint_set(out / CHECKPOINTS) is None:
         raise FileNotFoundError(f"--resume {out}: no checkpoint yet (the run stopped before its first one); "
                                 "start it again")
     arguments = dict(config["arguments"])

@@ -7,6 +7,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from sb3_ecpp.files import latest_checkpoint_set
+
 BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
 
 
@@ -59,10 +61,11 @@ def test_classic_benchmark_run_goes_on_from_its_checkpoint(tmp_path, monkeypatch
     with pytest.raises(KeyboardInterrupt):
         classic.run("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")
     folder = classic.checkpoint_folder("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")
-    assert "step: 150\n" in (folder / "latest.yaml").read_text()  # saved at the stop, not at step 100
-    episodes_before_stop = len(yaml.safe_load((folder / "train_episodes.yaml").read_text()))
+    latest = latest_checkpoint_set(folder)
+    assert "step: 150\n" in (latest / "state.yaml").read_text()  # saved at the stop, not at step 100
+    episodes_before_stop = len(yaml.safe_load((latest / "train_episodes.yaml").read_text()))
     if not episodes_on_record:  # a checkpoint from before the benchmark kept its training episodes
-        (folder / "train_episodes.yaml").unlink()
+        (latest / "train_episodes.yaml").unlink()
 
     monkeypatch.setattr(classic, "RunCheckpoint", original)
     row = classic.run("CartPole-v1", "dqn", 0, "0.1", "zoo_dqn")

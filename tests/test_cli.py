@@ -2,6 +2,7 @@ import pytest
 import yaml
 
 from sb3_ecpp.cli import main
+from sb3_ecpp.files import latest_checkpoint_set
 
 
 def test_demo_runs_with_defaults(tmp_path, capsys):
@@ -239,7 +240,7 @@ def test_train_interrupted_after_its_first_checkpoint_keeps_it_and_resumes(tmp_p
                "--eval-freq", "300", "--eval-episodes", "1", "--out", str(out)]
     worker = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                               env={**os.environ, "OMP_NUM_THREADS": "1"})
-    latest = out / "checkpoints" / "latest.yaml"
+    latest = out / "checkpoints" / "LATEST"
     deadline = time.time() + 240
     while not latest.exists() and worker.poll() is None and time.time() < deadline:
         time.sleep(0.2)
@@ -250,7 +251,8 @@ def test_train_interrupted_after_its_first_checkpoint_keeps_it_and_resumes(tmp_p
     assert "Resume with: sb3-ecpp train --resume" in err and "Traceback" not in err
     config = yaml.safe_load((out / "config.yaml").read_text())
     assert config["status"] == "interrupted" and 300 <= config["step"] < 3000
-    assert (out / "checkpoints" / "best_model.zip").exists() and (out / "checkpoints" / "latest.zip").exists()
+    assert (out / "checkpoints" / "best_model.zip").exists()
+    assert (latest_checkpoint_set(out / "checkpoints") / "model.zip").exists()
     done = subprocess.run([sys.executable, "-m", "sb3_ecpp.cli", "train", "--resume", str(out)],
                           capture_output=True, text=True, timeout=400)
     assert done.returncode == 0, done.stderr[-2000:]

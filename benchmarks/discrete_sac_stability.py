@@ -1,0 +1,320 @@
+"""Why DiscreteSAC loses what it learns: its own diagnostics on the cases where it does, against env steps.
+
+Each case is a run where DiscreteSAC was seen to fail (docs/discrete_sac.md):
+
+- `her`: SB3's current `test_performance_her` (BitFlipping 10 bits, 2 envs, learning rate 2e-3, `learning_starts` 20,
+  batch 32, 1 500 steps; success over the last 50 training episodes, SB3 asks DQN for > 0.9), seeds 0-2;
+- `masked_identity`: sb3-contrib's current `test_identity` (`InvalidActionEnvDiscrete(dim=70, n_invalid_actions=55)`,
+  gamma 0.1, 2 048 steps, then 20 masked evaluation episodes; the bar is 90), seeds 0-2;
+- `acrobot`: Acrobot-v1 seed 1 and `lunarlander`: LunarLander-v3 seeds 0 and 1, with the settings and budgets of
+  `discrete_sac_classic.py` (the RL Zoo's DQN entry for what both algorithms have);
+- `paper_map1`: the paper's system (`PRESETS["paper"]`) with the pooled ("fast") extractor on Map 1, 30 000 steps.
+
+A `--variant` is a named set of DiscreteSAC constructor options (`VARIANTS` below), so a remedy is measured on the
+same cases as the default. Every run logs SB3's logger keys to CSV: the update's `train/` diagnostics (entropy and
+its target, temperature, the critics' estimate and target, their disagreement, gradient norms, the probability on
+masked actions) and `diagnostics/q_bias` (the critics against the discounted soft return that really followed, from
+:class:`sb3_ecpp.discrete_sac.diagnostics.CriticBiasCallback`).
+
+Long runs save their model and replay buffer every 5 000 steps (and at Ctrl-C / SIGTERM) under
+`runs/discrete_sac_stability/`, and a run started again goes on from there; finished runs are recorded in
+`results/discrete_sac_stability_runs.csv` and skipped.
+
+`--report` writes `results/discrete_sac_stability.{md,csv,png}` from the runs on disk: per case and variant the score
+and, for the curves, the logged keys against env steps.
+
+Usage: python discrete_sac_stability.py [--cases her masked_identity acrobot lunarlander paper_map1]
+                                        [--variants default ...] [--threads 1]
+       python discrete_sac_stability.py --report
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import shutil
+import time
+from functools import partial
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Optional, Tuple
+
+import numpy as np
+import torch as th
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.logger import configure
+
+from _common import RESULTS, write_results
+from sb3_ecpp import DiscreteSAC
+from sb3_ecpp.discrete_sac.diagnostics import CriticBiasCallback
+
+#: A case's model, its budget in env steps and its score function.
+Case = Tuple[DiscreteSAC, int, Callable[[DiscreteSAC], float]]
+RUNS = Path(__file__).resolve().parent / "runs" / "discrete_sac_stability"
+RUNS_FILE = RESULTS / "discrete_sac_stability_runs.csv"
+CURVES_FILE = RESULTS / "discrete_sac_stability_curves.csv"
+CHECKPOINT_EVERY = 5_000
+#: The logged keys kept for the curves.
+CURVE_KEYS = ("rollout/ep_rew_mean", "rollout/success_rate", "train/entropy", "train/target_entropy",
+              "train/ent_coef", "train/q_values", "train/target_q_values", "train/critic_disagreement",
+              "train/critic_loss", "train/actor_loss", "train/critic_grad_norm", "train/actor_grad_norm",
+              "train/masked_action_prob", "diagnostics/q_estimate", "diagnostics/mc_return", "diagnostics/q_bias")
+
+#: Remedies, each a set of constructor options measured against the default on every case.
+VARIANTS: Dict[str, Dict[str, Any]] = {
+    "default": {},
+}
+
+
+# ---------------------------------------------------------------- the cases
+def her_case(seed: int, options: Dict[str, Any]) -> Case:
+    from stable_baselines3 import HerReplayBuffer
+    from stable_baselines3.common.envs import BitFlippingEnv
+
+    env = make_vec_env(lambda: BitFlippingEnv(n_bits=10, continuous=False), n_envs=2)
+    test_settings = dict(replay_buffer_kwargs=dict(n_sampled_goal=5, goal_selection_strategy="future"),
+                         learning_rate=2e-3, train_freq=1, gradient_steps=2, learning_starts=20, batch_size=32,
+                         buffer_size=int(1e5), stats_window_size=50)
+    model = DiscreteSAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer, seed=seed,
+                        **{**test_settings, **options})
+    return model, 1_500, lambda m: float(np.mean(m.ep_success_buffer))
+
+
+def masked_identity_case(seed: int, options: Dict[str, Any]) -> Case:
+    from sb3_contrib.common.envs import InvalidActionEnvDiscrete
+    from sb3_contrib.common.maskable.evaluation import evaluate_policy
+
+    np.random.seed(seed)  # the env draws its masks from numpy's global generator
+    model = DiscreteSAC("MlpPolicy", InvalidActionEnvDiscrete(dim=70, n_invalid_actions=55), seed=seed,
+                        use_masking=True, **{"gamma": 0.1, **options})
+
+    def score(m: DiscreteSAC) -> float:
+        env = InvalidActionEnvDiscrete(dim=70, n_invalid_actions=55)
+        return float(evaluate_policy(m, env, n_eval_episodes=20, warn=False)[0])
+
+    return model, 2_048, score
+
+
+def classic_case(task: str, seed: int, options: Dict[str, Any]) -> Case:
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    from discrete_sac_classic import settings
+
+    kwargs = settings("discrete_sac", task, ratio=0.1)  # what discrete_sac_classic.py runs
+    timesteps = int(kwargs.pop("n_timesteps"))
+    kwargs.pop("target_entropy_ratio")
+    env = make_vec_env(task, n_envs=1, seed=seed)
+    model = DiscreteSAC("MlpPolicy", env, seed=seed, **{**kwargs, **options})
+
+    def score(m: DiscreteSAC) -> float:
+        eval_env = make_vec_env(task, n_envs=1, seed=10_000 + seed)
+        return float(evaluate_policy(m, eval_env, n_eval_episodes=10, deterministic=True)[0])
+
+    return model, timesteps, score
+
+
+def paper_case(seed: int, options: Dict[str, Any]) -> Case:
+    from sb3_ecpp.evaluation import evaluate
+    from sb3_ecpp.recipe import PRESETS
+    from sb3_ecpp.training import make_env_factory
+
+    config = PRESETS["paper"].replace(extractor="fast")
+    factory = make_env_factory(config.env_kwargs({"map": "map1"}), view=config.view)
+    model = DiscreteSAC(env=make_vec_env(factory, n_envs=1, seed=seed), seed=seed,
+                        **{**config.hyperparameters(), **options})
+
+    def score(m: DiscreteSAC) -> float:  # coverage % of 5 deterministic episodes
+        return 100.0 * float(evaluate(m, factory(), n_episodes=5, seed=50_000).summary["coverage"]["mean"])
+
+    return model, 30_000, score
+
+
+#: Each case's runs: a name and a builder taking the variant's options.
+CASES: Dict[str, List[Tuple[str, Callable[[Dict[str, Any]], Case]]]] = {
+    "her": [(f"her_seed{s}", partial(her_case, s)) for s in (0, 1, 2)],
+    "masked_identity": [(f"masked_identity_seed{s}", partial(masked_identity_case, s)) for s in (0, 1, 2)],
+    "acrobot": [("acrobot_seed1", partial(classic_case, "Acrobot-v1", 1))],
+    "lunarlander": [(f"lunarlander_seed{s}", partial(classic_case, "LunarLander-v3", s)) for s in (0, 1)],
+    "paper_map1": [("paper_map1_seed0", partial(paper_case, 0))],
+}
+RUN_COLUMNS = ["case", "run", "variant", "timesteps", "score", "wall_s"]
+
+
+# ---------------------------------------------------------------- running, checkpoints and resume
+class Checkpoint(BaseCallback):
+    """Every ``every`` steps: the model and its replay buffer in ``folder``, each written whole before it replaces
+    the previous one, and the step in ``state.yaml`` last, so that a kill leaves the previous complete set."""
+
+    def __init__(self, folder: Path, every: int, seconds_before: float):
+        super().__init__()
+        self.folder, self.every, self.seconds_before = folder, every, seconds_before
+        self.started = time.time()
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps % self.every < self.training_env.num_envs and self.num_timesteps >= self.every:
+            self.save()
+        return True
+
+    def save(self) -> None:
+        for name, writer in (("model.zip", self.model.save), ("replay_buffer.pkl", self.model.save_replay_buffer)):
+            partial = self.folder / f"partial_{name}"
+            writer(partial)
+            os.replace(partial, self.folder / name)
+        state = dict(step=int(self.model.num_timesteps),
+                     wall_s=round(self.seconds_before + time.time() - self.started, 1))
+        partial = self.folder / "partial_state.yaml"
+        partial.write_text(yaml.safe_dump(state))
+        os.replace(partial, self.folder / "state.yaml")
+
+
+def run_one(case: str, run: str, variant: str, build: Callable[[Dict[str, Any]], Case]) -> Dict:
+    folder = RUNS / f"{run}_{variant}"
+    folder.mkdir(parents=True, exist_ok=True)
+    model, timesteps, score = build(VARIANTS[variant])
+    state_file = folder / "state.yaml"
+    seconds_before = 0.0
+    if state_file.exists():
+        state = yaml.safe_load(state_file.read_text())
+        model = DiscreteSAC.load(folder / "model.zip", env=model.env)
+        model.load_replay_buffer(folder / "replay_buffer.pkl")
+        seconds_before = float(state["wall_s"])
+        print(f"{run} {variant}: resuming at step {state['step']}")
+    segment = int(model.num_timesteps)
+    model.set_logger(configure(str(folder / f"log_from_{segment}"), ["csv"]))
+    checkpoint = Checkpoint(folder, CHECKPOINT_EVERY, seconds_before)
+    started = time.time()
+    try:
+        model.learn(timesteps - segment, callback=CallbackList([CriticBiasCallback(), checkpoint]),
+                    log_interval=1 if timesteps > 10_000 else 4, reset_num_timesteps=segment == 0)
+    except KeyboardInterrupt:
+        if timesteps > CHECKPOINT_EVERY:
+            checkpoint.save()
+            print(f"{run} {variant}: saved at step {model.num_timesteps}; run the same command to go on")
+        raise
+    result = dict(case=case, run=run, variant=variant, timesteps=int(model.num_timesteps), score=score(model),
+                  wall_s=round(seconds_before + time.time() - started, 1))
+    keep_curves(folder, run, variant)
+    with open(RUNS_FILE, "a", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=RUN_COLUMNS)
+        if handle.tell() == 0:
+            writer.writeheader()
+        writer.writerow(result)
+    print(result)
+    return result
+
+
+def keep_curves(folder: Path, run: str, variant: str) -> None:
+    """Append the run's logged curves (every segment, in step order) to the committed curves file."""
+    rows: List[Dict[str, str]] = []
+    for log in sorted(folder.glob("log_from_*"), key=lambda p: int(p.name.split("_")[-1])):
+        with open(log / "progress.csv") as handle:
+            rows.extend(csv.DictReader(handle))
+    columns = ["run", "variant", "step", *CURVE_KEYS]
+    with open(CURVES_FILE, "a", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=columns)
+        if handle.tell() == 0:
+            writer.writeheader()
+        for row in rows:
+            writer.writerow(dict(run=run, variant=variant, step=row.get("time/total_timesteps", ""),
+                                 **{k: row.get(k, "") for k in CURVE_KEYS}))
+
+
+def finished_runs() -> set:
+    if not RUNS_FILE.exists():
+        return set()
+    with open(RUNS_FILE) as handle:
+        return {(row["run"], row["variant"]) for row in csv.DictReader(handle)}
+
+
+# ---------------------------------------------------------------- the report
+def read_csv(path: Path) -> List[Dict[str, str]]:
+    if not path.exists():
+        return []
+    with open(path) as handle:
+        return list(csv.DictReader(handle))
+
+
+def number(value: str) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return float("nan")
+
+
+PANELS = (("return", ("rollout/ep_rew_mean",)), ("entropy and its target", ("train/entropy", "train/target_entropy")),
+          ("temperature", ("train/ent_coef",)),
+          ("critics vs. the soft return", ("diagnostics/q_estimate", "diagnostics/mc_return")),
+          ("critics' estimate and target", ("train/q_values", "train/target_q_values")),
+          ("gradient norms", ("train/critic_grad_norm", "train/actor_grad_norm")))
+
+
+def report() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = read_csv(RUNS_FILE)
+    curves = read_csv(CURVES_FILE)
+    keys = sorted({(r["run"], r["variant"]) for r in curves})
+    if keys:
+        fig, axes = plt.subplots(len(keys), len(PANELS), figsize=(3.2 * len(PANELS), 2.3 * len(keys)), squeeze=False)
+        for i, (run, variant) in enumerate(keys):
+            rows = [r for r in curves if r["run"] == run and r["variant"] == variant]
+            steps = np.array([number(r["step"]) for r in rows])
+            for j, (title, panel_keys) in enumerate(PANELS):
+                ax = axes[i][j]
+                for key in panel_keys:
+                    values = np.array([number(r[key]) for r in rows])
+                    ok = np.isfinite(values)
+                    ax.plot(steps[ok], values[ok], label=key.split("/")[-1], lw=1)
+                if title == "temperature":
+                    ax.set_yscale("log")
+                ax.set_title(f"{run} [{variant}]\n{title}" if j == 0 else title, fontsize=8)
+                ax.tick_params(labelsize=7)
+                if len(panel_keys) > 1:
+                    ax.legend(fontsize=6)
+        fig.tight_layout()
+        fig.savefig(RESULTS / "discrete_sac_stability.png", dpi=80)
+        plt.close(fig)
+    table_rows = [dict(case=r["case"], run=r["run"], variant=r["variant"], timesteps=r["timesteps"],
+                       score=f"{number(r['score']):.3g}", wall_s=r["wall_s"]) for r in runs]
+    write_results("discrete_sac_stability", "Why DiscreteSAC loses what it learns: its diagnostics on the failing cases",
+                  table_rows, ["case", "run", "variant", "timesteps", "score", "wall_s"], NOTES)
+
+
+NOTES = """
+`score`: `her` the success rate of the last 50 training episodes (SB3's criterion, bar 0.9); `masked_identity` the
+mean reward of 20 masked evaluation episodes (bar 90); `acrobot` / `lunarlander` the mean return of 10 deterministic
+evaluation episodes; `paper_map1` the coverage % of 5 deterministic episodes. Curves (png, and every logged value in
+`discrete_sac_stability_curves.csv`): per run, the training return, the entropy against its target, the temperature,
+the critics' estimate against the soft return that followed (`diagnostics/`), the critics' estimate and target of
+the replayed actions (`train/`), and the gradient norms. One core per run.
+"""
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--cases", nargs="+", choices=sorted(CASES), default=list(CASES))
+    parser.add_argument("--variants", nargs="+", choices=sorted(VARIANTS), default=["default"])
+    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (1: robust on a busy machine)")
+    parser.add_argument("--report", action="store_true", help="only write the results from the runs on disk")
+    args = parser.parse_args()
+    if not args.report:
+        th.set_num_threads(args.threads)
+        done = finished_runs()
+        for case in args.cases:
+            for run, build in CASES[case]:
+                for variant in args.variants:
+                    if (run, variant) in done:
+                        print(f"{run} {variant}: done")
+                        continue
+                    run_one(case, run, variant, build)
+                    shutil.rmtree(RUNS / f"{run}_{variant}", ignore_errors=True)  # its curves and score are kept
+    report()
+
+
+if __name__ == "__main__":
+    main()

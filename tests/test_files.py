@@ -1,0 +1,204 @@
+"""Result files survive a kill: atomic writes, checkpoint sets that resume, route folders replaced whole."""
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+import yaml
+
+from sb3_ecpp.files import (MARKER, atomic_write_text, check_output_folder, latest_checkpoint_set, replace_folder,
+                            write_checkpoint_set)
+
+
+def test_a_failed_write_leaves_the_old_file_and_no_partial_one(tmp_path):
+    target = tmp_path / "route.csv"
+    target.write_text("old")
+
+    def broken(path):
+        path.write_text("half")
+        raise RuntimeError("disk full")
+
+    from sb3_ecpp.files import atomic_write
+
+    with pytest.raises(RuntimeError):
+        atomic_write(target, broken)
+    assert target.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["route.csv"]
+
+
+def test_a_symbolic_link_at_the_target_is_replaced_not_followed(tmp_path):
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep me")
+    link = tmp_path / "waypoints.csv"
+    link.symlink_to(victim)
+    atomic_write_text(link, "new route")
+    assert victim.read_text() == "keep me"
+    assert not link.is_symlink() and link.read_text() == "new route"
+
+
+@pytest.mark.parametrize("folder", ["/etc", "/usr/lib", "/", "/proc/self"])
+def test_system_folders_are_refused(folder):
+    with pytest.raises(ValueError, match="--out"):
+        check_output_folder(folder)
+
+
+def test_an_output_folder_that_is_a_link_or_a_file_is_refused(tmp_path):
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    with pytest.raises(ValueError, match="symbolic link"):
+        check_output_folder(tmp_path / "link")
+    (tmp_path / "file").write_text("")
+    with pytest.raises(ValueError, match="is a file"):
+        check_output_folder(tmp_path / "file")
+
+
+def test_a_folder_is_replaced_whole_and_a_foreign_one_is_refused(tmp_path):
+    out = tmp_path / "plan"
+    replace_folder(out, lambda f: [(f / "route.geojson").write_text("1"), (f / "summary.txt").write_text("1")])
+    replace_folder(out, lambda f: (f / "summary.txt").write_text("2"))  # another field: no route.geojson
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "summary.txt"]
+    assert (out / "summary.txt").read_text() == "2"
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("")
+    with pytest.raises(ValueError, match="did not write"):
+        replace_folder(mine, lambda f: None)
+    assert (mine / "thesis.tex").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine", "plan"]  # no staging folder left
+
+
+# ---------------------------------------------------------------- kills at every point of a write
+#: A child process that writes checkpoint sets of a small model and kills itself (SIGKILL, as an OOM kill or a power
+#: loss) half-way through the file named by KILL_IN in its second set.
+CHECKPOINT_WRITER = textwrap.dedent("""
+    import os, signal, sys
+    from pathlib import Path
+    import yaml
+    from sb3_ecpp import DiscreteSAC
+    from sb3_ecpp.files import write_checkpoint_set
+
+    folder, kill_in = Path(sys.argv[1]), sys.argv[2]
+    model = DiscreteSAC("MlpPolicy", "CartPole-v1", learning_starts=10, batch_size=8, buffer_size=500,
+                        policy_kwargs=dict(net_arch=[8]), seed=0)
+
+    def half_then_kill(write, name):
+        def wrapped(path, *args, **kwargs):
+            write(path, *args, **kwargs)
+            if name == kill_in:
+                data = Path(path).read_bytes()
+                Path(path).write_bytes(data[: len(data) // 2])
+                os.kill(os.getpid(), signal.SIGKILL)
+        return wrapped
+
+    for n in (1, 2):
+        model.learn(20, reset_num_timesteps=False)
+        def write(set_folder):
+            half_then_kill(model.save, "model" if n == 2 else "")(set_folder / "model.zip")
+            half_then_kill(model.save_replay_buffer, "buffer" if n == 2 else "")(set_folder / "replay_buffer.pkl")
+            text = yaml.safe_dump(dict(step=int(model.num_timesteps)))
+            half_then_kill(lambda p: Path(p).write_text(text), "state" if n == 2 else "")(set_folder / "state.yaml")
+        write_checkpoint_set(folder, model.num_timesteps, write)
+        if n == 2 and kill_in == "after":
+            os.kill(os.getpid(), signal.SIGKILL)
+""")
+
+
+@pytest.mark.parametrize("kill_in", ["model", "buffer", "state", "after"])
+def test_a_checkpoint_killed_at_any_point_leaves_a_complete_set(tmp_path, kill_in):
+    from sb3_ecpp import DiscreteSAC
+
+    script = tmp_path / "writer.py"
+    script.write_text(CHECKPOINT_WRITER)
+    folder = tmp_path / "checkpoints"
+    done = subprocess.run([sys.executable, str(script), str(folder), kill_in], capture_output=True, text=True,
+                          timeout=120, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert done.returncode == -9, done.stderr[-2000:]
+    latest = latest_checkpoint_set(folder)
+    assert latest is not None
+    step = yaml.safe_load((latest / "state.yaml").read_text())["step"]
+    assert step == (40 if kill_in == "after" else 20)  # the new set only once all of it is written
+    model = DiscreteSAC.load(latest / "model.zip")
+    model.load_replay_buffer(latest / "replay_buffer.pkl")
+    assert model.num_timesteps == step and model.replay_buffer.size() == step
+
+
+def test_the_older_sets_are_removed_once_the_new_one_is_current(tmp_path):
+    for step in (1, 2, 3):
+        write_checkpoint_set(tmp_path, step, lambda f, step=step: (f / "state.yaml").write_text(f"step: {step}"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["LATEST", "step-000000000003"]
+    # the same step again (a save at the stop right after a periodic one) replaces it
+    write_checkpoint_set(tmp_path, 3, lambda f: (f / "state.yaml").write_text("step: 3 again"))
+    assert (latest_checkpoint_set(tmp_path) / "state.yaml").read_text() == "step: 3 again"
+
+
+TRAIN_KILLED = textwrap.dedent("""
+    import os, signal, sys
+    from pathlib import Path
+    from sb3_ecpp import DiscreteSAC
+    from sb3_ecpp.recipe import PRESETS
+    from sb3_ecpp.training import train_model
+
+    out, kill_in = Path(sys.argv[1]), sys.argv[2]
+    calls = {"n": 0}
+    name = "save_replay_buffer" if kill_in == "buffer" else "save"
+    original = getattr(DiscreteSAC, name)
+
+    def killing(self, path, *args, **kwargs):
+        original(self, path, *args, **kwargs)
+        if "/.step-" in str(path):  # a file of a checkpoint set being written
+            calls["n"] += 1
+            if calls["n"] == 2:  # inside the second set
+                Path(path).write_bytes(Path(path).read_bytes()[:100])
+                os.kill(os.getpid(), signal.SIGKILL)
+
+    setattr(DiscreteSAC, name, killing)
+    config = PRESETS["recipe"].replace(demonstrations=0, pretrain_steps=0, eval_freq=300, eval_episodes=1)
+    train_model(config, {"map": "paper_example", "max_energy": 28.0}, 900, out, seed=0)
+""")
+
+
+@pytest.mark.parametrize("kill_in", ["model", "buffer"])
+def test_train_killed_during_a_checkpoint_resumes_to_the_end(tmp_path, kill_in):
+    from sb3_ecpp.training import resume_training
+
+    script = tmp_path / "train.py"
+    script.write_text(TRAIN_KILLED)
+    out = tmp_path / "run"
+    killed = subprocess.run([sys.executable, str(script), str(out), kill_in], capture_output=True, text=True,
+                            timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert killed.returncode == -9, killed.stderr[-2000:]
+    latest = latest_checkpoint_set(out / "checkpoints")
+    assert yaml.safe_load((latest / "state.yaml").read_text())["step"] == 300  # the first set, whole
+    model, config = resume_training(out)
+    assert config["status"] == "complete" and model.num_timesteps >= 900
+    assert yaml.safe_load((out / "config.yaml").read_text())["status"] == "complete"
+
+
+def test_a_plan_killed_while_writing_leaves_the_previous_route(tmp_path):
+    script = tmp_path / "plan.py"
+    script.write_text(textwrap.dedent("""
+        import os, signal, sys
+        import sb3_ecpp.routes as routes
+        from sb3_ecpp.cli import main
+
+        original = routes.write_waypoints
+        def killing(route, path, *args, **kwargs):
+            original(route, path, *args, **kwargs)
+            os.truncate(path, 10)
+            os.kill(os.getpid(), signal.SIGKILL)
+        if sys.argv[2] == "kill":
+            routes.write_waypoints = killing
+        main(["plan", "map2", "--planner", "greedy", "--max-energy", sys.argv[3], "--out", sys.argv[1], "--overwrite"])
+    """))
+    out = tmp_path / "plan"
+    first = subprocess.run([sys.executable, str(script), str(out), "ok", "100"], capture_output=True, text=True,
+                           timeout=120)
+    assert first.returncode == 0, first.stderr[-2000:]
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    killed = subprocess.run([sys.executable, str(script), str(out), "kill", "40"], capture_output=True, text=True,
+                            timeout=120)
+    assert killed.returncode == -9, killed.stderr[-2000:]
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # the old complete set, untouched
