@@ -60,11 +60,14 @@ CHECKPOINT_EVERY = 5_000
 CURVE_KEYS = ("rollout/ep_rew_mean", "rollout/success_rate", "train/entropy", "train/target_entropy",
               "train/ent_coef", "train/q_values", "train/target_q_values", "train/critic_disagreement",
               "train/critic_loss", "train/actor_loss", "train/critic_grad_norm", "train/actor_grad_norm",
-              "train/masked_action_prob", "diagnostics/q_estimate", "diagnostics/mc_return", "diagnostics/q_bias")
+              "train/masked_action_prob", "train/reward", "train/entropy_bonus", "diagnostics/q_estimate",
+              "diagnostics/mc_return", "diagnostics/q_bias")
 
 #: Remedies, each a set of constructor options measured against the default on every case.
 VARIANTS: Dict[str, Dict[str, Any]] = {
     "default": {},
+    # the entropy bonus on the actor only: the critics learn the env's own return (no alpha * H(s') per step)
+    "no_critic_entropy": dict(critic_entropy=False),
 }
 
 
@@ -243,7 +246,7 @@ def number(value: str) -> float:
         return float("nan")
 
 
-PANELS = (("return", ("rollout/ep_rew_mean",)), ("entropy and its target", ("train/entropy", "train/target_entropy")),
+PANELS = (("return", ("rollout/ep_rew_mean",)), ("reward and entropy bonus", ("train/reward", "train/entropy_bonus")), ("entropy and its target", ("train/entropy", "train/target_entropy")),
           ("temperature", ("train/ent_coef",)),
           ("critics vs. the soft return", ("diagnostics/q_estimate", "diagnostics/mc_return")),
           ("critics' estimate and target", ("train/q_values", "train/target_q_values")),

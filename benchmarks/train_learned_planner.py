@@ -36,16 +36,15 @@ PRETRAINED = Path(__file__).resolve().parent.parent / "sb3_ecpp" / "pretrained"
 
 
 def ship(run: Path, name: str) -> Path:
-    """Copy a trained run into the package as a shipped policy: the model without optimiser moments, its config."""
-    from sb3_ecpp.discrete_sac import DiscreteSAC
+    """Copy a trained run into the package as a shipped policy: its weights (no pickle, no optimiser) and config."""
+    import yaml
 
-    model = DiscreteSAC.load(run / "model.zip", device="cpu")
-    for optimizer in (model.actor.optimizer, model.critic.optimizer, model.ent_coef_optimizer):
-        if optimizer is not None:
-            optimizer.state.clear()  # Adam's moments: needed to go on training, not to act
-    model.save(PRETRAINED / f"{name}.zip")
-    (PRETRAINED / f"{name}.yaml").write_text((run / "config.yaml").read_text())
-    return PRETRAINED / f"{name}.zip"
+    from sb3_ecpp.discrete_sac import DiscreteSAC
+    from sb3_ecpp.pretrained import export
+
+    model = DiscreteSAC.load(run / "model.zip", device="cpu")  # our own run: trusted
+    export(model, PRETRAINED / f"{name}.pt", yaml.safe_load((run / "config.yaml").read_text()))
+    return PRETRAINED / f"{name}.pt"
 
 
 def recorded_in_chunks(folder: Path, label: str, env_kwargs: dict, battery, n_episodes: int, seed: int,
@@ -78,7 +77,7 @@ def main() -> None:
     parser.add_argument("--large-battery", type=float, nargs=2, default=[50.0, 120.0])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=str(RUNS / "learned_planner"))
-    parser.add_argument("--ship", metavar="NAME", help="then copy the run into sb3_ecpp/pretrained/NAME.zip")
+    parser.add_argument("--ship", metavar="NAME", help="then copy the run into sb3_ecpp/pretrained/NAME.pt (weights) and NAME.yaml")
     parser.add_argument("--ship-only", action="store_true", help="copy the run in --out without training")
     args = parser.parse_args()
     torch.set_num_threads(1)

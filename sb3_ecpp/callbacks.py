@@ -13,7 +13,7 @@ from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_ecpp.evaluation import METRICS, evaluate
-from sb3_ecpp.files import atomic_write
+from sb3_ecpp.trust import write_signed
 
 #: Episode metrics recorded from the training episodes' last ``info``.
 ROLLOUT_KEYS = ("coverage", "violations", "stranded", "success", "collisions", "recharges", "path_length",
@@ -74,7 +74,7 @@ class CoverageEvalCallback(EvalCallback):
             self.best_timestep = self.num_timesteps
             self.best_parameters = copy.deepcopy(self.model.get_parameters())
             if self.best_model_save_path is not None:
-                atomic_write(Path(self.best_model_save_path) / "best_model.zip", self.model.save)
+                write_signed(Path(self.best_model_save_path) / "best_model.zip", self.model.save)
             if self.callback_on_new_best is not None:
                 continue_training = self.callback_on_new_best.on_step()
         if self.callback is not None:

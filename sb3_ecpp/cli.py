@@ -209,7 +209,7 @@ def train(args: argparse.Namespace) -> int:
         from sb3_ecpp.training import resume_training
 
         model, config = resume_training(out, device=args.device, progress_bar=True,
-                                        tensorboard_log=args.tensorboard_log)
+                                        tensorboard_log=args.tensorboard_log, trusted=args.trust_model)
         args.algo, args.timesteps = config["algo"], config["timesteps"]
         env_kwargs = config["arguments"]["env_kwargs"]
     else:
@@ -230,7 +230,7 @@ def train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _method(name: str, env_kwargs: Dict[str, Any], seed: int, device: str):
+def _method(name: str, env_kwargs: Dict[str, Any], seed: int, device: str, trusted: bool = False):
     """A planner by name, or a trained model from a .zip file or a run folder; with its env factory and whether
     it is evaluated with greedy actions."""
     from sb3_ecpp.planners import PLANNERS
@@ -242,7 +242,7 @@ def _method(name: str, env_kwargs: Dict[str, Any], seed: int, device: str):
     path = Path(name)
     if not path.exists():
         raise ValueError(f"--method {name!r} is neither a planner ({', '.join(PLANNERS)}) nor a model file or run folder")
-    trained = TrainedPolicy.load(path, device=device)
+    trained = TrainedPolicy.load(path, device=device, trusted=trusted)
     return trained.model, trained.env_factory(env_kwargs), trained.deterministic
 
 
@@ -250,7 +250,8 @@ def evaluate_command(args: argparse.Namespace) -> int:
     """Evaluate a planner or a trained model on a map with the shared metrics."""
     from sb3_ecpp.evaluation import METRICS, evaluate
 
-    method, factory, deterministic = _method(args.method, _env_kwargs(args), args.seed, args.device)
+    method, factory, deterministic = _method(args.method, _env_kwargs(args), args.seed, args.device,
+                                             trusted=args.trust_model)
     result = evaluate(method, factory, n_episodes=args.episodes, seed=args.seed, progress_bar=True,
                       deterministic=deterministic)
     print(f"{args.method} on {_map_label(args)}, {args.episodes} episodes (mean ± std, 95 % CI half-width):")
@@ -287,7 +288,7 @@ def plan(args: argparse.Namespace) -> int:
     else:
         grid_map, label = args.field, args.field
     env = EnergyCoverageEnv(map=grid_map, max_energy=args.max_energy, min_energy=args.min_energy)
-    learned = args.planner == "learned" or (args.planner not in PLANNERS and Path(args.planner).exists())
+    learned = args.planner == "learned" or (args.planner not in PLANNERS and Path(args.planner).is_file())
     for flag, value in (("--samples", args.samples), ("--time-limit", args.time_limit)):
         if value and not learned:
             raise ValueError(f"{flag} is for the learned planner (--planner learned or a model .zip), "
@@ -297,7 +298,11 @@ def plan(args: argparse.Namespace) -> int:
         planner = LearnedPlanner("learned-planner-v1", env, **search)
     elif args.planner in PLANNERS:
         planner = PLANNERS[args.planner](env, seed=args.seed)
-    elif Path(args.planner).exists():
+    elif Path(args.planner).is_file():
+        from sb3_ecpp.trust import check_model_zip, check_trusted
+
+        check_model_zip(args.planner)
+        check_trusted(args.planner, args.trust_model)
         planner = LearnedPlanner(args.planner, env, **search)
     else:
         raise ValueError(f"--planner {args.planner!r} is neither learned, a planner ({', '.join(PLANNERS)}) nor a "
@@ -417,6 +422,13 @@ def tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_trust_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--trust-model", action="store_true",
+                   help="load a model zip or checkpoint that this sb3-ecpp did not write. SB3 zips and replay "
+                        "buffers are pickles: loading one runs any code it carries, so give this only for files you "
+                        "trust (the package's own files carry a signature and need no flag)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="sb3-ecpp",
@@ -467,6 +479,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=COUNT, default=0, help="random seed (default: 0)")
     p.add_argument("--out", default="ecpp_output/plan", help="output folder (default: ecpp_output/plan)")
     p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
+    _add_trust_argument(p)
     p.set_defaults(func=plan)
 
     p = sub.add_parser("train", help="train an agent on a map", description=train.__doc__)
@@ -479,6 +492,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
     p.add_argument("--resume", metavar="DIR", default=None,
                    help="continue the interrupted run in DIR (its --out) to its total steps, with its own settings")
+    _add_trust_argument(p)
     p.set_defaults(func=train)
 
     p = sub.add_parser("evaluate", help="evaluate a planner or a trained model", description=evaluate_command.__doc__)
@@ -487,6 +501,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_env_arguments(p)
     p.add_argument("--episodes", type=POSITIVE_INT, default=20, help="episodes (default: 20)")
     p.add_argument("--device", default="auto", help="torch device for models (default: auto)")
+    _add_trust_argument(p)
     p.set_defaults(func=evaluate_command)
 
     p = sub.add_parser("tune", help="tune the reward weights with Optuna", description=tune.__doc__)

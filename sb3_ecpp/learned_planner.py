@@ -271,7 +271,10 @@ def train_learned_planner(
 
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        model.save(out / "model.zip")
-        (out / "config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+        from sb3_ecpp.files import atomic_write_text
+        from sb3_ecpp.trust import write_signed
+
+        write_signed(out / "model.zip", model.save)
+        atomic_write_text(out / "config.yaml", yaml.safe_dump(config, sort_keys=False))
     model.learned_planner_config = config
     return model

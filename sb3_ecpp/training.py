@@ -22,7 +22,8 @@ from sb3_ecpp.callbacks import CoverageEvalCallback, CoverageMetricsCallback
 from sb3_ecpp.demonstrations import collect_demonstrations
 from sb3_ecpp.discrete_sac import DiscreteSAC
 from sb3_ecpp.envs import EgocentricView, EnergyCoverageEnv, FrameHistory, SafetyShield
-from sb3_ecpp.files import atomic_write, atomic_write_text, latest_checkpoint_set, write_checkpoint_set
+from sb3_ecpp.files import atomic_write_text, latest_checkpoint_set, write_checkpoint_set
+from sb3_ecpp.trust import check_model_zip, check_trusted, sign, write_signed
 from sb3_ecpp.recipe import (  # noqa: F401  (the recipe's names, also read from here)
     DEMONSTRATION_DEFAULTS,
     EGOCENTRIC_RADIUS,
@@ -210,7 +211,7 @@ def train_model(
     train_seconds = round(time.time() - start, 1)
     if checkpoints is not None and checkpoints.best_parameters is not None:
         if out is not None:
-            atomic_write(out / "last_model.zip", model.save)  # the final weights, before the best checkpoint replaces them
+            write_signed(out / "last_model.zip", model.save)  # the final weights, before the best checkpoint replaces them
         model.set_parameters(checkpoints.best_parameters, exact_match=True)
     config = dict(status="complete", arguments=arguments,
                   train_config=_plain(TrainConfig.from_arguments(arguments).to_dict()),
@@ -227,7 +228,7 @@ def train_model(
             config["checkpoint"].update(last_coverage_pct=float(checkpoints.last_summary["coverage_pct"].mean),
                                         last_path_length=float(checkpoints.last_summary["path_length"].mean))
     if out is not None:
-        atomic_write(out / "model.zip", model.save)
+        write_signed(out / "model.zip", model.save)
         atomic_write_text(out / "config.yaml", yaml.safe_dump(config, sort_keys=False))
     return model, config
 
@@ -274,8 +275,10 @@ class LatestCheckpoint(BaseCallback):
 
         def write(folder: Path) -> None:
             self.model.save(folder / "model.zip")
+            sign(folder / "model.zip")
             if hasattr(self.model, "save_replay_buffer"):
                 self.model.save_replay_buffer(folder / "replay_buffer.pkl")
+                sign(folder / "replay_buffer.pkl")
             (folder / "state.yaml").write_text(yaml.safe_dump(state, sort_keys=False))
             self.write_extra(folder)
 
@@ -311,13 +314,17 @@ class SigtermAsInterrupt:
 
 def resume_training(out: Path, device: str = "auto", progress_bar: bool = False,
                     tensorboard_log: Optional[str] = None,
-                    extra_callbacks: Optional[List[Any]] = None) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
+                    extra_callbacks: Optional[List[Any]] = None,
+                    trusted: bool = True) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
     """
     Continue an interrupted :func:`train_model` run in ``out`` to its total steps, from its latest checkpoint.
 
     The weights, optimisers, replay buffer, step count and best checkpoint so far are restored; the random
     generators' states are not (SB3 does not save them), so the continuation is not bit-identical to an
     uninterrupted run.
+
+    :param trusted: False: unpickle the checkpoint only if this user's sb3-ecpp wrote it (:mod:`sb3_ecpp.trust`),
+        else raise :class:`~sb3_ecpp.trust.UntrustedFileError`
     """
     out = Path(out)
     config_file = out / "config.yaml"
@@ -331,9 +338,15 @@ def resume_training(out: Path, device: str = "auto", progress_bar: bool = False,
         raise ValueError(f"--resume {out}: config.yaml holds no run arguments (written by an older version?)")
     if config.get("status") == "complete":
         raise ValueError(f"--resume {out}: that run is complete ({config['arguments']['timesteps']} steps)")
-    if latest_checkpoint_set(out / CHECKPOINTS) is None:
+    latest = latest_checkpoint_set(out / CHECKPOINTS)
+    if latest is None:
         raise FileNotFoundError(f"--resume {out}: no checkpoint yet (the run stopped before its first one); "
                                 "start it again")
+    for file in (latest / "model.zip", latest / "replay_buffer.pkl", out / CHECKPOINTS / "best_model.zip"):
+        if file.exists():
+            if file.suffix == ".zip":
+                check_model_zip(file)
+            check_trusted(file, trusted, "replay buffer" if file.suffix == ".pkl" else "checkpoint")
     arguments = dict(config["arguments"])
     algo, env_kwargs, timesteps, seed = (arguments.pop(k) for k in ("algo", "env_kwargs", "timesteps", "seed"))
     return train_model(algo, env_kwargs, timesteps, out, seed=seed, device=device, progress_bar=progress_bar,
@@ -348,12 +361,13 @@ class TrainedPolicy:
         self.config = config
 
     @classmethod
-    def load(cls, path: Path, device: str = "auto") -> "TrainedPolicy":
+    def load(cls, path: Path, device: str = "auto", trusted: bool = True) -> "TrainedPolicy":
         """
         A model saved by :func:`train_model`: a run folder (``model.zip`` and ``config.yaml``) or a model zip.
 
+        :param trusted: False: load the zip (a pickle) only if this user's sb3-ecpp wrote it (:mod:`sb3_ecpp.trust`)
         :raises ValueError: naming the file, when the config is not a run's config or the zip is not a model of
-            the algorithm the config names
+            the algorithm the config names, is over the size caps, or (``trusted=False``) was not written here
         """
         path = Path(path)
         folder = path if path.is_dir() else path.parent
@@ -372,6 +386,8 @@ class TrainedPolicy:
         model_file = folder / "model.zip" if path.is_dir() else path
         if not model_file.exists():
             raise FileNotFoundError(f"no model at {model_file}")
+        check_model_zip(model_file)
+        check_trusted(model_file, trusted)
         try:
             model = ALGORITHMS[algo].load(model_file, device=device)
         except Exception as error:  # noqa: BLE001 - SB3 raises whatever the zip's broken part gives

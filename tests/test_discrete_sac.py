@@ -101,13 +101,14 @@ def test_the_critics_target_value(critic_entropy, target_q):
         th.nn.init.normal_(critic[-1].weight)
     alpha = th.tensor(0.3)
     with th.no_grad():
-        value = model._next_state_value(obs, None, alpha)
+        value, next_entropy = model._next_state_value(obs, None, alpha)
         probs, log_probs = model.actor.action_probs(obs)
         q1, q2 = model.critic_target(obs)
     assert not th.allclose(q1, q2)
     q = (q1 + q2) / 2 if target_q == "mean" else th.minimum(q1, q2)
     bonus = -(probs * log_probs).sum(dim=1, keepdim=True) * alpha if critic_entropy else 0.0
     th.testing.assert_close(value, (probs * q).sum(dim=1, keepdim=True) + bonus)
+    th.testing.assert_close(next_entropy, -(probs * log_probs).sum(dim=1, keepdim=True))
     with pytest.raises(ValueError, match="target_q must be 'min' or 'mean'"):
         small_model(target_q="max")
 

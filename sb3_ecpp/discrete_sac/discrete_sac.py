@@ -37,10 +37,11 @@ PAPER_HYPERPARAMETERS: Dict[str, Any] = dict(
 
 #: Keys the update logs under ``train/`` beside the losses, to show how it behaves: the critics' estimate of the
 #: replayed actions and their target (over- or underestimation that feeds itself shows as a drift of both), the
-#: gap between the twin critics, the entropy target, the gradient norms before clipping, and the probability the
-#: actor puts on actions the masks forbid (with masks).
+#: gap between the twin critics, the entropy target, the gradient norms before clipping, the probability the
+#: actor puts on actions the masks forbid (with masks), and the replayed reward beside the entropy bonus the
+#: critics' target adds per step (``alpha * H(s')``; 0 with ``critic_entropy=False``).
 DIAGNOSTIC_KEYS = ("q_values", "target_q_values", "critic_disagreement", "target_entropy", "critic_grad_norm",
-                   "actor_grad_norm", "masked_action_prob")
+                   "actor_grad_norm", "masked_action_prob", "reward", "entropy_bonus")
 
 
 def soft_state_value(probs: th.Tensor, log_probs: th.Tensor, q_values: th.Tensor, ent_coef: th.Tensor) -> th.Tensor:
@@ -331,14 +332,16 @@ class DiscreteSAC(OffPolicyAlgorithm):
         return float(ratio(self._current_progress_remaining) if callable(ratio) else ratio)
 
     def _next_state_value(self, next_observations: Any, next_masks: Optional[th.Tensor],
-                          ent_coef: th.Tensor) -> th.Tensor:
+                          ent_coef: th.Tensor) -> Tuple[th.Tensor, th.Tensor]:
         """(batch, 1) value of the next states for the critics' target: the exact expectation over the next
-        actions of the target critics' estimate (``target_q``), with the entropy bonus if ``critic_entropy``."""
+        actions of the target critics' estimate (``target_q``), with the entropy bonus if ``critic_entropy``; and
+        the (batch, 1) entropies of the policy there."""
         next_probs, next_log_probs = self.actor.action_probs(next_observations, next_masks)
         next_qs = th.stack(self.critic_target(next_observations))
         next_q = next_qs.mean(dim=0) if self.target_q == "mean" else th.min(next_qs, dim=0).values
-        return soft_state_value(next_probs, next_log_probs, next_q,
-                                ent_coef if self.critic_entropy else th.zeros_like(ent_coef))
+        value = soft_state_value(next_probs, next_log_probs, next_q,
+                                 ent_coef if self.critic_entropy else th.zeros_like(ent_coef))
+        return value, entropy(next_probs, next_log_probs)
 
     def _clip(self, parameters: Any) -> float:
         """Clip the gradient norm to ``max_grad_norm`` (if set); return the norm before clipping."""
@@ -386,8 +389,14 @@ class DiscreteSAC(OffPolicyAlgorithm):
 
             with th.no_grad():
                 # Soft target with the exact expectation over the next actions (see _next_state_value)
-                next_value = self._next_state_value(replay_data.next_observations, next_masks, ent_coef)
+                next_value, next_entropy = self._next_state_value(replay_data.next_observations, next_masks,
+                                                                  ent_coef)
                 target_q = soft_td_target(replay_data.rewards, replay_data.dones, discounts, next_value)
+                # The entropy bonus acts as a reward of alpha * H(s') per step: once it outweighs the env's reward,
+                # ending an episode (reaching a goal) loses value, and the learner turns away from the goal
+                diagnostics["reward"].append(replay_data.rewards.mean().item())
+                diagnostics["entropy_bonus"].append((ent_coef * next_entropy).mean().item()
+                                                    if self.critic_entropy else 0.0)
 
             # Q(s, a) of the action taken, for every critic
             actions = replay_data.actions.long().reshape(-1, 1)

@@ -63,7 +63,9 @@ class LearnedPlanner(WalkPlanner):
             model = load(model)
         elif isinstance(model, str) or hasattr(model, "__fspath__"):
             from sb3_ecpp.discrete_sac import DiscreteSAC
+            from sb3_ecpp.trust import check_model_zip
 
+            check_model_zip(model)  # an SB3 zip is a pickle: load only files you trust (sb3_ecpp.trust)
             model = DiscreteSAC.load(model, device="cpu")
         if not hasattr(model, "predict"):
             raise TypeError(f"model must have SB3's predict(), got {type(model).__name__}")

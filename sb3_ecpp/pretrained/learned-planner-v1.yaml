@@ -28,3 +28,9 @@ hyperparameters:
     net_arch:
     - 256
     - 256
+spaces:
+  observation_shape:
+  - 113
+  low: -1.0
+  high: 1.0
+  n_actions: 9
