@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import os
 import platform
 import sys
 from pathlib import Path
@@ -21,8 +22,10 @@ RECIPE = PRESETS["recipe"]
 COMPARE_TIMESTEPS = 6_000
 
 
-def _number(kind: type, low: Optional[float] = None, strict: bool = False, name: str = ""):
-    """An argparse type: a finite ``kind`` (int or float) at least ``low`` (above it when ``strict``)."""
+def _number(kind: type, low: Optional[float] = None, strict: bool = False, name: str = "",
+            high: Optional[float] = None, why: str = ""):
+    """An argparse type: a finite ``kind`` (int or float) at least ``low`` (above it when ``strict``) and at most
+    ``high`` (``why`` says why there is a limit)."""
 
     def parse(text: str):
         try:
@@ -33,6 +36,8 @@ def _number(kind: type, low: Optional[float] = None, strict: bool = False, name:
             raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
         if low is not None and (value <= low if strict else value < low):
             raise argparse.ArgumentTypeError(f"must be {'>' if strict else '>='} {low:g}, got {text!r}")
+        if high is not None and value > high:
+            raise argparse.ArgumentTypeError(f"must be at most {high:g}{why}, got {text!r}")
         return value
 
     parse.__name__ = name or kind.__name__
@@ -44,6 +49,13 @@ COUNT = _number(int, 0, name="non-negative integer")
 POSITIVE = _number(float, 0, strict=True, name="positive number")
 NON_NEGATIVE = _number(float, 0, name="non-negative number")
 FINITE = _number(float, name="number")
+#: Most demonstration episodes a run records (each is a planner's whole episode, recorded before training starts).
+MAX_DEMONSTRATIONS = 2_000
+#: ``--threads``: torch CPU threads, at most one per core of this machine.
+THREADS = _number(int, 0, strict=True, name="thread count", high=os.cpu_count() or 1,
+                  why=" (the cores of this machine)")
+DEMONSTRATIONS = _number(int, 0, name="episode count", high=MAX_DEMONSTRATIONS,
+                         why=" (each is a whole planner episode recorded before training)")
 
 
 def _angle(text: str):
@@ -92,7 +104,7 @@ def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> 
                              "weights) (default: 2000)")
     parser.add_argument("--deterministic", action="store_true",
                         help="evaluate DiscreteSAC with its most likely action instead of sampling its policy")
-    parser.add_argument("--demonstrations", type=COUNT, default=None,
+    parser.add_argument("--demonstrations", type=DEMONSTRATIONS, default=None,
                         help="DiscreteSAC: episodes of the energy-aware greedy planner on the training map to start "
                              "from -- put in the replay buffer, cloned by the actor before training and kept in its "
                              "loss (see --bc-coef); 0 learns from the agent's own experience only (default: "
@@ -110,7 +122,7 @@ def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> 
                              "returns), the whole field in its 4 planes, its extractor")
     parser.add_argument("--tensorboard-log", default=None, help="TensorBoard log folder (default: none)")
     parser.add_argument("--device", default="auto", help="torch device: auto, cpu, cuda (default: auto)")
-    parser.add_argument("--threads", type=POSITIVE_INT, default=1,
+    parser.add_argument("--threads", type=THREADS, default=1,
                         help="torch CPU threads (default: 1; the recipe's small networks gain nothing from more, and "
                              "more threads spin when other jobs share the cores: benchmarks/results/compare_time.md)")
 
@@ -373,10 +385,16 @@ def compare(args: argparse.Namespace) -> int:
         demos = args.demonstrations
         print(f"Training DiscreteSAC on {_map_label(args)} for {args.timesteps} steps"
               + (f", starting from {demos} greedy-planner episode{'s' if demos > 1 else ''}" if demos else "") + " ...")
-    rows, _ = compare_methods(settings["env_kwargs"], out, settings["timesteps"], settings["training_kwargs"],
-                              episodes=settings["episodes"], sac_episodes=settings["sac_episodes"],
-                              seed=settings["seed"], map_label=settings["map_label"],
-                              provenance=_provenance(settings["argv"]), progress_bar=True)
+    from sb3_ecpp.training import TrainingInterrupted
+
+    try:
+        rows, _ = compare_methods(settings["env_kwargs"], out, settings["timesteps"], settings["training_kwargs"],
+                                  episodes=settings["episodes"], sac_episodes=settings["sac_episodes"],
+                                  seed=settings["seed"], map_label=settings["map_label"],
+                                  provenance=_provenance(settings["argv"]), progress_bar=True)
+    except TrainingInterrupted as stop:  # the whole comparison goes on from where it stopped
+        raise TrainingInterrupted(stop.out, stop.step, stop.timesteps,
+                                  resume_command=f"sb3-ecpp compare --resume {out}") from None
     print()
     print(f"{'method':14s} {'coverage %':>16s} {'violations':>14s} {'stranded':>7s} {'path':>16s}  paper (cov / viol)")
     for row in rows:
@@ -588,8 +606,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         elif getattr(args, "out", None) is not None and args.func is not demo:
             _check_out(args)
         return args.func(args)
-    except KeyboardInterrupt:
-        parser.exit(130, "sb3-ecpp: interrupted\n")
+    except KeyboardInterrupt as stop:
+        parser.exit(130, f"sb3-ecpp: interrupted{': ' + str(stop) if str(stop) else ''}\n")
     except Exception as error:  # one line for the user; the traceback with --debug
         if type(error).__name__ == "TrainingInterrupted":  # saved; the message says how to resume
             parser.exit(130, f"sb3-ecpp: {error}\n")

@@ -15,6 +15,7 @@ import yaml
 
 from sb3_ecpp.envs.render import draw_episode
 from sb3_ecpp.evaluation import EvaluationResult, RecordedEpisode, evaluate, record_episode
+from sb3_ecpp.files import atomic_write_text
 from sb3_ecpp.paper import paper_cell
 
 #: The planners every comparison runs beside the learned policy, in table order.
@@ -105,12 +106,16 @@ def compare_methods(
     for name, (build, factory, n_episodes, deterministic) in methods.items():
         path = saved / f"{name}.json"
         if path.exists():
-            data = json.loads(path.read_text())
-            if data.get("episodes_asked") == n_episodes and data.get("seed") == seed:
-                log(f"{name}: evaluated already ({path})")
-                results[name] = EvaluationResult.from_dict(data["result"])
-                recorded[name] = RecordedEpisode.from_dict(data["recorded"])
-                continue
+            try:
+                data = json.loads(path.read_text())
+                if data.get("episodes_asked") == n_episodes and data.get("seed") == seed:
+                    results[name] = EvaluationResult.from_dict(data["result"])
+                    recorded[name] = RecordedEpisode.from_dict(data["recorded"])
+                    log(f"{name}: evaluated already ({path})")
+                    continue
+            except (ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as error:
+                log(f"{name}: {path} is damaged ({type(error).__name__}: {str(error).splitlines()[0][:80]}); "
+                    f"evaluating it again")
         method = build()
         log(f"Evaluating {name} on {n_episodes} episodes ...")
         results[name] = evaluate(method, factory, n_episodes=n_episodes, seed=seed, progress_bar=progress_bar,
@@ -118,8 +123,8 @@ def compare_methods(
         if hasattr(method, "reset"):
             method.reset()
         recorded[name] = record_episode(method, factory, seed=seed, deterministic=deterministic)
-        path.write_text(json.dumps({"episodes_asked": n_episodes, "seed": seed, "result": results[name].to_dict(),
-                                    "recorded": recorded[name].to_dict()}))
+        atomic_write_text(path, json.dumps({"episodes_asked": n_episodes, "seed": seed,
+                                            "result": results[name].to_dict(), "recorded": recorded[name].to_dict()}))
     moves = moves_per_charge(world.max_energy, world.energy_per_move, world.min_energy)
     rows = comparison_rows(results, map_label, None if world.random_map else lower_bound(world.grid_map, moves))
     config = trained.config

@@ -241,10 +241,11 @@ CHECKPOINTS = "checkpoints"
 class TrainingInterrupted(Exception):
     """Training stopped by Ctrl-C or SIGTERM; the latest checkpoint is on disk and :func:`resume_training` goes on."""
 
-    def __init__(self, out: Path, step: int, timesteps: int):
+    def __init__(self, out: Path, step: int, timesteps: int, resume_command: Optional[str] = None):
         self.out, self.step, self.timesteps = out, step, timesteps
+        self.resume_command = resume_command or f"sb3-ecpp train --resume {out}"
         super().__init__(f"training interrupted at step {step} of {timesteps}; everything is saved in {out}. "
-                         f"Resume with: sb3-ecpp train --resume {out}")
+                         f"Resume with: {self.resume_command}")
 
 
 class LatestCheckpoint(BaseCallback):

@@ -223,12 +223,15 @@ def storage_for(storage: Optional[str], out: Path,
                          "(study.log)") from None
 
 
-def _create_or_load(storage: Optional[str], out: Path, heartbeat: Tuple[int, int], **kwargs: Any) -> optuna.Study:
-    """``optuna.create_study(load_if_exists=True)`` on :func:`storage_for`, retried: workers started together on a
-    fresh database race to create its tables and the study, and the loser sees an integrity error."""
+def _create_or_load(storage: Optional[str], out: Path, heartbeat: Tuple[int, int],
+                    **kwargs: Any) -> Tuple[optuna.Study, Any]:
+    """``optuna.create_study(load_if_exists=True)`` on :func:`storage_for`, and that storage; retried: workers
+    started together on a fresh database race to create its tables and the study, and the loser sees an integrity
+    error."""
     for attempt in range(5):
         try:
-            return optuna.create_study(storage=storage_for(storage, out, heartbeat), **kwargs)
+            opened = storage_for(storage, out, heartbeat)
+            return optuna.create_study(storage=opened, **kwargs), opened
         except Exception as error:  # noqa: BLE001 - SQLAlchemy's errors depend on the database driver
             text = f"{type(error).__name__} {error}".lower()
             if attempt == 4 or "integrity" not in text and "exists" not in text:
@@ -269,7 +272,7 @@ def run_study(
     # (230 of 246 in benchmarks/results/tune_weights.md); five finished trials and the middle evaluation at least
     # keep the first judgements from resting on one or two trials and on barely trained policies.
     pruner = optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=max(1, (config.n_evaluations + 1) // 2))
-    study = _create_or_load(
+    study, opened = _create_or_load(
         storage,
         out,
         heartbeat,
@@ -287,15 +290,91 @@ def run_study(
                          "another --study-name")
     for params in enqueue:
         study.enqueue_trial(dict(params), skip_if_exists=True)
+    journal = isinstance(opened, optuna.storages.JournalStorage)
+    if journal:  # journal files have no heartbeat of Optuna's: the package gives them one
+        retry_stale_journal_trials(study, opened, grace=heartbeat[1])
+    interrupted: List[int] = []
 
     def run_trial(trial: optuna.Trial):
         trial.set_user_attr("sampler_seed", sampler_seed)
-        return objective(trial, config, multi_objective)
+        beat = JournalHeartbeat(opened, trial, heartbeat[0]) if journal else None
+        try:
+            return objective(trial, config, multi_objective)
+        except KeyboardInterrupt:
+            # Ctrl-C: end this trial cleanly (no traceback), run its parameters first next time, stop the study
+            trial.set_user_attr("interrupted", True)
+            study.enqueue_trial(trial.params, user_attrs={"retry_of": trial.number})
+            interrupted.append(trial.number)
+            study.stop()
+            raise optuna.TrialPruned("interrupted by Ctrl-C; its parameters run again first next time") from None
+        finally:
+            if beat is not None:
+                beat.stop()
 
     study.optimize(run_trial, n_trials=n_trials, n_jobs=n_jobs, timeout=timeout, catch=(ValueError,))
     if write_outputs:
         write_study_outputs(study, out, multi_objective)
+    if interrupted:
+        raise TuningInterrupted(f"trial {interrupted[0]} of study {study_name!r} was stopped; the next "
+                                f"`sb3-ecpp tune` of this study runs its parameters again first")
     return study
+
+
+class TuningInterrupted(KeyboardInterrupt):
+    """A tuning worker stopped by Ctrl-C: its trial ended as pruned (``interrupted``) and is queued again."""
+
+
+class JournalHeartbeat:
+    """
+    A running trial's heartbeat in a journal storage: its ``heartbeat`` system attribute set to the time every
+    ``interval`` seconds from a thread, so that :func:`retry_stale_journal_trials` can tell a dead worker's trial
+    (killed with -9, a lost machine) from a live one, as Optuna's heartbeat does for RDB storages.
+    """
+
+    def __init__(self, storage: optuna.storages.BaseStorage, trial: optuna.Trial, interval: float):
+        import threading
+
+        self._storage, self._trial_id, self._interval = storage, trial._trial_id, float(interval)
+        self._stopped = threading.Event()
+        self._beat()
+        self._thread = threading.Thread(target=self._run, daemon=True, name=f"heartbeat-trial-{trial.number}")
+        self._thread.start()
+
+    def _beat(self) -> None:
+        self._storage.set_trial_system_attr(self._trial_id, "heartbeat", time.time())
+
+    def _run(self) -> None:
+        while not self._stopped.wait(self._interval):
+            try:
+                self._beat()
+            except Exception:  # noqa: BLE001 - the trial finished meanwhile: nothing left to beat for
+                return
+
+    def stop(self) -> None:
+        self._stopped.set()
+        self._thread.join()
+
+
+def retry_stale_journal_trials(study: optuna.Study, storage: optuna.storages.BaseStorage, grace: float) -> List[int]:
+    """
+    Mark failed the running trials of a journal study whose last heartbeat (or start) is older than ``grace``
+    seconds, and queue their parameters again (``retry_of``): what Optuna's heartbeat does for RDB storages.
+
+    :return: the numbers of the trials marked failed
+    """
+    now = time.time()
+    failed = []
+    for trial in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        start = trial.datetime_start.timestamp() if trial.datetime_start else now
+        if now - float(trial.system_attrs.get("heartbeat", start)) <= grace:
+            continue
+        try:
+            storage.set_trial_state_values(trial._trial_id, optuna.trial.TrialState.FAIL)
+        except Exception:  # noqa: BLE001 - another worker marked it first
+            continue
+        study.enqueue_trial(trial.params, user_attrs={"retry_of": trial.number})
+        failed.append(trial.number)
+    return failed
 
 
 def best_trials(study: optuna.Study, multi_objective: bool) -> List[optuna.trial.FrozenTrial]:

@@ -78,12 +78,33 @@ def test_compare_interrupted_keeps_what_finished_and_resumes_there(tmp_path, cap
         main(argv)
     assert exit_info.value.code == 2 and "--overwrite" in capsys.readouterr().err
     monkeypatch.setattr(comparison, "evaluate", real_evaluate)
+    aco = out / "methods" / "aco.json"
+    aco.write_text(aco.read_text()[:40])  # a file cut short: named, and that method evaluated again
     assert main(["compare", "--resume", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "the finished run in" in printed and "rrt: evaluated already" in printed
     assert "Evaluating pso" in printed and "Evaluating rrt" not in printed
+    assert f"aco: {aco} is damaged" in printed and "Evaluating aco" in printed
     table = (out / "comparison.md").read_text()
     assert all(f"| {name} |" in table for name in ("discrete_sac", "rrt", "aco", "pso", "greedy", "tour"))
+
+
+def test_compare_stopped_while_training_names_the_compare_resume(tmp_path, capsys, monkeypatch):
+    from sb3_ecpp import DiscreteSAC
+
+    calls = []
+
+    def train_then_stop(self, *args, **kwargs):
+        calls.append(1)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(DiscreteSAC, "train", train_then_stop)
+    out = tmp_path / "compare"
+    with pytest.raises(SystemExit) as exit_info:
+        main(["compare", "--map", "paper_example", "--timesteps", "3000", "--eval-freq", "0", "--demonstrations", "0",
+              "--out", str(out)])
+    assert exit_info.value.code == 130 and calls
+    assert f"Resume with: sb3-ecpp compare --resume {out}" in capsys.readouterr().err
 
 
 def test_paper_settings_select_the_papers_system():

@@ -79,21 +79,9 @@ def test_two_workers_share_a_journal_study(tmp_path):
 def test_the_trial_of_a_killed_worker_is_marked_failed_and_retried(tmp_path):
     storage = f"sqlite:///{tmp_path / 'study.db'}"
     optuna.storages.RDBStorage(storage)
-    long_trial = [a if a != "200" else "4000" for a in tiny_cli(tmp_path, "--study-name", "killed", "--n-trials", "1")]
-    worker = subprocess.Popen([sys.executable, "-m", "sb3_ecpp.cli", *long_trial, "--storage", storage],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.time() + 120
-    running = []
-    while time.time() < deadline and not running:
-        time.sleep(1)
-        try:
-            trials = optuna.load_study(study_name="killed", storage=storage).trials
-        except KeyError:
-            continue
-        running = [t for t in trials if t.state == optuna.trial.TrialState.RUNNING]
+    worker = _start_long_trial(tmp_path, "killed", storage)  # once its parameters are stored, not before
     worker.send_signal(signal.SIGKILL)
-    worker.wait()
-    assert running, "the worker did not start its trial in time"
+    worker.communicate()
     time.sleep(3)  # past the grace period below since the dead trial's last heartbeat
     study = run_study("killed", storage, 1, TuningConfig(**TINY), out=tmp_path, heartbeat=(1, 2))
     states = {t.number: t.state for t in study.trials}
@@ -196,3 +184,58 @@ def test_best_trial_is_the_best_feasible_one():
     assert is_feasible(best) and best.value <= 0.5
     assert best.value == max(t.value for t in study.trials if t.value <= 0.5)
     assert max(t.value for t in study.trials) > 0.5  # a better but infeasible trial was there to pick
+
+
+def _start_long_trial(tmp_path, name, storage):
+    """A CLI worker on a trial long enough to be stopped in; returns it once its trial is RUNNING with its params."""
+    long_trial = [a if a != "200" else "4000" for a in tiny_cli(tmp_path, "--study-name", name, "--n-trials", "1")]
+    worker = subprocess.Popen([sys.executable, "-m", "sb3_ecpp.cli", *long_trial, "--storage", storage],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and worker.poll() is None:
+        time.sleep(0.5)
+        try:
+            trials = optuna.load_study(study_name=name, storage=_open(storage)).trials
+        except KeyError:
+            continue
+        if any(t.state == optuna.trial.TrialState.RUNNING and len(t.params) == 3 for t in trials):
+            return worker
+    worker.kill()
+    raise AssertionError(f"the worker did not start its trial in time: {worker.communicate()[1][-2000:]}")
+
+
+def _open(storage):
+    if storage.endswith(".log"):
+        from optuna.storages.journal import JournalFileBackend
+
+        return optuna.storages.JournalStorage(JournalFileBackend(storage))
+    return storage
+
+
+def test_a_killed_workers_trial_in_a_journal_file_is_marked_failed_and_retried(tmp_path):
+    journal = str(tmp_path / "study.log")
+    worker = _start_long_trial(tmp_path, "killed", journal)
+    worker.send_signal(signal.SIGKILL)
+    worker.communicate()
+    time.sleep(3)  # past the grace period below since the dead trial's last heartbeat
+    study = run_study("killed", journal, 1, TuningConfig(**TINY), out=tmp_path, heartbeat=(1, 2))
+    assert study.trials[0].state == optuna.trial.TrialState.FAIL
+    retried = [t for t in study.trials if t.user_attrs.get("retry_of") == 0]
+    assert len(retried) == 1 and retried[0].state == optuna.trial.TrialState.COMPLETE
+    assert retried[0].params == study.trials[0].params
+
+
+def test_ctrl_c_on_a_tune_worker_ends_its_trial_cleanly_and_it_runs_again(tmp_path):
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    optuna.storages.RDBStorage(storage)
+    worker = _start_long_trial(tmp_path, "stopped", storage)
+    worker.send_signal(signal.SIGINT)
+    _, err = worker.communicate(timeout=120)
+    assert worker.returncode == 130, err[-2000:]
+    assert "Traceback" not in err and "trial 0 of study 'stopped' was stopped" in err
+    first = optuna.load_study(study_name="stopped", storage=storage).trials[0]
+    assert first.user_attrs.get("interrupted") and first.state == optuna.trial.TrialState.PRUNED
+    study = run_study("stopped", storage, 1, TuningConfig(**TINY), out=tmp_path)
+    retried = [t for t in study.trials if t.user_attrs.get("retry_of") == 0]
+    assert len(retried) == 1 and retried[0].state == optuna.trial.TrialState.COMPLETE
+    assert retried[0].params == first.params

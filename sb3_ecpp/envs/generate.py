@@ -6,7 +6,7 @@ from typing import Any, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from sb3_ecpp.envs.grid import UNREACHABLE, Cell, GridMap, bfs_distances
+from sb3_ecpp.envs.grid import MAX_SIZE, UNREACHABLE, Cell, GridMap, bfs_distances
 
 #: The charger layouts of the paper's Table 5.
 LAYOUTS = ("strategic", "random", "path_constrained", "sparse")
@@ -66,9 +66,6 @@ def _farthest_point_chargers(free: np.ndarray, first: Cell, n: int, candidates: 
     return chosen
 
 
-#: The largest side :func:`generate_map` makes: the generation time grows about 8x per doubling of the side
-#: (a few seconds at 400 on this project's CPU), so larger fields are refused rather than left to hang.
-MAX_SIZE = 400
 
 
 def _range(name: str, value: Any, kind: type) -> Tuple[Any, Any]:

@@ -20,6 +20,11 @@ MOVES: Tuple[Cell, ...] = ((-1, 0), (1, 0), (0, -1), (0, 1))
 #: Distance value of a cell from which no charger can be reached (obstacles).
 UNREACHABLE = -1
 
+#: The largest side of a grid the package makes or reads (generated maps, map texts, rasterised fields): planning
+#: time and memory grow fast with the cells (the generator's time about 8x per doubling of the side), so larger
+#: grids are refused with this number rather than left to hang.
+MAX_SIZE = 400
+
 
 class MapError(ValueError):
     """A map is malformed or cannot be used (the message names the problem and the cells)."""

@@ -19,7 +19,7 @@ from typing import Dict, List, Union
 
 import numpy as np
 
-from sb3_ecpp.envs.grid import GridMap, MapError
+from sb3_ecpp.envs.grid import MAX_SIZE, GridMap, MapError
 
 FREE, OBSTACLE, CHARGER, BASE = ".", "#", "C", "B"
 _VALID = {FREE, OBSTACLE, CHARGER, BASE}
@@ -46,6 +46,9 @@ def parse_map(text: str, name: str = "") -> GridMap:
         or free cells unreachable from the base.
     """
     where = f" in map {name!r}" if name else ""
+    if not isinstance(text, str):
+        hint = ": decode it first (text.decode())" if isinstance(text, (bytes, bytearray)) else ""
+        raise MapError(f"map text must be a str, got {type(text).__name__}{where}{hint}")
     rows: List[str] = []
     line_numbers: List[int] = []
     for line_no, raw in enumerate(text.splitlines(), start=1):
@@ -57,6 +60,9 @@ def parse_map(text: str, name: str = "") -> GridMap:
     if not rows:
         raise MapError(f"empty map{where}: no grid rows found")
     width = len(rows[0])
+    if len(rows) > MAX_SIZE or max(len(row) for row in rows) > MAX_SIZE:
+        raise MapError(f"the map{where} is {len(rows)} x {max(len(row) for row in rows)} cells, above the limit of "
+                       f"{MAX_SIZE} a side")
     for row, line_no in zip(rows, line_numbers):
         for col, char in enumerate(row):
             if char not in _VALID:

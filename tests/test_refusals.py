@@ -1,0 +1,51 @@
+"""Sizes and places the package refuses, before any work starts, in one line naming the flag or argument."""
+
+import pytest
+
+from sb3_ecpp.cli import main
+from sb3_ecpp.envs import MapError
+from sb3_ecpp.envs.grid import MAX_SIZE
+from sb3_ecpp.envs.maps import parse_map
+
+
+def one_line_error(capsys, argv):
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    return err
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["train", "--threads", "100000"], "--threads: must be at most"),
+    (["train", "--demonstrations", "100000"], "--demonstrations: must be at most 2000"),
+    (["compare", "--threads", "0"], "--threads: must be > 0"),
+])
+def test_counts_above_their_limit_are_refused(capsys, argv, words):
+    assert words in one_line_error(capsys, argv)
+
+
+@pytest.mark.parametrize("out", ["/etc", "/usr/share", "/"])
+def test_plan_refuses_system_folders(capsys, out):
+    err = one_line_error(capsys, ["plan", "map1", "--planner", "greedy", "--out", out, "--overwrite"])
+    assert f"--out {out}" in err
+
+
+def test_plan_refuses_a_folder_it_did_not_write_even_with_overwrite(capsys, tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    err = one_line_error(capsys, ["plan", "map1", "--planner", "greedy", "--out", str(tmp_path), "--overwrite"])
+    assert "did not write" in err and (tmp_path / "notes.txt").read_text() == "mine"
+
+
+def test_plan_refuses_a_folder_as_planner(capsys, tmp_path):
+    err = one_line_error(capsys, ["plan", "map1", "--planner", str(tmp_path), "--out", str(tmp_path / "o")])
+    assert "--planner" in err and "neither" in err
+
+
+@pytest.mark.parametrize("text, words", [(None, "must be a str, got NoneType"), (b"B..", "decode it first"),
+                                         ("B" + "." * MAX_SIZE, f"above the limit of {MAX_SIZE} a side"),
+                                         ("B\n" + ".\n" * MAX_SIZE, f"above the limit of {MAX_SIZE} a side")])
+def test_map_texts_of_the_wrong_type_or_size_are_map_errors(text, words):
+    with pytest.raises(MapError, match=words):
+        parse_map(text)
