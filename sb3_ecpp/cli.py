@@ -12,7 +12,7 @@ from typing import Any, Dict, List, Optional
 
 import numpy as np
 
-from sb3_ecpp.recipe import PRESETS, RANDOM_MAP_DEMONSTRATIONS, demonstration_kwargs
+from sb3_ecpp.recipe import PRESETS, RANDOM_MAP_DEMONSTRATIONS, demonstration_kwargs, hyperparameters
 
 RECIPE = PRESETS["recipe"]
 
@@ -49,6 +49,7 @@ COUNT = _number(int, 0, name="non-negative integer")
 POSITIVE = _number(float, 0, strict=True, name="positive number")
 NON_NEGATIVE = _number(float, 0, name="non-negative number")
 FINITE = _number(float, name="number")
+DEGREES = _number(float, -360.0, name="angle", high=360.0, why=" degrees")
 #: Most demonstration episodes a run records (each is a planner's whole episode, recorded before training starts).
 MAX_DEMONSTRATIONS = 2_000
 #: ``--threads``: torch CPU threads, at most one per core of this machine.
@@ -59,8 +60,8 @@ DEMONSTRATIONS = _number(int, 0, name="episode count", high=MAX_DEMONSTRATIONS,
 
 
 def _angle(text: str):
-    """An argparse type: 'auto' or a finite number of degrees."""
-    return text if text == "auto" else FINITE(text)
+    """An argparse type: 'auto' or a number of degrees from -360 to 360."""
+    return text if text == "auto" else DEGREES(text)
 
 
 _angle.__name__ = "angle"
@@ -225,6 +226,12 @@ def train(args: argparse.Namespace) -> int:
         args.algo, args.timesteps = config["algo"], config["timesteps"]
         env_kwargs = config["arguments"]["env_kwargs"]
     else:
+        starts = int(hyperparameters(args.algo, args.extractor, args.history, args.paper_settings,
+                                     args.view).get("learning_starts", 0))
+        # (with demonstrations the actor is cloned before training: a short run still learns)
+        if not args.demonstrations and args.algo not in ("ppo", "maskable_ppo") and args.timesteps <= starts:
+            raise ValueError(f"--timesteps {args.timesteps} trains nothing: {args.algo} learns only after "
+                             f"learning_starts={starts} steps")
         model, config = train_model(args.algo, _env_kwargs(args), args.timesteps, out, **_training_kwargs(args))
         env_kwargs = _env_kwargs(args)
     trained = TrainedPolicy(model, config)
@@ -572,6 +579,17 @@ def _check_out(args: argparse.Namespace) -> None:
         raise ValueError(f"--out {out} cannot be written: {error.strerror or error}") from None
 
 
+def _check_tensorboard_log(args: argparse.Namespace) -> None:
+    """Refuse a ``--tensorboard-log`` that cannot be a folder before any training starts."""
+    folder = getattr(args, "tensorboard_log", None)
+    if not folder:
+        return
+    try:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ValueError(f"--tensorboard-log {folder} cannot be a folder: {error.strerror or error}") from None
+
+
 def _check_device(args: argparse.Namespace) -> None:
     device = getattr(args, "device", "auto")
     if device == "auto":
@@ -582,6 +600,8 @@ def _check_device(args: argparse.Namespace) -> None:
         torch.device(device)
     except (RuntimeError, ValueError):
         raise ValueError(f"--device {device!r} is not a torch device; use auto, cpu or cuda") from None
+    if torch.device(device).type not in ("cpu", "cuda", "mps"):
+        raise ValueError(f"--device {device!r} cannot train or run a model; use auto, cpu or cuda")
     if device.startswith("cuda") and not torch.cuda.is_available():
         raise ValueError(f"--device {device}: no CUDA device here; use auto or cpu")
 
@@ -603,8 +623,9 @@ def main(argv: Optional[List[str]] = None) -> int:
             torch.set_num_threads(args.threads)
         if getattr(args, "resume", None):
             args.out = args.resume  # the run's own folder, which holds its results so far
-        elif getattr(args, "out", None) is not None and args.func is not demo:
+        elif getattr(args, "out", None) is not None:
             _check_out(args)
+        _check_tensorboard_log(args)
         return args.func(args)
     except KeyboardInterrupt as stop:
         parser.exit(130, f"sb3-ecpp: interrupted{': ' + str(stop) if str(stop) else ''}\n")

@@ -145,6 +145,10 @@ def _local_crs(source, lon: float, lat: float):
     if source.is_projected:
         return source
     zones = query_utm_crs_info(datum_name="WGS 84", area_of_interest=AreaOfInterest(lon, lat, lon, lat))
+    if not zones:
+        raise FieldError(f"the field (centre {lon:.4f}, {lat:.4f}) lies outside the UTM zones (80 S to 84 N): give "
+                         "its coordinates in a projected CRS (e.g. polar stereographic, EPSG:3413 or EPSG:3031) "
+                         "with the file's 'crs' member or crs=...")
     return CRS.from_epsg(zones[0].code)
 
 
@@ -225,9 +229,19 @@ def field_from_geojson(data: Dict[str, Any], cell_size: float = 1.0, angle: Unio
                 if not (-180 <= x0 <= x1 <= 180 and -90 <= y0 <= y1 <= 90):
                     raise FieldError(f"{label}: coordinates {shp.bounds} are not longitude/latitude; name the "
                                      "field's projected CRS (the file's 'crs' member or crs=...)")
-    centre = unary_union([shp for _, shp in by_role["boundary"]]).centroid
+    outline = unary_union([shp for _, shp in by_role["boundary"]])
+    x0, y0, x1, y1 = outline.bounds
+    if source.is_projected and max(x1 - x0, y1 - y0) < 1.0 and -180 <= x0 <= x1 <= 180 and -90 <= y0 <= y1 <= 90:
+        raise FieldError(f"the boundary{where} spans {max(x1 - x0, y1 - y0):.2g} units of the projected CRS "
+                         f"{source.name!r} and its coordinates look like longitude/latitude: leave out the 'crs' "
+                         "member (and crs=...) for WGS84 lon/lat")
+    centre = outline.centroid
     local = _local_crs(source, centre.x, centre.y)
-    transformer = Transformer.from_crs(source, local, always_xy=True)
+    try:
+        transformer = Transformer.from_crs(source, local, always_xy=True)
+    except Exception as error:  # noqa: BLE001 - pyproj's ProjError and CRSError
+        raise FieldError(f"the field's CRS {source.name!r}{where} cannot be projected to metres "
+                         f"({str(error).splitlines()[0][:120]}): give an Earth CRS such as EPSG:4326") from None
     project = lambda xy: np.column_stack(transformer.transform(xy[:, 0], xy[:, 1]))  # noqa: E731
     to_local = {role: [(label, shapely.transform(shp, project)) for label, shp in items]
                 for role, items in by_role.items()}
@@ -322,6 +336,8 @@ def read_field(path: Union[str, os.PathLike], cell_size: float = 1.0, angle: Uni
     except json.JSONDecodeError as error:
         raise FieldError(f"field file {path} is not JSON: {error.msg} at line {error.lineno}, column "
                          f"{error.colno}") from None
+    except RecursionError:
+        raise FieldError(f"field file {path} nests its JSON too deeply to be GeoJSON") from None
     return field_from_geojson(data, cell_size, angle, crs, drop_unreachable, name=path.stem)
 
 

@@ -119,6 +119,7 @@ def check_overrides(overrides: Dict[str, Any]) -> None:
     import numbers
 
     from sb3_ecpp.discrete_sac import DiscreteSAC
+    from sb3_ecpp.discrete_sac.discrete_sac import check_settings
 
     parameters = inspect.signature(DiscreteSAC.__init__).parameters
     for key, value in overrides.items():
@@ -128,6 +129,10 @@ def check_overrides(overrides: Dict[str, Any]) -> None:
         numeric = isinstance(default, numbers.Real) and not isinstance(default, bool)
         if numeric and (isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value)):
             raise ValueError(f"--algo-overrides: {key} must be a finite number, got {value!r}")
+    try:
+        check_settings(**overrides)  # the ranges the constructor checks, before any trial starts
+    except ValueError as error:
+        raise ValueError(f"--algo-overrides: {error}") from None
 
 
 def check_budget(config: TuningConfig) -> None:

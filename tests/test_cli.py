@@ -147,6 +147,9 @@ def test_demonstrations_for_an_algorithm_without_them_are_explained(tmp_path, ca
 
 BAD_VALUES = [
     (["train", "--timesteps", "-5"], "argument --timesteps: must be > 0"),
+    (["train", "--timesteps", "10", "--demonstrations", "0"], "--timesteps 10 trains nothing: discrete_sac learns only"),
+    (["train", "--device", "meta"], "--device 'meta' cannot train"),
+    (["plan", "map1", "--angle", "1e308"], "argument --angle: must be at most 360 degrees"),
     (["train", "--history", "0"], "argument --history: must be > 0"),
     (["train", "--eval-freq", "-1"], "argument --eval-freq: must be >= 0"),
     (["train", "--max-energy", "inf"], "argument --max-energy: must be finite"),
@@ -218,6 +221,9 @@ def test_a_broken_run_folder_is_one_line_naming_the_file(tmp_path, capsys, confi
     (run / "config.yaml").write_text("algo: discrete_sac")  # a good config, a truncated model
     with pytest.raises(SystemExit):
         main(["evaluate", "--method", str(run), "--episodes", "1"])
+    assert "model.zip is a model this sb3-ecpp did not write" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--method", str(run), "--episodes", "1", "--trust-model"])
     assert "model.zip is not a discrete_sac model saved by SB3" in capsys.readouterr().err
 
 

@@ -361,6 +361,12 @@ def test_next_position_and_is_covered():
     (dict(max_steps=float("nan")), "max_steps must be a positive integer"),
     (dict(max_energy="100"), "max_energy must be a number, got '100'"),
     (dict(max_energy=float("inf")), "max_energy must be finite"),
+    (dict(frontier_shaping=1e308), r"frontier_shaping must lie in \[0, 100\]"),
+    (dict(shaping_gamma=1e308), r"shaping_gamma must lie in \(0, 1\]"),
+    (dict(shaping_gamma=-1), r"shaping_gamma must lie in \(0, 1\]"),
+    (dict(stranded_penalty=-1), "stranded_penalty must be >= 0"),
+    (dict(require_return="yes"), "require_return must be True or False, got 'yes'"),
+    (dict(render_mode=1), "render_mode must be one of"),
 ])
 def test_bad_constructor_arguments_are_named(kwargs, message):
     with pytest.raises(ValueError, match=message):
@@ -386,3 +392,18 @@ def test_step_before_reset_after_the_end_and_with_non_integer_actions_is_refused
     assert terminated and info["stranded"]
     with pytest.raises(gymnasium.error.ResetNeeded, match="ended"):
         stranding.step(3)
+
+
+def test_masks_and_render_before_reset_and_bad_reset_options_are_refused_by_name():
+    import gymnasium
+
+    env = EnergyCoverageEnv(map="map1", render_mode="ansi")
+    for method in (env.action_masks, env.render):
+        with pytest.raises(gymnasium.error.ResetNeeded, match=f"before {method.__name__}"):
+            method()
+    with pytest.raises(ValueError, match="options must be a dict"):
+        env.reset(options="bitmap")
+    with pytest.raises(ValueError, match=r"unknown reset options \['mapp'\]; known: map, max_energy"):
+        env.reset(options={"mapp": "map2"})
+    env.reset(options={"map": "map2"})
+    assert env.action_masks().any()

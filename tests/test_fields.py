@@ -242,3 +242,27 @@ def test_plan_a_user_field_with_the_shipped_learned_planner(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(["plan", str(path), "--cell-size", "0.01", "--out", str(tmp_path / "again")])
     assert exit_info.value.code == 2 and "above the limit of 400" in capsys.readouterr().err
+
+
+def lonlat_square_field(lon, lat, side=0.0005, **extra):
+    ring = square(lon, lat, lon + side, lat + side)
+    return {"type": "FeatureCollection", **extra, "features": [
+        feature("boundary", polygon(ring)), feature("base", point(lon + side / 4, lat + side / 4))]}
+
+
+def test_fields_beyond_the_utm_zones_foreign_bodies_and_lonlat_under_a_metric_crs_are_named():
+    with pytest.raises(FieldError, match=r"outside the UTM zones \(80 S to 84 N\)"):
+        field_from_geojson(lonlat_square_field(5.0, 85.0))
+    moon = {"type": "name", "properties": {"name": "+proj=longlat +a=1 +b=1"}}
+    with pytest.raises(FieldError, match="cannot be projected to metres"):
+        field_from_geojson(lonlat_square_field(5.0, 51.0, crs=moon))
+    utm = {"type": "name", "properties": {"name": UTM}}
+    with pytest.raises(FieldError, match="look like longitude/latitude: leave out the 'crs'"):
+        field_from_geojson(lonlat_square_field(5.0, 51.0, crs=utm))
+
+
+def test_a_field_file_nested_too_deeply_is_a_field_error(tmp_path):
+    path = tmp_path / "deep.geojson"
+    path.write_text('{"type": "FeatureCollection", "features": ' + "[" * 100_000 + "]" * 100_000 + "}")
+    with pytest.raises(FieldError, match="nests its JSON too deeply"):
+        read_field(path)

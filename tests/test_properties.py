@@ -99,7 +99,8 @@ _ODD_VALUES = st.one_of(
 )
 _ENV_ARGUMENTS = ("max_energy", "energy_per_move", "min_energy", "charge_rate", "reward_weights", "coverage_reward",
                   "safety_reward", "stranded_penalty", "frontier_shaping", "shaping_gamma", "max_steps",
-                  "observation_mode", "map_size", "obstacle_density", "n_chargers", "layout")
+                  "observation_mode", "map_size", "obstacle_density", "n_chargers", "layout", "require_return",
+                  "render_mode")
 _GENERATOR_ARGUMENTS = ("size", "obstacle_density", "n_chargers", "layout", "seed")
 
 

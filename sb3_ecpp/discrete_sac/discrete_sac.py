@@ -69,6 +69,27 @@ def entropy(probs: th.Tensor, log_probs: th.Tensor) -> th.Tensor:
     return -(probs * log_probs).sum(dim=1, keepdim=True)
 
 
+def check_settings(**settings: Any) -> None:
+    """
+    Refuse settings outside their range, naming them (what the constructor checks before building anything).
+
+    :raises ValueError: ``"<name> must ..., got <value>"``
+    """
+    ranges = {"gamma": (0.0, 1.0, "a discount in (0, 1]"), "tau": (0.0, 1.0, "in (0, 1]")}
+    for name, (low, high, what) in ranges.items():
+        if name in settings and not low < settings[name] <= high:
+            raise ValueError(f"{name} must be {what}, got {settings[name]!r}")
+    for name, low in (("batch_size", 1), ("buffer_size", 1), ("learning_starts", 0), ("n_steps", 1),
+                      ("target_update_interval", 1)):
+        value = settings.get(name)
+        if value is not None and (isinstance(value, bool) or int(value) != value or value < low):
+            raise ValueError(f"{name} must be a whole number >= {low}, got {value!r}")
+    for name in ("learning_rate", "critic_learning_rate", "ent_coef_learning_rate"):
+        value = settings.get(name)
+        if value is not None and not callable(value) and not value > 0:
+            raise ValueError(f"{name} must be > 0 (or a schedule), got {value!r}")
+
+
 class DiscreteSAC(OffPolicyAlgorithm):
     """
     Soft Actor-Critic for discrete action spaces (DiscreteSAC).
@@ -184,6 +205,10 @@ class DiscreteSAC(OffPolicyAlgorithm):
         device: Union[th.device, str] = "auto",
         _init_setup_model: bool = True,
     ):
+        check_settings(gamma=gamma, tau=tau, batch_size=batch_size, buffer_size=buffer_size,
+                       learning_starts=learning_starts, n_steps=n_steps, target_update_interval=target_update_interval,
+                       learning_rate=learning_rate, critic_learning_rate=critic_learning_rate,
+                       ent_coef_learning_rate=ent_coef_learning_rate)
         super().__init__(
             policy,
             env,

@@ -19,6 +19,10 @@ from sb3_ecpp.envs import render as rendering
 OBSERVATION_MODES = {"paper": 4, "energy": 5, "frontier": 6}
 ACTION_NAMES = ("up", "down", "left", "right")
 RANDOM_MAP = "random"
+#: The keys ``reset(options=...)`` reads.
+RESET_OPTIONS = ("map", "max_energy")
+#: Largest ``frontier_shaping`` weight: the env's other rewards are about 1 a step.
+MAX_SHAPING = 100.0
 
 
 def _finite(name: str, value: Any) -> float:
@@ -218,6 +222,15 @@ class EnergyCoverageEnv(gym.Env):
             raise ValueError(f"max_steps must be a positive integer, got {max_steps}")
         if layout not in LAYOUTS:
             raise ValueError(f"unknown charger layout {layout!r}; choose one of {', '.join(LAYOUTS)}")
+        if stranded_penalty < 0:
+            raise ValueError(f"stranded_penalty must be >= 0 (it is subtracted), got {stranded_penalty}")
+        if not 0.0 <= frontier_shaping <= MAX_SHAPING:
+            raise ValueError(f"frontier_shaping must lie in [0, {MAX_SHAPING:g}] (a weight beside rewards of about "
+                             f"1 a step), got {frontier_shaping}")
+        if not 0.0 < shaping_gamma <= 1.0:
+            raise ValueError(f"shaping_gamma must lie in (0, 1] (a discount), got {shaping_gamma}")
+        if not isinstance(require_return, (bool, np.bool_)):
+            raise ValueError(f"require_return must be True or False, got {require_return!r}")
 
         self.max_energy = float(max_energy)
         self.energy_per_move = float(energy_per_move)
@@ -321,6 +334,11 @@ class EnergyCoverageEnv(gym.Env):
             later episodes; ``{"max_energy": E}`` to another battery capacity (checked like the constructor's).
         """
         super().reset(seed=seed)
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"options must be a dict such as {{'map': 'map2'}} or None, got {options!r}")
+        unknown = sorted(set(options or {}) - set(RESET_OPTIONS))
+        if unknown:
+            raise ValueError(f"unknown reset options {unknown}; known: {', '.join(RESET_OPTIONS)}")
         if options and "max_energy" in options:
             max_energy = float(options["max_energy"])
             if not (np.isfinite(max_energy) and max_energy >= 2 * self.energy_per_move + self.min_energy):
@@ -477,6 +495,10 @@ class EnergyCoverageEnv(gym.Env):
             "safe": self._safe,
         }
 
+    def _check_reset(self, method: str) -> None:
+        if not hasattr(self, "_pos"):
+            raise gym.error.ResetNeeded(f"call reset() before {method}(): the episode has not started")
+
     def action_masks(self) -> np.ndarray:
         """
         The moves that stay on the grid, avoid obstacles and leave the robot safe.
@@ -485,6 +507,7 @@ class EnergyCoverageEnv(gym.Env):
         state where no move is safe, the moves that get closest to a charger are returned, so the
         mask is never empty.
         """
+        self._check_reset("action_masks")
         pos = self._pos
         after = self._energy - self.energy_per_move
         eta, reserve = self.energy_per_move, self.min_energy
@@ -542,6 +565,7 @@ class EnergyCoverageEnv(gym.Env):
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> Union[np.ndarray, str, None]:
+        self._check_reset("render")
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array', 'ansi' or 'human'")
             return None
