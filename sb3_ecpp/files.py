@@ -40,6 +40,29 @@ def _fsync_file(path: Path) -> None:
         os.fsync(handle.fileno())
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def remove_stale_partials(folder: Path, name: str) -> None:
+    """Remove what killed writers left of ``name`` in ``folder``: ``.<name>.partial-<pid>`` and ``.<name>.old-<pid>``
+    files or folders whose process is gone (a live writer's are kept)."""
+    for leftover in folder.glob(f".{name}.*-*"):
+        kind, _, pid = leftover.name[len(name) + 2:].rpartition("-")
+        if kind not in ("partial", "old") or not pid.isdigit() or _alive(int(pid)):
+            continue
+        if leftover.is_dir() and not leftover.is_symlink():
+            shutil.rmtree(leftover, ignore_errors=True)
+        else:
+            leftover.unlink(missing_ok=True)
+
+
 def atomic_write(path: PathLike, write: Callable[[Path], None]) -> Path:
     """
     Write ``path`` through ``write(temporary_path)``, then move it into place at once.
@@ -52,6 +75,7 @@ def atomic_write(path: PathLike, write: Callable[[Path], None]) -> Path:
     :return: ``path``
     """
     path = Path(path)
+    remove_stale_partials(path.parent, path.name)
     partial = path.with_name(f".{path.name}.partial-{os.getpid()}")
     try:
         write(partial)
@@ -93,6 +117,8 @@ def write_checkpoint_set(folder: PathLike, step: int, write: Callable[[Path], No
     previous = latest_checkpoint_set(folder)
     if new.exists() and new != previous:
         shutil.rmtree(new)  # an incomplete set of an earlier, killed write
+    for leftover in folder.glob(".step-*"):
+        remove_stale_partials(folder, leftover.name.split(".")[1])
     staging = folder / f".{name}.partial-{os.getpid()}"
     shutil.rmtree(staging, ignore_errors=True)
     staging.mkdir()
@@ -185,6 +211,7 @@ def replace_folder(out: PathLike, write: Callable[[Path], None], flag: str = "--
         raise ValueError(f"{flag} {out} holds files that sb3-ecpp did not write; choose an empty or new folder")
     parent = out.resolve().parent
     parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_partials(parent, out.name)
     staging = parent / f".{out.name}.partial-{os.getpid()}"
     shutil.rmtree(staging, ignore_errors=True)
     staging.mkdir()

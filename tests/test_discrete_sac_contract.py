@@ -175,6 +175,19 @@ def test_her_on_bit_flipping():
     assert env.action_space.contains(int(action))
 
 
+def test_sb3s_current_her_performance_test_with_the_critics_on_the_env_reward():
+    """SB3's ``test_performance_her`` as of April 2026 (DQN's settings: 2 envs, learning rate 2e-3, 1 500 steps), its
+    bar: over 90 % success in the last training episodes. DiscreteSAC passes it with ``critic_entropy=False`` (the
+    entropy bonus on the actor only); at its default it does not yet (docs/discrete_sac.md, "Why it unlearned")."""
+    env = make_vec_env(lambda: BitFlippingEnv(n_bits=10, continuous=False), n_envs=2)
+    model = DiscreteSAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
+                        replay_buffer_kwargs=dict(n_sampled_goal=5, goal_selection_strategy="future"),
+                        learning_rate=2e-3, train_freq=1, gradient_steps=2, learning_starts=20, seed=0,
+                        batch_size=32, buffer_size=int(1e5), stats_window_size=50, critic_entropy=False)
+    model.learn(total_timesteps=1500, log_interval=50)
+    assert np.mean(model.ep_success_buffer) > 0.90
+
+
 def test_a_custom_logger_receives_the_training_keys(tmp_path):
     model = DiscreteSAC("MlpPolicy", "CartPole-v1", seed=0, **TINY)
     model.set_logger(configure(str(tmp_path), ["csv"]))

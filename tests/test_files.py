@@ -177,28 +177,55 @@ def test_train_killed_during_a_checkpoint_resumes_to_the_end(tmp_path, kill_in):
     assert yaml.safe_load((out / "config.yaml").read_text())["status"] == "complete"
 
 
-def test_a_plan_killed_while_writing_leaves_the_previous_route(tmp_path):
-    script = tmp_path / "plan.py"
-    script.write_text(textwrap.dedent("""
-        import os, signal, sys
-        import sb3_ecpp.routes as routes
-        from sb3_ecpp.cli import main
+PLAN_KILLED = textwrap.dedent("""
+    import os, signal, sys
+    from pathlib import Path
+    import sb3_ecpp.envs as envs
+    import sb3_ecpp.routes as routes
+    from sb3_ecpp.cli import main
 
-        original = routes.write_waypoints
-        def killing(route, path, *args, **kwargs):
-            original(route, path, *args, **kwargs)
-            os.truncate(path, 10)
+    out, kill_in, energy = sys.argv[1], sys.argv[2], sys.argv[3]
+
+    def killing(write, target):
+        def wrapped(*args, **kwargs):
+            result = write(*args, **kwargs)
+            path = next(str(a) for a in args if str(a).endswith(target))
+            os.truncate(path, 10)  # half-written, then the power goes
             os.kill(os.getpid(), signal.SIGKILL)
-        if sys.argv[2] == "kill":
-            routes.write_waypoints = killing
-        main(["plan", "map2", "--planner", "greedy", "--max-energy", sys.argv[3], "--out", sys.argv[1], "--overwrite"])
-    """))
+            return result
+        return wrapped
+
+    if kill_in == "waypoints":
+        routes.write_waypoints = killing(routes.write_waypoints, "waypoints.csv")
+    elif kill_in == "geojson":
+        routes.write_route_geojson = killing(routes.write_route_geojson, "route.geojson")
+    elif kill_in == "png":
+        envs.plot_episode = killing(envs.plot_episode, "route.png")
+    elif kill_in == "summary":
+        original = Path.write_text
+        Path.write_text = lambda self, *a, **k: (killing(original, "summary.txt")(self, *a, **k)
+                                                 if self.name == "summary.txt" else original(self, *a, **k))
+    main(["plan", "--planner", "greedy", "--max-energy", energy, "--out", out, "--overwrite"])
+""")
+
+
+def test_a_plan_killed_while_writing_any_route_file_leaves_the_previous_route(tmp_path):
+    script = tmp_path / "plan.py"
+    script.write_text(PLAN_KILLED)
     out = tmp_path / "plan"
-    first = subprocess.run([sys.executable, str(script), str(out), "ok", "100"], capture_output=True, text=True,
-                           timeout=120)
+    first = subprocess.run([sys.executable, str(script), str(out), "none", "100"], capture_output=True, text=True,
+                           timeout=180)
     assert first.returncode == 0, first.stderr[-2000:]
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    killed = subprocess.run([sys.executable, str(script), str(out), "kill", "40"], capture_output=True, text=True,
-                            timeout=120)
-    assert killed.returncode == -9, killed.stderr[-2000:]
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # the old complete set, untouched
+    assert {"waypoints.csv", "route.geojson", "route_local.geojson", "route.png", "summary.txt"} <= set(before)
+    for kill_in in ("waypoints", "geojson", "png", "summary"):  # another battery: another route, were it written
+        killed = subprocess.run([sys.executable, str(script), str(out), kill_in, "150"], capture_output=True,
+                                text=True, timeout=180)
+        assert killed.returncode == -9, (kill_in, killed.stderr[-2000:])
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before, kill_in  # the old complete set
+        assert len(list(tmp_path.glob(".plan.partial-*"))) == 1  # only the last killed writer's, not piling up
+    again = subprocess.run([sys.executable, str(script), str(out), "none", "150"], capture_output=True, text=True,
+                           timeout=180)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert (out / "summary.txt").read_bytes() != before["summary.txt"]  # the new route, whole
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plan", "plan.py"]  # and what killed writers left is gone
