@@ -49,6 +49,7 @@ from stable_baselines3.common.logger import configure
 from _common import RESULTS, write_results
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.discrete_sac.diagnostics import CriticBiasCallback
+from sb3_ecpp.files import atomic_write
 
 #: A case's model, its budget in env steps and its score function.
 Case = Tuple[DiscreteSAC, int, Callable[[DiscreteSAC], float]]
@@ -209,19 +210,23 @@ def run_one(case: str, run: str, variant: str, build: Callable[[Dict[str, Any]],
 
 
 def keep_curves(folder: Path, run: str, variant: str) -> None:
-    """Append the run's logged curves (every segment, in step order) to the committed curves file."""
+    """Add the run's logged curves (every segment, in step order) to the committed curves file, rewritten whole."""
     rows: List[Dict[str, str]] = []
     for log in sorted(folder.glob("log_from_*"), key=lambda p: int(p.name.split("_")[-1])):
         with open(log / "progress.csv") as handle:
             rows.extend(csv.DictReader(handle))
     columns = ["run", "variant", "step", *CURVE_KEYS]
-    with open(CURVES_FILE, "a", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=columns)
-        if handle.tell() == 0:
+    kept = [r for r in read_csv(CURVES_FILE) if (r["run"], r["variant"]) != (run, variant)]
+    kept += [dict(run=run, variant=variant, step=row.get("time/total_timesteps", ""),
+                  **{k: row.get(k, "") for k in CURVE_KEYS}) for row in rows]
+
+    def write(path: Path) -> None:
+        with open(path, "w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=columns)
             writer.writeheader()
-        for row in rows:
-            writer.writerow(dict(run=run, variant=variant, step=row.get("time/total_timesteps", ""),
-                                 **{k: row.get(k, "") for k in CURVE_KEYS}))
+            writer.writerows({k: r.get(k, "") for k in columns} for r in kept)
+
+    atomic_write(CURVES_FILE, write)
 
 
 def finished_runs() -> set:
