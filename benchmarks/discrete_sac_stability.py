@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import os
 import shutil
 import time
 from functools import partial
@@ -49,7 +48,8 @@ from stable_baselines3.common.logger import configure
 from _common import RESULTS, write_results
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.discrete_sac.diagnostics import CriticBiasCallback
-from sb3_ecpp.files import atomic_write
+from sb3_ecpp.files import atomic_write, latest_checkpoint_set, write_checkpoint_set
+from sb3_ecpp.training import SigtermAsInterrupt
 
 #: A case's model, its budget in env steps and its score function.
 Case = Tuple[DiscreteSAC, int, Callable[[DiscreteSAC], float]]
@@ -148,8 +148,8 @@ RUN_COLUMNS = ["case", "run", "variant", "timesteps", "score", "wall_s"]
 
 # ---------------------------------------------------------------- running, checkpoints and resume
 class Checkpoint(BaseCallback):
-    """Every ``every`` steps: the model and its replay buffer in ``folder``, each written whole before it replaces
-    the previous one, and the step in ``state.yaml`` last, so that a kill leaves the previous complete set."""
+    """Every ``every`` steps: the model, its replay buffer and the run's clock in ``folder`` as one checkpoint set
+    (:func:`sb3_ecpp.files.write_checkpoint_set`: a kill at any moment leaves the previous complete set)."""
 
     def __init__(self, folder: Path, every: int, seconds_before: float):
         super().__init__()
@@ -162,27 +162,27 @@ class Checkpoint(BaseCallback):
         return True
 
     def save(self) -> None:
-        for name, writer in (("model.zip", self.model.save), ("replay_buffer.pkl", self.model.save_replay_buffer)):
-            partial = self.folder / f"partial_{name}"
-            writer(partial)
-            os.replace(partial, self.folder / name)
         state = dict(step=int(self.model.num_timesteps),
                      wall_s=round(self.seconds_before + time.time() - self.started, 1))
-        partial = self.folder / "partial_state.yaml"
-        partial.write_text(yaml.safe_dump(state))
-        os.replace(partial, self.folder / "state.yaml")
+
+        def write(folder: Path) -> None:
+            self.model.save(folder / "model.zip")
+            self.model.save_replay_buffer(folder / "replay_buffer.pkl")
+            (folder / "state.yaml").write_text(yaml.safe_dump(state))
+
+        write_checkpoint_set(self.folder, state["step"], write)
 
 
 def run_one(case: str, run: str, variant: str, build: Callable[[Dict[str, Any]], Case]) -> Dict:
     folder = RUNS / f"{run}_{variant}"
     folder.mkdir(parents=True, exist_ok=True)
     model, timesteps, score = build(VARIANTS[variant])
-    state_file = folder / "state.yaml"
+    latest = latest_checkpoint_set(folder)
     seconds_before = 0.0
-    if state_file.exists():
-        state = yaml.safe_load(state_file.read_text())
-        model = DiscreteSAC.load(folder / "model.zip", env=model.env)
-        model.load_replay_buffer(folder / "replay_buffer.pkl")
+    if latest is not None:  # this benchmark's own checkpoint: trusted
+        state = yaml.safe_load((latest / "state.yaml").read_text())
+        model = DiscreteSAC.load(latest / "model.zip", env=model.env)
+        model.load_replay_buffer(latest / "replay_buffer.pkl")
         seconds_before = float(state["wall_s"])
         print(f"{run} {variant}: resuming at step {state['step']}")
     segment = int(model.num_timesteps)
@@ -190,8 +190,9 @@ def run_one(case: str, run: str, variant: str, build: Callable[[Dict[str, Any]],
     checkpoint = Checkpoint(folder, CHECKPOINT_EVERY, seconds_before)
     started = time.time()
     try:
-        model.learn(timesteps - segment, callback=CallbackList([CriticBiasCallback(), checkpoint]),
-                    log_interval=1 if timesteps > 10_000 else 4, reset_num_timesteps=segment == 0)
+        with SigtermAsInterrupt():  # a scheduler's or timeout's SIGTERM saves the run as Ctrl-C does
+            model.learn(timesteps - segment, callback=CallbackList([CriticBiasCallback(), checkpoint]),
+                        log_interval=1 if timesteps > 10_000 else 4, reset_num_timesteps=segment == 0)
     except KeyboardInterrupt:
         if timesteps > CHECKPOINT_EVERY:
             checkpoint.save()

@@ -294,6 +294,7 @@ def plan(args: argparse.Namespace) -> int:
     from sb3_ecpp.envs import EnergyCoverageEnv, plot_episode
     from sb3_ecpp.files import replace_folder
     from sb3_ecpp.planners import PLANNERS, LearnedPlanner
+    from sb3_ecpp.planners.tour import check_coverable, moves_per_charge
     from sb3_ecpp.routes import plan_route, write_route_geojson, write_waypoints
 
     georeference = None
@@ -307,6 +308,8 @@ def plan(args: argparse.Namespace) -> int:
     else:
         grid_map, label = args.field, args.field
     env = EnergyCoverageEnv(map=grid_map, max_energy=args.max_energy, min_energy=args.min_energy)
+    # every planner: a field the reserve makes infeasible is refused before planning, naming the cells
+    check_coverable(env.grid_map, moves_per_charge(env.max_energy, env.energy_per_move, env.min_energy))
     learned = args.planner == "learned" or (args.planner not in PLANNERS and Path(args.planner).is_file())
     for flag, value in (("--samples", args.samples), ("--time-limit", args.time_limit)):
         if value and not learned:

@@ -100,3 +100,43 @@ def test_training_curve_averages_the_episodes_ending_in_each_tenth(monkeypatch):
     episodes = [[5, -10.0], [10, -20.0], [15, -30.0], [100, 50.0]]
     assert classic.training_curve(episodes, 100) == "-15 / -30 / - / - / - / - / - / - / - / 50"
     assert classic.training_columns([], 100)["train_curve"] == ""
+
+
+def test_stability_benchmark_run_resumes_from_its_checkpoint_set_and_reports(tmp_path, monkeypatch, capsys):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import discrete_sac_stability as stability
+    from sb3_ecpp import DiscreteSAC
+
+    for name, value in (("RUNS", tmp_path / "runs"), ("RESULTS", tmp_path), ("CHECKPOINT_EVERY", 100),
+                        ("RUNS_FILE", tmp_path / "runs.csv"), ("CURVES_FILE", tmp_path / "curves.csv")):
+        monkeypatch.setattr(stability, name, value)
+
+    def tiny(options):
+        model = DiscreteSAC("MlpPolicy", "CartPole-v1", learning_starts=50, batch_size=16, buffer_size=1_000,
+                            policy_kwargs=dict(net_arch=[8]), seed=0, **options)
+        return model, 300, lambda m: float(m.num_timesteps)
+
+    class StoppedAt150(stability.Checkpoint):
+        def _on_step(self) -> bool:
+            super()._on_step()
+            if self.n_calls == 150:
+                raise KeyboardInterrupt
+            return True
+
+    original = stability.Checkpoint
+    monkeypatch.setattr(stability, "Checkpoint", StoppedAt150)
+    with pytest.raises(KeyboardInterrupt):
+        stability.run_one("tiny", "tiny_seed0", "default", tiny)
+    latest = latest_checkpoint_set(tmp_path / "runs" / "tiny_seed0_default")
+    assert yaml.safe_load((latest / "state.yaml").read_text())["step"] == 150  # saved at the stop
+    monkeypatch.setattr(stability, "Checkpoint", original)
+    row = stability.run_one("tiny", "tiny_seed0", "default", tiny)
+    assert "resuming at step 150" in capsys.readouterr().out
+    assert row["timesteps"] >= 300 and ("tiny_seed0", "default") in stability.finished_runs()
+    curves = stability.read_csv(tmp_path / "curves.csv")
+    steps = [int(r["step"]) for r in curves if r["step"]]
+    assert steps == sorted(steps) and min(steps) < 150 < max(steps)  # both segments, in step order
+    monkeypatch.setattr(stability, "write_results",
+                        lambda name, *args, **kwargs: (tmp_path / f"{name}.md").write_text("t"))
+    stability.report()
+    assert (tmp_path / "discrete_sac_stability.png").exists() and (tmp_path / "discrete_sac_stability.md").exists()

@@ -106,15 +106,20 @@ CHECKPOINT_WRITER = textwrap.dedent("""
 """)
 
 
+def run_script(tmp_path, source, *args, timeout=180):
+    """Run ``source`` as a child Python process with ``args``; its completed process."""
+    script = tmp_path / "child.py"
+    script.write_text(source)
+    return subprocess.run([sys.executable, str(script), *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, env={**os.environ, "OMP_NUM_THREADS": "1"})
+
+
 @pytest.mark.parametrize("kill_in", ["model", "buffer", "state", "after"])
 def test_a_checkpoint_killed_at_any_point_leaves_a_complete_set(tmp_path, kill_in):
     from sb3_ecpp import DiscreteSAC
 
-    script = tmp_path / "writer.py"
-    script.write_text(CHECKPOINT_WRITER)
     folder = tmp_path / "checkpoints"
-    done = subprocess.run([sys.executable, str(script), str(folder), kill_in], capture_output=True, text=True,
-                          timeout=120, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    done = run_script(tmp_path, CHECKPOINT_WRITER, folder, kill_in)
     assert done.returncode == -9, done.stderr[-2000:]
     latest = latest_checkpoint_set(folder)
     assert latest is not None
@@ -164,11 +169,8 @@ TRAIN_KILLED = textwrap.dedent("""
 def test_train_killed_during_a_checkpoint_resumes_to_the_end(tmp_path, kill_in):
     from sb3_ecpp.training import resume_training
 
-    script = tmp_path / "train.py"
-    script.write_text(TRAIN_KILLED)
     out = tmp_path / "run"
-    killed = subprocess.run([sys.executable, str(script), str(out), kill_in], capture_output=True, text=True,
-                            timeout=300, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    killed = run_script(tmp_path, TRAIN_KILLED, out, kill_in, timeout=300)
     assert killed.returncode == -9, killed.stderr[-2000:]
     latest = latest_checkpoint_set(out / "checkpoints")
     assert yaml.safe_load((latest / "state.yaml").read_text())["step"] == 300  # the first set, whole
@@ -210,22 +212,17 @@ PLAN_KILLED = textwrap.dedent("""
 
 
 def test_a_plan_killed_while_writing_any_route_file_leaves_the_previous_route(tmp_path):
-    script = tmp_path / "plan.py"
-    script.write_text(PLAN_KILLED)
     out = tmp_path / "plan"
-    first = subprocess.run([sys.executable, str(script), str(out), "none", "100"], capture_output=True, text=True,
-                           timeout=180)
+    first = run_script(tmp_path, PLAN_KILLED, out, "none", 100)
     assert first.returncode == 0, first.stderr[-2000:]
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     assert {"waypoints.csv", "route.geojson", "route_local.geojson", "route.png", "summary.txt"} <= set(before)
     for kill_in in ("waypoints", "geojson", "png", "summary"):  # another battery: another route, were it written
-        killed = subprocess.run([sys.executable, str(script), str(out), kill_in, "150"], capture_output=True,
-                                text=True, timeout=180)
+        killed = run_script(tmp_path, PLAN_KILLED, out, kill_in, 150)
         assert killed.returncode == -9, (kill_in, killed.stderr[-2000:])
         assert {p.name: p.read_bytes() for p in out.iterdir()} == before, kill_in  # the old complete set
         assert len(list(tmp_path.glob(".plan.partial-*"))) == 1  # only the last killed writer's, not piling up
-    again = subprocess.run([sys.executable, str(script), str(out), "none", "150"], capture_output=True, text=True,
-                           timeout=180)
+    again = run_script(tmp_path, PLAN_KILLED, out, "none", 150)
     assert again.returncode == 0, again.stderr[-2000:]
     assert (out / "summary.txt").read_bytes() != before["summary.txt"]  # the new route, whole
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["plan", "plan.py"]  # and what killed writers left is gone
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["child.py", "plan"]  # and what killed writers left is gone

@@ -49,3 +49,21 @@ def test_plan_refuses_a_folder_as_planner(capsys, tmp_path):
 def test_map_texts_of_the_wrong_type_or_size_are_map_errors(text, words):
     with pytest.raises(MapError, match=words):
         parse_map(text)
+
+
+@pytest.mark.parametrize("planner", ["greedy", "learned", "boustrophedon", "tour"])
+def test_every_planner_refuses_a_field_the_reserve_makes_infeasible_naming_the_cells(capsys, tmp_path, planner):
+    err = one_line_error(capsys, ["plan", "map3", "--planner", planner, "--max-energy", "24", "--min-energy", "10",
+                                  "--out", str(tmp_path / "o")])
+    assert "4 cells cannot be covered safely with 14 moves per charge" in err and "(1, 14)" in err
+    assert not (tmp_path / "o" / "waypoints.csv").exists()
+
+
+def test_lower_bound_raises_on_an_infeasible_field_instead_of_a_number():
+    from sb3_ecpp.envs import load_map
+    from sb3_ecpp.planners import lower_bound
+    from sb3_ecpp.planners.tour import InfeasibleMapError
+
+    with pytest.raises(InfeasibleMapError, match="4 cells cannot be covered safely"):
+        lower_bound(load_map("map3"), 14)
+    assert lower_bound(load_map("map3"), 90) >= load_map("map3").n_free - 1

@@ -47,6 +47,22 @@ def moves_per_charge(max_energy: float, energy_per_move: float, min_energy: floa
     return int(np.floor((max_energy - min_energy) / energy_per_move + 1e-9))
 
 
+def check_coverable(grid_map: GridMap, moves: int) -> None:
+    """
+    Refuse a field that no safe walk covers: a free cell ``c`` with ``2 * D(c) > L`` (``L`` moves per charge) cannot
+    be visited and left for a charger with the reserve kept, whatever the planner.
+
+    :raises InfeasibleMapError: naming how many cells and the first of them
+    """
+    distance = grid_map.return_distance
+    far = np.argwhere(grid_map.free & (2 * distance > moves))
+    if len(far):
+        shown = ", ".join(str((int(r), int(c))) for r, c in far[:10])
+        raise InfeasibleMapError(
+            f"{len(far)} cells cannot be covered safely with {moves} moves per charge: visiting one and getting back "
+            f"to a charger takes more (e.g. {shown}); raise max_energy, lower min_energy or add chargers")
+
+
 def all_pairs_distances(free: np.ndarray, sources: Sequence[Cell]) -> np.ndarray:
     """
     Path distances from each source to every cell, by breadth-first search on all sources at once.
@@ -251,9 +267,13 @@ def lower_bound(grid_map: GridMap, moves: Optional[int] = None) -> int:
 
     :param grid_map: the field
     :param moves: the most moves between two charger visits (None: the battery is ignored)
+    :raises InfeasibleMapError: with ``moves``, on a field no safe walk covers (:func:`check_coverable`)
     """
     bound = max(_parity_bound(grid_map), _dead_end_bound(grid_map))
-    return bound if moves is None else max(bound, sortie_bound(grid_map, moves))
+    if moves is None:
+        return bound
+    check_coverable(grid_map, moves)
+    return max(bound, sortie_bound(grid_map, moves))
 
 
 def sortie_bound(grid_map: GridMap, moves: int) -> int:
