@@ -69,6 +69,8 @@ VARIANTS: Dict[str, Dict[str, Any]] = {
     "default": {},
     # the entropy bonus on the actor only: the critics learn the env's own return (no alpha * H(s') per step)
     "no_critic_entropy": dict(critic_entropy=False),
+    # faster learning everywhere (actor, and critics and temperature, which follow it by default)
+    "learning_rate_1e-3": dict(learning_rate=1e-3),
 }
 
 
@@ -289,7 +291,8 @@ def report() -> None:
         fig.savefig(RESULTS / "discrete_sac_stability.png", dpi=80)
         plt.close(fig)
     table_rows = [dict(case=r["case"], run=r["run"], variant=r["variant"], timesteps=r["timesteps"],
-                       score=f"{number(r['score']):.3g}", wall_s=r["wall_s"]) for r in runs]
+                       score=f"{number(r['score']):.3g}", wall_s=r["wall_s"])
+                  for r in sorted(runs, key=lambda r: (r["case"], r["run"], r["variant"] != "default", r["variant"]))]
     write_results("discrete_sac_stability", "Why DiscreteSAC loses what it learns: its diagnostics on the failing cases",
                   table_rows, ["case", "run", "variant", "timesteps", "score", "wall_s"], NOTES)
 
@@ -300,7 +303,8 @@ mean reward of 20 masked evaluation episodes (bar 90); `acrobot` / `lunarlander`
 evaluation episodes; `paper_map1` the coverage % of 5 deterministic episodes. Curves (png, and every logged value in
 `discrete_sac_stability_curves.csv`): per run, the training return, the entropy against its target, the temperature,
 the critics' estimate against the soft return that followed (`diagnostics/`), the critics' estimate and target of
-the replayed actions (`train/`), and the gradient norms. One core per run.
+the replayed actions (`train/`), and the gradient norms. One core per run; `wall_s` is not comparable between runs:
+the runs of 2026-12-18 shared the 2 cores with two to three other processes.
 """
 
 

@@ -44,7 +44,6 @@ def _number(kind: type, low: Optional[float] = None, strict: bool = False, name:
     return parse
 
 
-POSITIVE_INT = _number(int, 0, strict=True, name="positive integer")
 COUNT = _number(int, 0, name="non-negative integer")
 POSITIVE = _number(float, 0, strict=True, name="positive number")
 NON_NEGATIVE = _number(float, 0, name="non-negative number")
@@ -57,6 +56,14 @@ THREADS = _number(int, 0, strict=True, name="thread count", high=os.cpu_count() 
                   why=" (the cores of this machine)")
 DEMONSTRATIONS = _number(int, 0, name="episode count", high=MAX_DEMONSTRATIONS,
                          why=" (each is a whole planner episode recorded before training)")
+#: Limits of the other counts: far above what a run needs, low enough that a typo is refused rather than run for days.
+MAX_TIMESTEPS, MAX_EPISODES, MAX_TRIALS, MAX_HISTORY, MAX_SAMPLES = 10**8, 10_000, 10_000, 64, 10_000
+TIMESTEPS = _number(int, 0, strict=True, name="step count", high=MAX_TIMESTEPS)
+EPISODES = _number(int, 0, strict=True, name="episode count", high=MAX_EPISODES)
+STEPS = _number(int, 0, name="step count", high=MAX_TIMESTEPS)
+TRIALS = _number(int, 0, strict=True, name="trial count", high=MAX_TRIALS)
+HISTORY = _number(int, 0, strict=True, name="frame count", high=MAX_HISTORY)
+SAMPLES = _number(int, 0, name="walk count", high=MAX_SAMPLES)
 
 
 def _angle(text: str):
@@ -91,7 +98,7 @@ def _add_env_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> None:
-    parser.add_argument("--timesteps", type=POSITIVE_INT, default=timesteps,
+    parser.add_argument("--timesteps", type=TIMESTEPS, default=timesteps,
                         help=f"training env steps (default: {timesteps})")
     parser.add_argument("--view", choices=["egocentric", "global"], default=None,
                         help="what the policy sees: 'egocentric' a 9x9 window centred on the robot, 'global' the "
@@ -100,7 +107,7 @@ def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> 
                         help="features extractor: 'paper' (conv + attention over every cell + conv + LSTM), 'fast' "
                              "(attention over the pooled map, about 5x faster on a CPU) or 'mlp' (none) "
                              "(default: mlp; paper with --paper-settings)")
-    parser.add_argument("--eval-freq", type=COUNT, default=RECIPE.eval_freq,
+    parser.add_argument("--eval-freq", type=STEPS, default=RECIPE.eval_freq,
                         help="steps between checkpoint evaluations; the best checkpoint is kept (0: the final "
                              "weights) (default: 2000)")
     parser.add_argument("--deterministic", action="store_true",
@@ -111,13 +118,13 @@ def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> 
                              "loss (see --bc-coef); 0 learns from the agent's own experience only (default: "
                              f"{RECIPE.demonstrations}, {RANDOM_MAP_DEMONSTRATIONS} with --map random, "
                              "one map each; 0 with --paper-settings or another --algo)")
-    parser.add_argument("--pretrain-steps", type=COUNT, default=RECIPE.pretrain_steps,
+    parser.add_argument("--pretrain-steps", type=STEPS, default=RECIPE.pretrain_steps,
                         help="behaviour-cloning steps of the actor on the demonstrations before training "
                              f"(default: {RECIPE.pretrain_steps})")
     parser.add_argument("--bc-coef", type=NON_NEGATIVE, default=RECIPE.bc_coef,
                         help="weight of the behaviour-cloning term in DiscreteSAC's actor loss while it trains "
                              f"(default: {RECIPE.bc_coef:g})")
-    parser.add_argument("--history", type=POSITIVE_INT, default=1, help="frames the extractor's LSTM sees (default: 1)")
+    parser.add_argument("--history", type=HISTORY, default=1, help="frames the extractor's LSTM sees (default: 1)")
     parser.add_argument("--paper-settings", action="store_true",
                         help="the paper's system: DiscreteSAC with its Table 1 settings (no masks, one-step "
                              "returns), the whole field in its 4 planes, its extractor")
@@ -470,8 +477,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description=compare.__doc__)
     _add_env_arguments(p)
     _add_training_arguments(p, COMPARE_TIMESTEPS)
-    p.add_argument("--episodes", type=POSITIVE_INT, default=20, help="evaluation episodes per planner (default: 20)")
-    p.add_argument("--sac-episodes", type=POSITIVE_INT, default=5, help="evaluation episodes of DiscreteSAC (default: 5)")
+    p.add_argument("--episodes", type=EPISODES, default=20, help="evaluation episodes per planner (default: 20)")
+    p.add_argument("--sac-episodes", type=EPISODES, default=5, help="evaluation episodes of DiscreteSAC (default: 5)")
     p.add_argument("--out", default="ecpp_output/compare", help="output folder (default: ecpp_output/compare)")
     p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
     p.add_argument("--resume", metavar="DIR", default=None,
@@ -487,7 +494,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planner", default="tour",
                    help="tour, tour_quality, greedy, learned (the shipped policy, no training), another planner, or "
                         "a learned planner's model .zip (default: tour)")
-    p.add_argument("--samples", type=COUNT, default=0,
+    p.add_argument("--samples", type=SAMPLES, default=0,
                    help="learned planner: walks sampled from the policy besides its first, the shortest kept "
                         "(7 gives shorter paths at about eight times the planning time; default: 0)")
     p.add_argument("--time-limit", type=POSITIVE, default=None,
@@ -515,7 +522,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="algorithm (default: discrete_sac); dqn, qrdqn and ppo train behind a SafetyShield")
     _add_env_arguments(p)
     _add_training_arguments(p, 30_000)
-    p.add_argument("--eval-episodes", type=POSITIVE_INT, default=5, help="evaluation episodes after training (default: 5)")
+    p.add_argument("--eval-episodes", type=EPISODES, default=5, help="evaluation episodes after training (default: 5)")
     p.add_argument("--out", default="ecpp_output/train", help="output folder (default: ecpp_output/train)")
     p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
     p.add_argument("--resume", metavar="DIR", default=None,
@@ -527,7 +534,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", default="greedy",
                    help="rrt, pso, aco, greedy, boustrophedon, random_safe, or a model .zip / run folder (default: greedy)")
     _add_env_arguments(p)
-    p.add_argument("--episodes", type=POSITIVE_INT, default=20, help="episodes (default: 20)")
+    p.add_argument("--episodes", type=EPISODES, default=20, help="episodes (default: 20)")
     p.add_argument("--device", default="auto", help="torch device for models (default: auto)")
     _add_trust_argument(p)
     p.set_defaults(func=evaluate_command)
@@ -538,13 +545,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--storage", default=None,
                    help="sqlite:///file.db, postgresql://..., or a journal file path ending in .log "
                         "(default: OUT/study.db)")
-    p.add_argument("--n-trials", type=POSITIVE_INT, default=20, help="trials to run in this process (default: 20)")
-    p.add_argument("--n-jobs", type=POSITIVE_INT, default=1, help="parallel trials in this process (default: 1)")
+    p.add_argument("--n-trials", type=TRIALS, default=20, help="trials to run in this process (default: 20)")
+    p.add_argument("--n-jobs", type=THREADS, default=1, help="parallel trials in this process (default: 1)")
     p.add_argument("--timeout", type=POSITIVE, default=None,
                    help="stop starting new trials after this many seconds (default: none)")
-    p.add_argument("--timesteps", type=POSITIVE_INT, default=20_000, help="training steps per trial (default: 20000)")
-    p.add_argument("--eval-episodes", type=POSITIVE_INT, default=3, help="evaluation episodes (default: 3)")
-    p.add_argument("--n-evaluations", type=POSITIVE_INT, default=4, help="evaluations per trial, for pruning (default: 4)")
+    p.add_argument("--timesteps", type=TIMESTEPS, default=20_000, help="training steps per trial (default: 20000)")
+    p.add_argument("--eval-episodes", type=EPISODES, default=3, help="evaluation episodes (default: 3)")
+    p.add_argument("--n-evaluations", type=EPISODES, default=4, help="evaluations per trial, for pruning (default: 4)")
     p.add_argument("--tune-algorithm", action="store_true",
                    help="also tune learning rates, gamma, tau and the target-entropy ratio")
     p.add_argument("--multi-objective", action="store_true",

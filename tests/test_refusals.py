@@ -21,6 +21,12 @@ def one_line_error(capsys, argv):
     (["train", "--threads", "100000"], "--threads: must be at most"),
     (["train", "--demonstrations", "100000"], "--demonstrations: must be at most 2000"),
     (["compare", "--threads", "0"], "--threads: must be > 0"),
+    (["evaluate", "--episodes", "1000000"], "--episodes: must be at most 10000"),
+    (["train", "--timesteps", "1000000000"], "--timesteps: must be at most 1e+08"),
+    (["tune", "--n-jobs", "1000"], "--n-jobs: must be at most"),
+    (["tune", "--n-trials", "1000000"], "--n-trials: must be at most 10000"),
+    (["plan", "--samples", "1000000"], "--samples: must be at most 10000"),
+    (["train", "--history", "1000"], "--history: must be at most 64"),
 ])
 def test_counts_above_their_limit_are_refused(capsys, argv, words):
     assert words in one_line_error(capsys, argv)
