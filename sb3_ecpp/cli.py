@@ -312,6 +312,11 @@ def plan(args: argparse.Namespace) -> int:
         field = read_field(path, cell_size=args.cell_size, angle=args.angle, crs=args.crs,
                            drop_unreachable=args.drop_unreachable)
         grid_map, georeference, label = field.grid_map, field.georeference, path.name
+        lon, lat = georeference.to_lonlat(*georeference.cell_centres(grid_map.shape[0] / 2, grid_map.shape[1] / 2))
+        # said out loud, so that a field with its latitude and longitude swapped is noticed before it is driven
+        location = (f"{abs(float(lat)):.5f} {'N' if lat >= 0 else 'S'}, {abs(float(lon)):.5f} "
+                    f"{'E' if lon >= 0 else 'W'} ({georeference.crs})")
+        print(f"Field {path.name}: centre {location}")
     else:
         grid_map, label = args.field, args.field
     env = EnergyCoverageEnv(map=grid_map, max_energy=args.max_energy, min_energy=args.min_energy)
@@ -352,6 +357,7 @@ def plan(args: argparse.Namespace) -> int:
         ("planning time", f"{route.planning_seconds:.2f} s"),
     ]
     if georeference is not None:
+        rows.append(("location", location))
         rows.append(("CRS", f"{georeference.crs} (grid turned {georeference.angle:.1f} degrees from east)"))
     summary = [f"{args.planner} on {label} (E_max {env.max_energy:g}, cells of {args.cell_size:g} m):"]
     summary += [f"  {key:14s} {value}" for key, value in rows]

@@ -140,3 +140,31 @@ def test_any_generator_argument_gives_a_map_or_an_error_naming_it(name, value):
         assert name in str(error), f"{name}={value!r}: {error}"
     else:
         assert isinstance(grid_map, GridMap) and grid_map.n_free > 0
+
+
+_CLI_VALUES = st.one_of(st.sampled_from(["0", "-1", "1", "3", "40", "1e308", "nan", "inf", "-inf", "abc", "", "map1",
+                                         "paper_example", "random", "/etc", "2.5"]),
+                        st.integers(-10**9, 10**9).map(str), st.text(max_size=6))
+
+
+@settings(max_examples=60, deadline=None)
+@given(flag=st.sampled_from(["--max-energy", "--min-energy", "--episodes", "--seed", "--map", "--method",
+                             "--observation-mode", "--frontier-shaping", "--device"]), value=_CLI_VALUES)
+def test_any_cli_value_runs_or_is_one_line_naming_it(flag, value):
+    """Whatever one flag of ``evaluate`` is, the command runs or refuses it in one line, never a traceback."""
+    import contextlib
+    import io
+
+    from sb3_ecpp.cli import main
+
+    argv = ["evaluate", "--map", "paper_example", "--max-energy", "28", "--episodes", "1", flag, value]
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        try:
+            code = main(argv)
+        except SystemExit as stop:
+            code = stop.code
+    text = err.getvalue().strip()
+    assert "Traceback" not in text
+    if code != 0:
+        assert code == 2 and len(text.splitlines()) == 1, (argv, text)

@@ -73,3 +73,31 @@ def test_lower_bound_raises_on_an_infeasible_field_instead_of_a_number():
     with pytest.raises(InfeasibleMapError, match="4 cells cannot be covered safely"):
         lower_bound(load_map("map3"), 14)
     assert lower_bound(load_map("map3"), 90) >= load_map("map3").n_free - 1
+
+
+def test_plan_overwrite_never_writes_through_a_link_planted_in_the_folder(tmp_path):
+    out = tmp_path / "plan"
+    assert main(["plan", "map1", "--planner", "greedy", "--out", str(out)]) == 0
+    victim = tmp_path / "victim.txt"
+    victim.write_text("keep me")
+    (out / "waypoints.csv").unlink()
+    (out / "waypoints.csv").symlink_to(victim)
+    assert main(["plan", "map1", "--planner", "greedy", "--out", str(out), "--overwrite"]) == 0
+    assert victim.read_text() == "keep me" and not (out / "waypoints.csv").is_symlink()
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["tune", "--algo-overrides", '{"batch_size": -1}'], "--algo-overrides: batch_size must be a whole number >= 1"),
+    (["tune", "--algo-overrides", '{"gamma": 5}'], "--algo-overrides: gamma must be a discount in (0, 1]"),
+    (["demo", "--frontier-shaping", "1e308"], "frontier_shaping must lie in [0, 100]"),
+])
+def test_settings_out_of_range_are_refused_before_any_trial_or_episode(capsys, tmp_path, argv, words):
+    assert words in one_line_error(capsys, argv + ["--out", str(tmp_path / "o")])
+
+
+def test_output_paths_that_cannot_be_folders_are_refused_before_work(capsys, tmp_path):
+    a_file = tmp_path / "file"
+    a_file.write_text("")
+    assert "--out" in one_line_error(capsys, ["demo", "--out", str(a_file)])
+    err = one_line_error(capsys, ["train", "--tensorboard-log", str(a_file / "tb"), "--out", str(tmp_path / "o")])
+    assert f"--tensorboard-log {a_file / 'tb'} cannot be a folder" in err
