@@ -414,7 +414,8 @@ def compare(args: argparse.Namespace) -> int:
         rows, _ = compare_methods(settings["env_kwargs"], out, settings["timesteps"], settings["training_kwargs"],
                                   episodes=settings["episodes"], sac_episodes=settings["sac_episodes"],
                                   seed=settings["seed"], map_label=settings["map_label"],
-                                  provenance=_provenance(settings["argv"]), progress_bar=True)
+                                  provenance=_provenance(settings["argv"]), progress_bar=True,
+                                  trusted=args.trust_model)
     except TrainingInterrupted as stop:  # the whole comparison goes on from where it stopped
         raise TrainingInterrupted(stop.out, stop.step, stop.timesteps,
                                   resume_command=f"sb3-ecpp compare --resume {out}") from None
@@ -490,6 +491,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", metavar="DIR", default=None,
                    help="finish the interrupted comparison in DIR (its --out) with its own settings: the training "
                         "resumes from its latest checkpoint, methods already evaluated are read back")
+    _add_trust_argument(p)
     p.set_defaults(func=compare)
 
     p = sub.add_parser("plan", help="plan a mission on a field: waypoints, route picture, summary",

@@ -28,7 +28,7 @@ METHODS_FOLDER = "methods"
 
 
 def _train_or_resume(env_kwargs: Dict[str, Any], timesteps: int, run: Path, training_kwargs: Dict[str, Any],
-                     log: Callable[[str], None]):
+                     log: Callable[[str], None], trusted: bool = True):
     """DiscreteSAC for the comparison: the finished run in ``run`` if there is one, resumed if interrupted."""
     from sb3_ecpp.files import latest_checkpoint_set
     from sb3_ecpp.training import CHECKPOINTS, TrainedPolicy, resume_training, train_model
@@ -37,12 +37,12 @@ def _train_or_resume(env_kwargs: Dict[str, Any], timesteps: int, run: Path, trai
     status = (yaml.safe_load(config_file.read_text()) or {}).get("status") if config_file.exists() else None
     if status == "complete":
         log(f"DiscreteSAC: the finished run in {run} is used")
-        return TrainedPolicy.load(run, device=training_kwargs.get("device", "auto"))
+        return TrainedPolicy.load(run, device=training_kwargs.get("device", "auto"), trusted=trusted)
     if status in ("running", "interrupted") and latest_checkpoint_set(run / CHECKPOINTS) is not None:
         log(f"DiscreteSAC: resuming the run in {run} from its latest checkpoint")
         model, config = resume_training(run, device=training_kwargs.get("device", "auto"),
                                         progress_bar=training_kwargs.get("progress_bar", False),
-                                        tensorboard_log=training_kwargs.get("tensorboard_log"))
+                                        tensorboard_log=training_kwargs.get("tensorboard_log"), trusted=trusted)
     else:
         model, config = train_model("discrete_sac", env_kwargs, timesteps, run, **training_kwargs)
     return TrainedPolicy(model, config)
@@ -61,6 +61,7 @@ def compare_methods(
     provenance: str = "",
     progress_bar: bool = False,
     log: Callable[[str], None] = print,
+    trusted: bool = True,
 ) -> Tuple[List[Dict[str, Any]], Dict[str, RecordedEpisode]]:
     """
     Train DiscreteSAC on ``env_kwargs`` and evaluate it beside every planner with the same :func:`evaluate`.
@@ -80,6 +81,10 @@ def compare_methods(
     :param seed: the evaluation seed (episode ``k`` of each method sees the same field and start)
     :param map_label: the map's name in the tables and the paper's column
     :param provenance: the lines saying how the table was made
+    :param progress_bar: bars over the training and the evaluations
+    :param log: where progress lines go
+    :param trusted: False: load a training run found in ``out`` (SB3 zips, a replay buffer: pickles) only if this
+        user's sb3-ecpp wrote it (:mod:`sb3_ecpp.trust`)
     :return: the table rows and one recorded episode per method
     """
     from sb3_ecpp.envs import EnergyCoverageEnv
@@ -94,7 +99,7 @@ def compare_methods(
     unknown = [name for name in planners if name not in PLANNERS]
     if unknown:
         raise ValueError(f"unknown planners {unknown}; known: {', '.join(PLANNERS)}")
-    trained = _train_or_resume(env_kwargs, timesteps, out / "discrete_sac", dict(training_kwargs or {}), log)
+    trained = _train_or_resume(env_kwargs, timesteps, out / "discrete_sac", dict(training_kwargs or {}), log, trusted)
     # each method built only when it runs, with the env it reads and whether it acts greedily
     methods: Dict[str, Tuple[Callable[[], Any], Any, int, bool]] = {
         "discrete_sac": (lambda: trained.model, trained.env_factory(env_kwargs), sac_episodes, trained.deterministic)}

@@ -124,3 +124,18 @@ def test_the_shipped_policy_loads_without_unpickling(monkeypatch):
     model = pretrained.load("learned-planner-v1")
     assert loads == [True]
     assert model.action_space.n == 9
+
+
+def test_compare_resume_refuses_a_run_it_did_not_write(tmp_path, capsys, signing_key):
+    out = tmp_path / "compare"
+    argv = ["compare", "--map", "paper_example", "--timesteps", "300", "--eval-freq", "0", "--episodes", "1",
+            "--sac-episodes", "1", "--out", str(out)]
+    assert main(argv) == 0
+    (out / "comparison.md").unlink()
+    model = out / "discrete_sac" / "model.zip"
+    model.write_bytes(model.read_bytes())  # the same bytes, but its signature file is gone: written elsewhere
+    (out / "discrete_sac" / "model.zip.sig").unlink()
+    with pytest.raises(SystemExit) as stop:
+        main(["compare", "--resume", str(out)])
+    assert stop.value.code == 2 and "did not write" in capsys.readouterr().err
+    assert main(["compare", "--resume", str(out), "--trust-model"]) == 0
