@@ -15,7 +15,7 @@ import yaml
 
 from sb3_ecpp.envs.render import draw_episode
 from sb3_ecpp.evaluation import EvaluationResult, RecordedEpisode, evaluate, record_episode
-from sb3_ecpp.files import atomic_write_text
+from sb3_ecpp.files import atomic_write, atomic_write_text
 from sb3_ecpp.paper import paper_cell
 
 #: The planners every comparison runs beside the learned policy, in table order.
@@ -181,18 +181,20 @@ def write_table(folder: Path, name: str, title: str, provenance: str, rows: List
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    with open(folder / f"{name}.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(csv_columns or columns))
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({c: row.get(c, "") for c in (csv_columns or columns)})
+
+    def write_csv(path: Path) -> None:
+        with open(path, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(csv_columns or columns))
+            writer.writeheader()
+            for row in rows:
+                writer.writerow({c: row.get(c, "") for c in (csv_columns or columns)})
+
+    atomic_write(folder / f"{name}.csv", write_csv)
     lines = [f"# {title}", "", provenance, "", "| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     lines += ["| " + " | ".join(str(row.get(c, "")) for c in columns) + " |" for row in rows]
     if notes:
         lines += ["", notes.strip()]
-    path = folder / f"{name}.md"
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    return atomic_write_text(folder / f"{name}.md", "\n".join(lines) + "\n")
 
 
 def write_comparison(rows: List[Dict[str, Any]], out: Path, title: str, provenance: str) -> None:

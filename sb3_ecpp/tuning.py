@@ -27,6 +27,7 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_ecpp.evaluation import evaluate
+from sb3_ecpp.files import atomic_write, atomic_write_text
 from sb3_ecpp.recipe import PRESETS, hyperparameters, recipe_env_kwargs
 from sb3_ecpp.training import make_env_factory, train_model
 
@@ -397,7 +398,7 @@ def write_study_outputs(study: optuna.Study, out: Path, multi_objective: bool) -
     import matplotlib.pyplot as plt
 
     out.mkdir(parents=True, exist_ok=True)
-    study.trials_dataframe().to_csv(out / "trials.csv", index=False)
+    atomic_write(out / "trials.csv", lambda path: study.trials_dataframe().to_csv(path, index=False))
     best = best_trials(study, multi_objective)
     if best:
         params = dict(best[0].params)
@@ -408,10 +409,9 @@ def write_study_outputs(study: optuna.Study, out: Path, multi_objective: bool) -
                 **{k: v for k, v in params.items()},
             }
         }
-        (out / "best_params.yml").write_text(
-            f"# best trial {best[0].number} of study {study.study_name!r}: values {best[0].values}\n"
-            + yaml.safe_dump(snippet, sort_keys=False)
-        )
+        atomic_write_text(out / "best_params.yml",
+                          f"# best trial {best[0].number} of study {study.study_name!r}: values {best[0].values}\n"
+                          + yaml.safe_dump(snippet, sort_keys=False))
     plots = {"optimization_history": optuna.visualization.matplotlib.plot_optimization_history}
     if multi_objective:
         plots = {"pareto_front": optuna.visualization.matplotlib.plot_pareto_front}
