@@ -304,7 +304,8 @@ evaluation episodes; `paper_map1` the coverage % of 5 deterministic episodes. Cu
 `discrete_sac_stability_curves.csv`): per run, the training return, the entropy against its target, the temperature,
 the critics' estimate against the soft return that followed (`diagnostics/`), the critics' estimate and target of
 the replayed actions (`train/`), and the gradient norms. One core per run; `wall_s` is not comparable between runs:
-the runs of 2026-12-18 shared the 2 cores with two to three other processes.
+the runs of 2026-12-18 shared the 2 cores with two to three other processes. A run drawn in the png without a row
+in the table was stopped part-way (its curves so far were kept; the run itself starts again when the script runs).
 """
 
 
