@@ -8,7 +8,7 @@ PYTHON ?= python3
 TORCH ?= torch==2.13.0
 BIN := $(VENV)/bin
 
-.PHONY: compare plan test clean-venv
+.PHONY: compare plan test test-slow clean-venv
 
 $(BIN)/sb3-ecpp: setup.cfg pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -28,8 +28,11 @@ compare: $(BIN)/sb3-ecpp  ## train DiscreteSAC on Map 1 and compare it with ever
 plan: $(BIN)/sb3-ecpp  ## plan the example field shipped with the package (a route with its recharge stops)
 	$(BIN)/sb3-ecpp plan --overwrite
 
-test: $(BIN)/sb3-ecpp  ## the test suite, on 2 processes
+test: $(BIN)/sb3-ecpp  ## the test suite, on 2 processes (without the slow tests)
 	$(BIN)/python -m pytest -n 2 tests
+
+test-slow: $(BIN)/sb3-ecpp  ## the slow tests: processes killed and resumed, performance bars
+	$(BIN)/python -m pytest -n 2 -m slow tests
 
 clean-venv:
 	rm -rf $(VENV)

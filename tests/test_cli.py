@@ -255,6 +255,7 @@ def test_plan_samples_only_for_the_learned_planner(tmp_path, capsys, flag):
     assert f"{flag[0]} is for the learned planner" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_train_interrupted_after_its_first_checkpoint_keeps_it_and_resumes(tmp_path):
     import os
     import signal
@@ -273,7 +274,7 @@ def test_train_interrupted_after_its_first_checkpoint_keeps_it_and_resumes(tmp_p
         time.sleep(0.2)
     assert latest.exists(), worker.communicate()[1][-2000:]
     worker.send_signal(signal.SIGINT)
-    _, err = worker.communicate(timeout=120)
+    _, err = worker.communicate(timeout=300)  # the save and exit, on a busy machine too
     assert worker.returncode == 130, err[-2000:]
     assert "Resume with: sb3-ecpp train --resume" in err and "Traceback" not in err
     config = yaml.safe_load((out / "config.yaml").read_text())

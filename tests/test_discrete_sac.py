@@ -75,7 +75,7 @@ def test_target_entropy_ratio_follows_a_schedule_and_is_logged(tmp_path):
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import LinearSchedule
 
-    model = small_model(target_entropy_ratio=LinearSchedule(0.9, 0.1, 0.5), learning_starts=10)
+    model = small_model(target_entropy_ratio=LinearSchedule(0.9, 0.1, 0.5), learning_starts=10, seed=0)
     model._current_progress_remaining = 1.0
     assert model._target_entropy(None, 1).item() == pytest.approx(0.9 * math.log(2))
     model._current_progress_remaining = 0.75  # a quarter of training: half way down
@@ -83,7 +83,7 @@ def test_target_entropy_ratio_follows_a_schedule_and_is_logged(tmp_path):
     model._current_progress_remaining = 0.2
     assert model.current_target_entropy_ratio == pytest.approx(0.1)
     model.set_logger(configure(str(tmp_path), ["csv"]))
-    model.learn(200)
+    model.learn(200, log_interval=1)  # a dump at every episode's end: whatever their length, some are logged
     logged = (tmp_path / "progress.csv").read_text().splitlines()
     column = logged[0].split(",").index("train/target_entropy_ratio")
     assert 0.1 <= float(logged[-1].split(",")[column]) < 0.9

@@ -175,6 +175,7 @@ def test_her_on_bit_flipping():
     assert env.action_space.contains(int(action))
 
 
+@pytest.mark.slow
 def test_sb3s_current_her_performance_test_with_the_critics_on_the_env_reward():
     """SB3's ``test_performance_her`` as of April 2026 (DQN's settings: 2 envs, learning rate 2e-3, 1 500 steps), its
     bar: over 90 % success in the last training episodes. DiscreteSAC passes it with ``critic_entropy=False`` (the

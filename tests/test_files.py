@@ -114,6 +114,7 @@ def run_script(tmp_path, source, *args, timeout=180):
                           timeout=timeout, env={**os.environ, "OMP_NUM_THREADS": "1"})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kill_in", ["model", "buffer", "state", "after"])
 def test_a_checkpoint_killed_at_any_point_leaves_a_complete_set(tmp_path, kill_in):
     from sb3_ecpp import DiscreteSAC
@@ -165,6 +166,7 @@ TRAIN_KILLED = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kill_in", ["model", "buffer"])
 def test_train_killed_during_a_checkpoint_resumes_to_the_end(tmp_path, kill_in):
     from sb3_ecpp.training import resume_training
@@ -211,6 +213,7 @@ PLAN_KILLED = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_a_plan_killed_while_writing_any_route_file_leaves_the_previous_route(tmp_path):
     out = tmp_path / "plan"
     first = run_script(tmp_path, PLAN_KILLED, out, "none", 100)

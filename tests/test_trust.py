@@ -65,6 +65,7 @@ def test_a_hostile_zip_runs_no_code_without_trust_model(tmp_path, capsys, signin
     assert marker.exists()
 
 
+@pytest.mark.slow
 def test_resume_refuses_a_checkpoint_it_did_not_write(tmp_path, capsys, signing_key):
     from sb3_ecpp.recipe import PRESETS
     from sb3_ecpp.training import train_model
@@ -126,6 +127,7 @@ def test_the_shipped_policy_loads_without_unpickling(monkeypatch):
     assert model.action_space.n == 9
 
 
+@pytest.mark.slow
 def test_compare_resume_refuses_a_run_it_did_not_write(tmp_path, capsys, signing_key):
     out = tmp_path / "compare"
     argv = ["compare", "--map", "paper_example", "--timesteps", "300", "--eval-freq", "0", "--episodes", "1",

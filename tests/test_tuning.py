@@ -212,6 +212,7 @@ def _open(storage):
     return storage
 
 
+@pytest.mark.slow
 def test_a_killed_workers_trial_in_a_journal_file_is_marked_failed_and_retried(tmp_path):
     journal = str(tmp_path / "study.log")
     worker = _start_long_trial(tmp_path, "killed", journal)
@@ -225,6 +226,7 @@ def test_a_killed_workers_trial_in_a_journal_file_is_marked_failed_and_retried(t
     assert retried[0].params == study.trials[0].params
 
 
+@pytest.mark.slow
 def test_ctrl_c_on_a_tune_worker_ends_its_trial_cleanly_and_it_runs_again(tmp_path):
     storage = f"sqlite:///{tmp_path / 'study.db'}"
     optuna.storages.RDBStorage(storage)
