@@ -9,6 +9,20 @@ import yaml
 
 from sb3_ecpp.files import latest_checkpoint_set
 
+def stopped_at(n_calls, checkpoint_class):
+    """A subclass of a benchmark's checkpoint callback that saves as usual, then stops training (Ctrl-C) at step
+    ``n_calls``."""
+
+    class Stopped(checkpoint_class):
+        def _on_step(self) -> bool:
+            super()._on_step()
+            if self.n_calls == n_calls:
+                raise KeyboardInterrupt
+            return True
+
+    return Stopped
+
+
 BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
 
 
@@ -49,12 +63,7 @@ def test_classic_benchmark_run_goes_on_from_its_checkpoint(tmp_path, monkeypatch
     monkeypatch.setattr(classic, "evaluate_policy",
                         lambda model, env, **kwargs: (trained_steps.append(model.num_timesteps), (1.0, 0.0))[1])
 
-    class StoppedAt150(classic.RunCheckpoint):
-        def _on_step(self) -> bool:
-            super()._on_step()
-            if self.n_calls == 150:
-                raise KeyboardInterrupt
-            return True
+    StoppedAt150 = stopped_at(150, classic.RunCheckpoint)
 
     original = classic.RunCheckpoint
     monkeypatch.setattr(classic, "RunCheckpoint", StoppedAt150)
@@ -116,12 +125,7 @@ def test_stability_benchmark_run_resumes_from_its_checkpoint_set_and_reports(tmp
                             policy_kwargs=dict(net_arch=[8]), seed=0, **options)
         return model, 300, lambda m: float(m.num_timesteps)
 
-    class StoppedAt150(stability.Checkpoint):
-        def _on_step(self) -> bool:
-            super()._on_step()
-            if self.n_calls == 150:
-                raise KeyboardInterrupt
-            return True
+    StoppedAt150 = stopped_at(150, stability.Checkpoint)
 
     original = stability.Checkpoint
     monkeypatch.setattr(stability, "Checkpoint", StoppedAt150)
