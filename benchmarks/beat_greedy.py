@@ -1,6 +1,6 @@
 """Does the learned planner beat the greedy planner where the battery binds? Every method on the same unseen fields.
 
-Methods: the learned planner (DiscreteSAC choosing the next cell, `sb3_ecpp.learned_planner`, its walk re-cut
+Methods: the learned planner (DiscreteSAC choosing the next cell, `sb3_ecpp.planners.learned.training`, its walk re-cut
 into sorties by `sb3_ecpp.planners.sorties`), the greedy planner, the tour planner's fast and quality settings, and
 the previous random-map DiscreteSAC recipe (egocentric window, moves; trained here with
 `benchmarks/generalization.py`'s recipe unless --previous points at a run). Two rows of the ablation beside them:
@@ -12,7 +12,7 @@ the fast tour's planning time on that field (`LearnedPlanner(time_limit=...)`, u
 another walk fits; the first walk is always planned): the learned planner at the time target. On 100x100 fields,
 where the tour does not run, it gets greedy's planning time instead. `learned_budget_greedy` adds greedy's walk to
 that search (`LearnedPlanner(greedy_walk=True)`): a classical fallback, not learning; `kept_greedy` counts the
-fields where it was the walk kept. The learned planner's walks run compiled (`sb3_ecpp.planners.rollout`); the
+fields where it was the walk kept. The learned planner's walks run compiled (`sb3_ecpp.planners.learned.compiled`); the
 warm-up before the first field compiles them (or loads them from numba's cache), once per process.
 
 Fields: 50 unseen 15x15 maps (generator seeds 10000+, never drawn in training) and Maps 1-3, at E_max 100 and 40;
@@ -41,7 +41,7 @@ from sb3_ecpp.evaluation import evaluate, record_episode
 from sb3_ecpp.planners import PLANNERS, GreedyPlanner, LearnedPlanner, lower_bound
 from sb3_ecpp.planners.base import WalkPlanner
 from sb3_ecpp.planners.sorties import shorten_walk
-from sb3_ecpp.planners.tour import moves_per_charge, simulate_walk
+from sb3_ecpp.planners.walks import moves_per_charge, simulate_walk
 
 RUNS = Path(__file__).resolve().parent / "runs"
 CHARGERS = {30: 3, 50: 6, 100: 12}

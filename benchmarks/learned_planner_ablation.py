@@ -25,8 +25,8 @@ from tqdm import tqdm
 
 from _common import write_results
 from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
-from sb3_ecpp.envs.targets import TargetChoice
-from sb3_ecpp.learned_planner import TourGuide
+from sb3_ecpp.planners.learned.choice import TargetChoice
+from sb3_ecpp.planners.learned.training import TourGuide
 from sb3_ecpp.planners import LearnedPlanner
 
 

@@ -35,7 +35,7 @@ from sb3_ecpp.training import demonstration_kwargs
 #: ones on Map 1 (training_budget.md), so all RL rows act greedily, for checkpoint selection too. On Map 3 one
 #: DiscreteSAC seed of five then cycled (91.3 %); the previous, sampled run of this table had none (README).
 RECIPE = dict(CLI_RECIPE, deterministic_eval=True)
-#: the same, warm-started from one greedy-planner episode on the training map (sb3_ecpp.demonstrations)
+#: the same, warm-started from one greedy-planner episode on the training map (sb3_ecpp.planners.demonstrations)
 DEMO_RECIPE = dict(RECIPE, **demonstration_kwargs(1))
 RL_METHODS = ("discrete_sac", "discrete_sac_demos", "maskable_ppo", "dqn")
 

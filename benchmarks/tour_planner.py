@@ -19,7 +19,8 @@ from _common import write_results
 from sb3_ecpp.envs import EnergyCoverageEnv, builtin_map, generate_map
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.planners import GreedyPlanner, lower_bound
-from sb3_ecpp.planners.tour import moves_per_charge, plan_tour
+from sb3_ecpp.planners.tour import plan_tour
+from sb3_ecpp.planners.walks import moves_per_charge
 
 #: The issue's best verified walks (LKH-3 + sorties + OR-Tools polishing), for the 2 % / 8 % targets.
 BEST_KNOWN = {("map1", 100): 201, ("map2", 100): 182, ("map3", 100): 192,

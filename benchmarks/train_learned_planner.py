@@ -1,6 +1,6 @@
 """Train the learned planner (DiscreteSAC choosing the next cell) the way the package ships it, and time each stage.
 
-Recipe (`sb3_ecpp.learned_planner.train_learned_planner`): tour-guide episodes on random 15x15 fields with a battery
+Recipe (`sb3_ecpp.planners.learned.training.train_learned_planner`): tour-guide episodes on random 15x15 fields with a battery
 drawn from [35, 100] per episode, behaviour cloning of the actor, DAgger rounds (the model drives, the tour guide
 labels), then optionally Soft Actor-Critic on the shortening reward with the cloning term kept.
 
@@ -24,7 +24,7 @@ import torch
 
 from _common import provenance
 from sb3_ecpp.discrete_sac import Demonstrations
-from sb3_ecpp.learned_planner import (
+from sb3_ecpp.planners.learned.training import (
     collect_tour_demonstrations,
     concatenate_demonstrations,
     make_target_env,

@@ -13,6 +13,7 @@ def __getattr__(name: str) -> Any:
     # DiscreteSAC loads torch: import it on first use, so that the envs and planners import without it
     if name == "DiscreteSAC":
         from sb3_ecpp.discrete_sac import DiscreteSAC
+        from sb3_ecpp import extractors  # noqa: F401  (registers CoveragePolicy)
 
         return DiscreteSAC
     raise AttributeError(f"module 'sb3_ecpp' has no attribute {name!r}")

@@ -301,7 +301,7 @@ def plan(args: argparse.Namespace) -> int:
     from sb3_ecpp.envs import EnergyCoverageEnv, plot_episode
     from sb3_ecpp.files import replace_folder
     from sb3_ecpp.planners import PLANNERS, LearnedPlanner
-    from sb3_ecpp.planners.tour import check_coverable, moves_per_charge
+    from sb3_ecpp.planners.walks import check_coverable, moves_per_charge
     from sb3_ecpp.routes import plan_route, write_route_geojson, write_waypoints
 
     georeference = None

@@ -1,13 +1,21 @@
-"""The paper's features extractor: conv 5x5 -> multi-head self-attention -> conv 5x5 -> max-pool -> LSTM."""
+"""
+The paper's features extractor (conv 5x5 -> multi-head self-attention -> conv 5x5 -> max-pool -> LSTM), and
+``CoveragePolicy``, DiscreteSAC's policy with it: this module registers that alias with DiscreteSAC (the
+algorithm knows nothing of coverage grids), so ``DiscreteSAC("CoveragePolicy", env)`` works after ``import
+sb3_ecpp`` or ``import sb3_ecpp.extractors``.
+"""
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import Any, Dict, List, Optional, Type, Union
 
 import gymnasium as gym
 import torch as th
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
+
+from sb3_ecpp.discrete_sac import DiscreteSAC, DiscreteSACPolicy
 
 ATTENTION_MODES = ("full", "pooled")
 
@@ -141,3 +149,36 @@ class CoverageAttentionLSTMExtractor(BaseFeaturesExtractor):
         sequence = self.frame_features(frames).reshape(batch, self.history, -1)
         output, _ = self.lstm(sequence)
         return output[:, -1]
+
+
+class CoveragePolicy(DiscreteSACPolicy):
+    """
+    DiscreteSAC policy with the paper's conv + attention + conv + LSTM extractor
+    (:class:`CoverageAttentionLSTMExtractor`) for the coverage env's planes, which are already
+    in [0, 1]: SB3's NatureCNN needs images of at least 36x36 and cannot read a 15x15 field.
+    See :class:`DiscreteSACPolicy` for the parameters.
+    """
+
+    def __init__(
+        self,
+        observation_space: gym.spaces.Space,
+        action_space: gym.spaces.Discrete,
+        lr_schedule: Schedule,
+        net_arch: Optional[Union[List[int], Dict[str, List[int]]]] = None,
+        activation_fn: Type[nn.Module] = nn.ReLU,
+        features_extractor_class: Type[BaseFeaturesExtractor] = CoverageAttentionLSTMExtractor,
+        features_extractor_kwargs: Optional[Dict[str, Any]] = None,
+        normalize_images: bool = False,
+        optimizer_class: Type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: Optional[Dict[str, Any]] = None,
+        n_critics: int = 2,
+        share_features_extractor: bool = False,
+    ):
+        super().__init__(
+            observation_space, action_space, lr_schedule, net_arch, activation_fn, features_extractor_class,
+            features_extractor_kwargs, normalize_images, optimizer_class, optimizer_kwargs, n_critics,
+            share_features_extractor,
+        )
+
+
+DiscreteSAC.policy_aliases["CoveragePolicy"] = CoveragePolicy

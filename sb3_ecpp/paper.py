@@ -2,7 +2,18 @@
 
 from __future__ import annotations
 
-from typing import Dict, Tuple
+from typing import Any, Dict, Tuple
+
+#: Hyperparameters of the paper's Table 1 (Wu et al., RACS '25).
+PAPER_HYPERPARAMETERS: Dict[str, Any] = dict(
+    learning_rate=3e-4,
+    critic_learning_rate=3e-3,
+    ent_coef_learning_rate=1e-3,
+    gamma=0.98,
+    buffer_size=50_000,
+    batch_size=64,
+    tau=0.005,
+)
 
 #: Table 3: (coverage % mean, std, violations mean, std) over 20 runs, per map and method.
 TABLE3: Dict[str, Dict[str, Tuple[float, float, float, float]]] = {

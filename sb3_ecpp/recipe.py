@@ -17,7 +17,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional
 
-from sb3_ecpp.discrete_sac import PAPER_HYPERPARAMETERS
+from sb3_ecpp.paper import PAPER_HYPERPARAMETERS
 from sb3_ecpp.extractors import CoverageAttentionLSTMExtractor
 
 #: The algorithms a run may train (their classes: :data:`sb3_ecpp.training.ALGORITHMS`).

@@ -19,7 +19,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import Monitor
 
 from sb3_ecpp.callbacks import CoverageEvalCallback, CoverageMetricsCallback
-from sb3_ecpp.demonstrations import collect_demonstrations
+from sb3_ecpp.planners.demonstrations import collect_demonstrations
 from sb3_ecpp.discrete_sac import DiscreteSAC
 from sb3_ecpp.envs import EgocentricView, EnergyCoverageEnv, FrameHistory, SafetyShield
 from sb3_ecpp.files import atomic_write_text, latest_checkpoint_set, write_checkpoint_set

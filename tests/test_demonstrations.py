@@ -5,7 +5,7 @@ import pytest
 
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.planners import GreedyPlanner
-from sb3_ecpp.demonstrations import collect_demonstrations
+from sb3_ecpp.planners.demonstrations import collect_demonstrations
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.training import TrainedPolicy, make_env_factory, train_model

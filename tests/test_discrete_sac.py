@@ -13,7 +13,7 @@ from stable_baselines3.common.envs import IdentityEnv
 from stable_baselines3.common.evaluation import evaluate_policy
 
 from sb3_ecpp import DiscreteSAC
-from sb3_ecpp.discrete_sac import PAPER_HYPERPARAMETERS
+from sb3_ecpp.paper import PAPER_HYPERPARAMETERS
 from sb3_ecpp.discrete_sac.discrete_sac import entropy, soft_state_value, soft_td_target
 from sb3_ecpp.discrete_sac.policies import masked_categorical
 

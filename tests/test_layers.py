@@ -22,8 +22,8 @@ def test_the_registered_envs_need_only_the_envs_module():
 
 
 def test_the_algorithm_imports_nothing_above_it():
-    above = ("sb3_ecpp.planners", "sb3_ecpp.envs", "sb3_ecpp.training", "sb3_ecpp.cli", "sb3_ecpp.demonstrations",
-             "sb3_ecpp.learned_planner", "sb3_ecpp.evaluation", "sb3_ecpp.tuning")
+    above = ("sb3_ecpp.planners", "sb3_ecpp.envs", "sb3_ecpp.training", "sb3_ecpp.cli", "sb3_ecpp.evaluation",
+             "sb3_ecpp.tuning", "sb3_ecpp.extractors", "sb3_ecpp.recipe", "sb3_ecpp.comparison")
     for path in (PACKAGE / "discrete_sac").glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             names = [a.name for a in node.names] if isinstance(node, ast.Import) else (

@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 
 from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
-from sb3_ecpp.envs.targets import TargetChoice
+from sb3_ecpp.planners.learned.choice import TargetChoice
 from sb3_ecpp.evaluation import evaluate
-from sb3_ecpp.learned_planner import TourGuide, collect_tour_demonstrations, make_target_env, train_learned_planner
+from sb3_ecpp.planners.learned.training import TourGuide, collect_tour_demonstrations, make_target_env, train_learned_planner
 from sb3_ecpp.planners import GreedyPlanner, LearnedPlanner
-from sb3_ecpp.planners.tour import moves_per_charge, plan_tour
+from sb3_ecpp.planners.tour import plan_tour
+from sb3_ecpp.planners.walks import moves_per_charge
 
 
 def run_episode(env, choose, seed=0):
@@ -123,7 +124,7 @@ def test_a_model_of_another_env_is_refused():
 
 
 def test_reset_option_max_energy_and_the_random_battery():
-    from sb3_ecpp.learned_planner import RandomBattery
+    from sb3_ecpp.planners.learned.training import RandomBattery
 
     env = EnergyCoverageEnv(map="map1")
     _, info = env.reset(options={"max_energy": 40.0})
@@ -208,7 +209,7 @@ def test_the_search_settings_are_checked(cloned_model):
 def test_the_numpy_forward_is_the_actors_own(cloned_model):
     import torch as th
 
-    from sb3_ecpp.planners.learned import _logits_function
+    from sb3_ecpp.planners.learned.planner import _logits_function
 
     model, _ = cloned_model
     env = make_target_env({"max_energy": 40.0})
@@ -222,10 +223,10 @@ def test_the_numpy_forward_is_the_actors_own(cloned_model):
 
 def _python_and_compiled(model, grid_map, max_energy):
     """The Python reference walk's decisions and the compiled walk's trace, from the episode start."""
-    from sb3_ecpp.envs.targets import TargetChooser
+    from sb3_ecpp.planners.learned.choice import TargetChooser
     from sb3_ecpp.planners.base import EnvPlan
-    from sb3_ecpp.planners.learned import numpy_layers
-    from sb3_ecpp.planners.rollout import CompiledRollout
+    from sb3_ecpp.planners.learned.planner import numpy_layers
+    from sb3_ecpp.planners.learned.compiled import CompiledRollout
 
     env = EnergyCoverageEnv(map=grid_map, max_energy=max_energy)
     planner = LearnedPlanner(model, env, compiled=False)
@@ -238,7 +239,7 @@ def _python_and_compiled(model, grid_map, max_energy):
 
 @pytest.mark.parametrize("size, max_energy, seed", [(15, 40.0, 3), (15, 100.0, 4), (20, 45.0, 5)])
 def test_the_compiled_walk_makes_the_python_walks_decisions(cloned_model, size, max_energy, seed):
-    from sb3_ecpp.planners.learned import _logits_function
+    from sb3_ecpp.planners.learned.planner import _logits_function
 
     model, _ = cloned_model
     planner, view, chooser, compiled = _python_and_compiled(model, generate_map(size, seed=seed), max_energy)
@@ -280,8 +281,8 @@ def test_the_compiled_and_the_python_planner_plan_the_same_first_walk(cloned_mod
     episodes = [evaluate(LearnedPlanner(model, factory(), compiled=compiled), factory, n_episodes=1).episodes[0]
                 for compiled in (True, False)]
     assert episodes[0]["path_length"] == episodes[1]["path_length"] and episodes[0]["success"] == 1.0
-    from sb3_ecpp.planners.rollout import CompiledRollout
-    from sb3_ecpp.envs.targets import TargetChooser
+    from sb3_ecpp.planners.learned.compiled import CompiledRollout
+    from sb3_ecpp.planners.learned.choice import TargetChooser
 
     chooser = TargetChooser(np.ones((3, 3), bool), np.eye(3, dtype=bool), np.zeros((3, 3), int), 10, 8)
     with pytest.raises(ValueError, match="cannot compile a layer 'Sigmoid'"):

@@ -68,7 +68,7 @@ def test_every_planner_refuses_a_field_the_reserve_makes_infeasible_naming_the_c
 def test_lower_bound_raises_on_an_infeasible_field_instead_of_a_number():
     from sb3_ecpp.envs import load_map
     from sb3_ecpp.planners import lower_bound
-    from sb3_ecpp.planners.tour import InfeasibleMapError
+    from sb3_ecpp.planners.walks import InfeasibleMapError
 
     with pytest.raises(InfeasibleMapError, match="4 cells cannot be covered safely"):
         lower_bound(load_map("map3"), 14)

@@ -6,7 +6,7 @@ import pytest
 from sb3_ecpp.envs import EnergyCoverageEnv, builtin_map
 from sb3_ecpp.planners import GreedyPlanner, TourPlanner
 from sb3_ecpp.planners.sorties import INF, OrderCosts, charger_hops, first_visits, shorten_walk, split_order
-from sb3_ecpp.planners.tour import moves_per_charge, simulate_walk
+from sb3_ecpp.planners.walks import moves_per_charge, simulate_walk
 
 
 def planner_walk(planner, env):

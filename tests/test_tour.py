@@ -8,7 +8,8 @@ import pytest
 from sb3_ecpp.envs import EnergyCoverageEnv, generate_map, parse_map
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.planners import PLANNERS, TourPlanner
-from sb3_ecpp.planners.tour import InfeasibleMapError, lower_bound, moves_per_charge, plan_tour, simulate_walk
+from sb3_ecpp.planners.tour import lower_bound, plan_tour
+from sb3_ecpp.planners.walks import InfeasibleMapError, moves_per_charge, simulate_walk
 
 SMALL_MAPS = {
     "two chargers, tight battery": ("B...\n.#..\n..#.\n...C", 18.0),

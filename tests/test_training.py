@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from sb3_ecpp import DiscreteSAC
-from sb3_ecpp.discrete_sac import PAPER_HYPERPARAMETERS
+from sb3_ecpp.paper import PAPER_HYPERPARAMETERS
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.training import TrainedPolicy, hyperparameters, recipe_env_kwargs, train_model
 

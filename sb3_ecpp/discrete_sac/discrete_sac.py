@@ -18,22 +18,10 @@ from torch.nn import functional as F
 
 from sb3_ecpp.discrete_sac.buffers import MASKED_BUFFERS, MaskableDictReplayBuffer, MaskableReplayBuffer, with_masks
 from sb3_ecpp.discrete_sac.demonstrations import Demonstrations
-from sb3_ecpp.discrete_sac.policies import (CnnPolicy, CoveragePolicy, DiscreteSACPolicy, MlpPolicy, MultiInputPolicy,
+from sb3_ecpp.discrete_sac.policies import (CnnPolicy, DiscreteSACPolicy, MlpPolicy, MultiInputPolicy,
                                             masked_categorical)
 
 SelfDiscreteSAC = TypeVar("SelfDiscreteSAC", bound="DiscreteSAC")
-
-#: Hyperparameters of the paper's Table 1 (Wu et al., RACS '25).
-PAPER_HYPERPARAMETERS: Dict[str, Any] = dict(
-    learning_rate=3e-4,
-    critic_learning_rate=3e-3,
-    ent_coef_learning_rate=1e-3,
-    gamma=0.98,
-    buffer_size=50_000,
-    batch_size=64,
-    tau=0.005,
-)
-
 
 #: Keys the update logs under ``train/`` beside the losses, to show how it behaves: the critics' estimate of the
 #: replayed actions and their target (over- or underestimation that feeds itself shows as a drift of both), the
@@ -103,7 +91,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
     entropy, the entropy target and the soft target to the valid actions.
 
     :param policy: The policy model to use (MlpPolicy, CnnPolicy (SB3's NatureCNN), MultiInputPolicy, or
-        CoveragePolicy, the paper's extractor for coverage grids)
+        CoveragePolicy, the paper's extractor for coverage grids, registered by :mod:`sb3_ecpp.extractors`)
     :param env: The environment to learn from (if registered in Gym, can be str)
     :param learning_rate: learning rate of the actor, a constant or a function of the remaining progress
         (from 1 to 0)
@@ -163,11 +151,16 @@ class DiscreteSAC(OffPolicyAlgorithm):
     policy_aliases: ClassVar[Dict[str, Type[BasePolicy]]] = {
         "MlpPolicy": MlpPolicy,
         "CnnPolicy": CnnPolicy,
-        "CoveragePolicy": CoveragePolicy,
         "MultiInputPolicy": MultiInputPolicy,
     }
     policy: DiscreteSACPolicy
     action_space: spaces.Discrete
+
+    def _get_policy_from_name(self, policy_name: str) -> Type[BasePolicy]:
+        if policy_name not in self.policy_aliases:
+            raise ValueError(f"Policy {policy_name} unknown: DiscreteSAC knows {sorted(self.policy_aliases)} "
+                             f"(a package adds its own on import: CoveragePolicy comes with `import sb3_ecpp`)")
+        return self.policy_aliases[policy_name]
 
     def __init__(
         self,
@@ -477,7 +470,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
     # ------------------------------------------------------------------ demonstrations
     def add_demonstrations(self, demonstrations: Demonstrations, to_replay_buffer: bool = True) -> None:
         """
-        Learn from a planner's transitions (:func:`sb3_ecpp.demonstrations.collect_demonstrations`).
+        Learn from a planner's transitions (:func:`sb3_ecpp.planners.demonstrations.collect_demonstrations`).
 
         They are kept for :meth:`pretrain_actor` and the ``bc_coef`` term, and (``to_replay_buffer``) written to the
         replay buffer like collected experience, where the critics learn from them until newer transitions push

@@ -18,7 +18,6 @@ from stable_baselines3.common.torch_layers import (
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
-from sb3_ecpp.extractors import CoverageAttentionLSTMExtractor
 
 #: Logit given to masked-out actions: their probability underflows to exactly 0 without producing NaNs.
 MASKED_LOGIT = -1e8
@@ -338,7 +337,8 @@ MlpPolicy = DiscreteSACPolicy
 class CnnPolicy(DiscreteSACPolicy):
     """
     DiscreteSAC policy for images, as SB3's ``CnnPolicy``: :class:`~stable_baselines3.common.torch_layers.NatureCNN`
-    (images of at least 36x36) with pixels divided by 255. For coverage grids use :class:`CoveragePolicy`.
+    (images of at least 36x36) with pixels divided by 255. For coverage grids use ``CoveragePolicy``
+    (:mod:`sb3_ecpp.extractors`).
     See :class:`DiscreteSACPolicy` for the parameters.
     """
 
@@ -352,36 +352,6 @@ class CnnPolicy(DiscreteSACPolicy):
         features_extractor_class: Type[BaseFeaturesExtractor] = NatureCNN,
         features_extractor_kwargs: Optional[Dict[str, Any]] = None,
         normalize_images: bool = True,
-        optimizer_class: Type[th.optim.Optimizer] = th.optim.Adam,
-        optimizer_kwargs: Optional[Dict[str, Any]] = None,
-        n_critics: int = 2,
-        share_features_extractor: bool = False,
-    ):
-        super().__init__(
-            observation_space, action_space, lr_schedule, net_arch, activation_fn, features_extractor_class,
-            features_extractor_kwargs, normalize_images, optimizer_class, optimizer_kwargs, n_critics,
-            share_features_extractor,
-        )
-
-
-class CoveragePolicy(DiscreteSACPolicy):
-    """
-    DiscreteSAC policy with the paper's conv + attention + conv + LSTM extractor
-    (:class:`sb3_ecpp.extractors.CoverageAttentionLSTMExtractor`) for the coverage env's planes, which are already
-    in [0, 1]: SB3's NatureCNN needs images of at least 36x36 and cannot read a 15x15 field.
-    See :class:`DiscreteSACPolicy` for the parameters.
-    """
-
-    def __init__(
-        self,
-        observation_space: spaces.Space,
-        action_space: spaces.Discrete,
-        lr_schedule: Schedule,
-        net_arch: Optional[Union[List[int], Dict[str, List[int]]]] = None,
-        activation_fn: Type[nn.Module] = nn.ReLU,
-        features_extractor_class: Type[BaseFeaturesExtractor] = CoverageAttentionLSTMExtractor,
-        features_extractor_kwargs: Optional[Dict[str, Any]] = None,
-        normalize_images: bool = False,
         optimizer_class: Type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: Optional[Dict[str, Any]] = None,
         n_critics: int = 2,

@@ -11,7 +11,8 @@ from sb3_ecpp.planners.learned import LearnedPlanner
 from sb3_ecpp.planners.pso import PSOPlanner
 from sb3_ecpp.planners.random_safe import RandomSafePlanner
 from sb3_ecpp.planners.rrt import RRTPlanner
-from sb3_ecpp.planners.tour import InfeasibleMapError, TourPlanner, lower_bound
+from sb3_ecpp.planners.tour import TourPlanner, lower_bound
+from sb3_ecpp.planners.walks import InfeasibleMapError
 
 PLANNERS: Dict[str, Callable[..., Planner]] = {
     "rrt": RRTPlanner,

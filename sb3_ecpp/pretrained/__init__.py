@@ -1,6 +1,6 @@
 """Policies shipped inside the package: nothing is downloaded, ``load(name)`` reads them from here.
 
-- ``"learned-planner-v1"``: the learned planner (DiscreteSAC on :class:`~sb3_ecpp.envs.targets.TargetChoice`, 8
+- ``"learned-planner-v1"``: the learned planner (DiscreteSAC on :class:`~sb3_ecpp.planners.learned.choice.TargetChoice`, 8
   candidates), trained by ``benchmarks/train_learned_planner.py`` on random 15 x 15 fields with batteries of
   35-100; its training settings are in ``learned-planner-v1.yaml`` beside it, its results in
   ``benchmarks/results/beat_greedy.md``. Use it as ``LearnedPlanner("learned-planner-v1", env)``.

@@ -1,12 +1,12 @@
 """
-The learned planner's walk compiled with numba: every decision of :class:`~sb3_ecpp.envs.targets.TargetChooser`
+The learned planner's walk compiled with numba: every decision of :class:`~sb3_ecpp.planners.learned.choice.TargetChooser`
 and the actor's MLP in one machine-code loop.
 
-:meth:`LearnedPlanner._rollout <sb3_ecpp.planners.learned.LearnedPlanner>` makes a walk in Python, one
+:meth:`LearnedPlanner._rollout <sb3_ecpp.planners.learned.planner.LearnedPlanner>` makes a walk in Python, one
 :meth:`TargetChooser.decide` and one network call per decision; most of a plan's time goes to the interpreter,
 not to the arithmetic. :class:`CompiledRollout` makes the same walk -- the same candidates, features, mask, paths
 and choices, in the same order -- from flat arrays, so a search can plan many walks in the time one took. The
-Python code stays the reference (``LearnedPlanner(compiled=False)``); ``tests/test_learned_planner.py`` checks
+Python code stays the reference (``LearnedPlanner(compiled=False)``); ``tests/test_learned_walks.py`` checks
 that both give the same walks.
 
 Only an actor of linear layers with ReLU or Tanh between them (SB3's MLP on flat observations) is compiled.
@@ -21,7 +21,7 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 from numba import njit
 
-from sb3_ecpp.envs.targets import CANDIDATE_FEATURES, POCKET_LIMIT, STATE_FEATURES, TargetChooser
+from sb3_ecpp.planners.learned.choice import CANDIDATE_FEATURES, POCKET_LIMIT, STATE_FEATURES, TargetChooser
 
 _N_CANDIDATE_FEATURES = len(CANDIDATE_FEATURES)
 _N_STATE_FEATURES = len(STATE_FEATURES)
@@ -35,9 +35,9 @@ class CompiledRollout:
     """
     Walks of the target-choice decision on one field, compiled.
 
-    :param chooser: the field's :class:`~sb3_ecpp.envs.targets.TargetChooser` (its tables are read, not copied)
+    :param chooser: the field's :class:`~sb3_ecpp.planners.learned.choice.TargetChooser` (its tables are read, not copied)
     :param layers: the actor as ``(kind, weight (in, out), bias)`` triples, ``kind`` ``"linear"``, ``"ReLU"`` or
-        ``"Tanh"`` (what :func:`~sb3_ecpp.planners.learned.numpy_layers` returns)
+        ``"Tanh"`` (what :func:`~sb3_ecpp.planners.learned.planner.numpy_layers` returns)
     """
 
     def __init__(self, chooser: TargetChooser, layers: Layers) -> None:

@@ -13,7 +13,7 @@ The observation describes each candidate by numbers that mean the same on any fi
 distance and its way home as fractions of the moves one charge allows, the slack its trip leaves, how many
 uncovered cells lie around it, whether the trip heads away from the chargers, and its direction against the
 last trip. :class:`TargetChooser` computes candidates, features and paths from plain arrays, so the same
-decisions can be made inside the env (training) and from a planner's view (:mod:`sb3_ecpp.planners.learned`).
+decisions can be made inside the env (training) and from a planner's view (:mod:`sb3_ecpp.planners.learned.planner`).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import gymnasium as gym
 import numpy as np
@@ -307,6 +307,100 @@ def _rows(table: np.ndarray, count: np.ndarray) -> List[List[int]]:
     return [row[:n] for row, n in zip(table.tolist(), count.tolist())]
 
 
+class ChoiceWalk:
+    """
+    One walk of target choices on a field, in Python: where the robot is, the moves since its last charge, what
+    is covered, its heading, and the cells walked. The one reference walk of the rules: :class:`TargetChoice`
+    advances it as the env moves, :class:`~sb3_ecpp.planners.learned.planner.LearnedPlanner` plans with it, and
+    :mod:`~sb3_ecpp.planners.learned.compiled` must make the same walks.
+
+    :param chooser: the field's rules
+    :param position: the flat start cell
+    :param moves_used: moves since the last charge at the start
+    :param covered: the cells covered before the walk (flat, any truthy values); the start cell is covered too
+    """
+
+    def __init__(self, chooser: TargetChooser, position: int, moves_used: int = 0,
+                 covered: Optional[Any] = None) -> None:
+        self.chooser = chooser
+        self.position = int(position)
+        self.moves_used = int(moves_used)
+        n_cells = len(chooser.is_charger)
+        self.covered = bytearray(n_cells) if covered is None else bytearray(
+            np.asarray(covered, dtype=bool).ravel().astype(np.uint8).tobytes())
+        self.covered[self.position] = 1
+        self.n_covered = sum(self.covered)
+        self.heading: Tuple[int, int] = (0, 0)
+        self.cells: List[int] = [self.position]
+
+    @property
+    def complete(self) -> bool:
+        """Every free cell is covered."""
+        return self.n_covered == self.chooser.n_free
+
+    def decide(self) -> Decision:
+        """The decision at the robot's state now."""
+        return self.chooser.decide(self.position, self.moves_used, self.covered, self.n_covered, self.heading)
+
+    def path(self, decision: Decision, action: int) -> List[int]:
+        """The cells the choice ``action`` of ``decision`` leads through (not walked yet)."""
+        return self.chooser.path(decision, action, self.position, self.covered)
+
+    def path_home(self) -> List[int]:
+        """The way down to the nearest charger (not walked yet)."""
+        return self.chooser.path_home(self.position, self.covered)
+
+    def move(self, cell: int) -> bool:
+        """One move onto the adjacent ``cell``; whether it covered a new cell."""
+        new = not self.covered[cell]
+        if new:
+            self.covered[cell] = 1
+            self.n_covered += 1
+        self.moves_used = 0 if self.chooser.is_charger[cell] else self.moves_used + 1
+        self.position = cell
+        self.cells.append(cell)
+        return new
+
+    def end_trip(self, start: int) -> None:
+        """A trip from ``start`` ended where the robot is: it now heads along that trip."""
+        n_cols = self.chooser.n_cols
+        (r0, c0), (r1, c1) = divmod(start, n_cols), divmod(self.position, n_cols)
+        if (r1, c1) != (r0, c0):
+            self.heading = (r1 - r0, c1 - c0)
+
+    def follow(self, path: List[int]) -> None:
+        """Walk ``path`` as one trip."""
+        start = self.position
+        for cell in path:
+            self.move(cell)
+        self.end_trip(start)
+
+
+def walk_choices(chooser: TargetChooser, position: int, moves_used: int, covered: Optional[Any],
+                 choose: Callable[[np.ndarray, np.ndarray], int]) -> Tuple[ChoiceWalk, bool, int]:
+    """
+    The reference walk of choices (what the :class:`TargetChoice` env makes, and what
+    :mod:`~sb3_ecpp.planners.learned.compiled` must reproduce): decide, ``choose(observation, mask)``, follow the
+    path, until every free cell is covered, then down to the nearest charger. A walk that reaches ``20 * cells``
+    moves, or a charger with nothing left in reach, ends incomplete.
+
+    :return: the walk, whether it covered every free cell, and the decisions it made
+    """
+    walk = ChoiceWalk(chooser, position, moves_used, covered)
+    limit = 20 * chooser.n_free  # a policy that loops forever still ends (its walk is then incomplete)
+    decisions = 0
+    while not walk.complete and len(walk.cells) < limit:
+        decision = walk.decide()
+        decisions += 1
+        path = walk.path(decision, choose(decision.observation, decision.mask))
+        if not path:  # on a charger with nothing left in reach: the battery cannot cover the rest
+            break
+        walk.follow(path)
+    complete = walk.complete
+    walk.follow(walk.path_home())
+    return walk, complete, decisions
+
+
 def action_between(cell: int, nxt: int, n_cols: int) -> int:
     """The primitive move from flat cell ``cell`` to the adjacent ``nxt``."""
     r, c = divmod(cell, n_cols)
@@ -354,13 +448,6 @@ class TargetChoice(gym.Wrapper):
         self._decision: Optional[Decision] = None
         self._ended = False
 
-    def _moves_used(self) -> int:
-        world = self.env.unwrapped
-        if self._chooser.is_charger[self._pos]:
-            return 0
-        left = int(np.floor((world.energy - world.min_energy) / world.energy_per_move + 1e-9))
-        return max(self._chooser.moves - left, 0)
-
     def reset(self, **kwargs: Any) -> Tuple[np.ndarray, Dict[str, Any]]:
         _, info = self.env.reset(**kwargs)
         world = self.env.unwrapped
@@ -368,17 +455,27 @@ class TargetChoice(gym.Wrapper):
         moves = int(np.floor((world.max_energy - world.min_energy) / world.energy_per_move + 1e-9))
         self._chooser = TargetChooser(grid_map.free, grid_map.chargers, grid_map.return_distance, moves,
                                       self.n_candidates)
-        self._pos = grid_map.base[0] * grid_map.shape[1] + grid_map.base[1]
-        self._covered = bytearray(grid_map.shape[0] * grid_map.shape[1])
-        self._covered[self._pos] = 1
-        self._n_covered = 1
-        self._heading = (0, 0)
-        self._decision = self._chooser.decide(self._pos, 0, self._covered, 1)
+        self._walk = ChoiceWalk(self._chooser, grid_map.base[0] * grid_map.shape[1] + grid_map.base[1])
+        self._decision = self._walk.decide()
         info["decisions"] = 0
         self._decisions = 0
         self._ended = False
         self._info = info
         return self._decision.observation.copy(), info
+
+    @property
+    def walk(self) -> ChoiceWalk:
+        """The walk so far (read it, do not change it)."""
+        if not hasattr(self, "_walk"):
+            raise gym.error.ResetNeeded("call reset() first")
+        return self._walk
+
+    @property
+    def decision(self) -> Decision:
+        """The decision now: candidates, observation, mask."""
+        if self._decision is None:
+            raise gym.error.ResetNeeded("the episode has ended (or not begun): call reset() first")
+        return self._decision
 
     def action_masks(self) -> np.ndarray:
         """The choices allowed now (all energy-safe)."""
@@ -390,14 +487,14 @@ class TargetChoice(gym.Wrapper):
         if self._decision is None or self._ended:
             raise gym.error.ResetNeeded("the episode has ended (or not begun): call reset() before step()")
         action = int(action)
-        path = self._chooser.path(self._decision, action, self._pos, self._covered)
+        path = self._walk.path(self._decision, action)
         if not path:  # on a charger with nothing left in reach (a field the battery cannot cover): give up
             self._decision = None
             info = dict(self._info, decisions=self._decisions)
             return np.zeros(self.observation_space.shape, dtype=np.float32), 0.0, False, True, info
-        reward, terminated, truncated, info = self._walk(path)
-        if not (terminated or truncated) and self._n_covered == self._chooser.n_free:
-            more, terminated, truncated, info = self._walk(self._chooser.path_home(self._pos, self._covered))
+        reward, terminated, truncated, info = self._drive(path)
+        if not (terminated or truncated) and self._walk.complete:
+            more, terminated, truncated, info = self._drive(self._walk.path_home())
             reward += more
         self._decisions += 1
         self._ended = terminated or truncated
@@ -407,30 +504,22 @@ class TargetChoice(gym.Wrapper):
             observation = np.zeros(self.observation_space.shape, dtype=np.float32)
             self._decision = None
         else:  # after a truncation too: the final state is bootstrapped from its real observation and mask
-            self._decision = self._chooser.decide(self._pos, self._moves_used(), self._covered, self._n_covered,
-                                                  self._heading)
+            self._decision = self._walk.decide()
             observation = self._decision.observation.copy()
             if truncated:
                 info["action_masks"] = self._decision.mask.copy()
         return observation, reward, terminated, truncated, info
 
-    def _walk(self, path: List[int]) -> Tuple[float, bool, bool, Dict[str, Any]]:
-        n_cols = self._chooser.n_cols
-        start = self._pos
+    def _drive(self, path: List[int]) -> Tuple[float, bool, bool, Dict[str, Any]]:
+        """Step the env along ``path`` (one trip), the walk with it; stops where the env ends the episode."""
+        walk, n_cols = self._walk, self._chooser.n_cols
+        start = walk.position
         reward, terminated, truncated, info = 0.0, False, False, {}
         for cell in path:
-            _, _, terminated, truncated, info = self.env.step(action_between(self._pos, cell, n_cols))
-            self._pos = cell
-            if not self._covered[cell]:
-                self._covered[cell] = 1
-                self._n_covered += 1
-                reward += 1.0
-            reward -= 1.0
+            _, _, terminated, truncated, info = self.env.step(action_between(walk.position, cell, n_cols))
+            reward += float(walk.move(cell)) - 1.0
             if terminated or truncated:
                 break
+        walk.end_trip(start)
         self._info = info
-        r0, c0 = divmod(start, n_cols)
-        r1, c1 = divmod(self._pos, n_cols)
-        if (r1, c1) != (r0, c0):
-            self._heading = (r1 - r0, c1 - c0)
         return reward, terminated, truncated, info

@@ -1,5 +1,5 @@
 """
-The learned planner: DiscreteSAC choosing the next cell to cover (:class:`~sb3_ecpp.envs.targets.TargetChoice`),
+The learned planner: DiscreteSAC choosing the next cell to cover (:class:`~sb3_ecpp.planners.learned.choice.TargetChoice`),
 trained on random fields and batteries, started from the tour planner's walks.
 
 - :func:`make_target_env` builds the training and evaluation env: the coverage env, a battery drawn per episode
@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from sb3_ecpp.discrete_sac.demonstrations import DemonstrationRecorder, Demonstrations
 from sb3_ecpp.envs import EnergyCoverageEnv
-from sb3_ecpp.envs.targets import TargetChoice
+from sb3_ecpp.planners.learned.choice import TargetChoice
 from sb3_ecpp.planners.tour import plan_tour
 
 #: Batteries of the training episodes (``max_energy``, drawn uniformly): from binding hard to barely binding.
@@ -71,7 +71,7 @@ def make_target_env(env_kwargs: Optional[Dict[str, Any]] = None, n_candidates: i
     The target-choice env on ``EnergyCoverageEnv(**env_kwargs)`` (default: random 15 x 15 fields).
 
     :param env_kwargs: keyword arguments of :class:`~sb3_ecpp.envs.EnergyCoverageEnv`
-    :param n_candidates: ``K`` of :class:`~sb3_ecpp.envs.targets.TargetChoice`
+    :param n_candidates: ``K`` of :class:`~sb3_ecpp.planners.learned.choice.TargetChoice`
     :param battery: draw ``max_energy`` per episode from this range (training); None keeps the env's
     """
     env: gym.Env = EnergyCoverageEnv(**{"map": "random", **(env_kwargs or {})})
@@ -107,19 +107,20 @@ class TourGuide:
         env = self.env
         grid_map = env.unwrapped.grid_map
         n_cols = grid_map.shape[1]
-        covered = np.frombuffer(bytes(env._covered), dtype=np.uint8).astype(bool).reshape(grid_map.shape)
-        plan = plan_tour(grid_map.free, grid_map.chargers, divmod(env._pos, n_cols), covered, env._chooser.moves,
-                         env._moves_used(), setting=self.setting)
+        walk = env.walk
+        covered = np.frombuffer(bytes(walk.covered), dtype=np.uint8).astype(bool).reshape(grid_map.shape)
+        plan = plan_tour(grid_map.free, grid_map.chargers, divmod(walk.position, n_cols), covered,
+                         walk.chooser.moves, walk.moves_used, setting=self.setting)
         self.walk = [r * n_cols + c for r, c in plan.walk]
         self.index = 0
         self.plans += 1
 
     def act(self) -> int:
         env = self.env
-        decision, chooser, covered = env._decision, env._chooser, env._covered
-        assert decision is not None, "reset the env first"
+        decision, walk = env.decision, env.walk
+        chooser, covered = walk.chooser, walk.covered
         charger = chooser.n_candidates
-        if self.walk is None or self.index >= len(self.walk) or self.walk[self.index] != env._pos:
+        if self.walk is None or self.index >= len(self.walk) or self.walk[self.index] != walk.position:
             self._plan()
         assert self.walk is not None
         nxt = self.index + 1
@@ -133,7 +134,7 @@ class TourGuide:
             action = decision.targets.index(self.walk[nxt])
         else:
             action = charger if decision.mask[charger] else int(np.flatnonzero(decision.mask)[0])
-        path = chooser.path(decision, action, env._pos, covered)
+        path = walk.path(decision, action)
         if path == self.walk[self.index + 1 : self.index + 1 + len(path)]:
             self.index += len(path)
         else:

@@ -9,21 +9,21 @@ from typing import Any, Callable, List, Optional, Tuple
 import numpy as np
 
 from sb3_ecpp.envs.grid import Cell
-from sb3_ecpp.envs.targets import TargetChooser
+from sb3_ecpp.planners.learned.choice import TargetChooser, walk_choices
 from sb3_ecpp.planners.base import View, WalkPlanner
 from sb3_ecpp.planners.sorties import Recut, charger_fields_of
-from sb3_ecpp.planners.tour import moves_per_charge, simulate_walk
+from sb3_ecpp.planners.walks import moves_per_charge, simulate_walk
 from sb3_ecpp.pretrained import SHIPPED
 
 
 class LearnedPlanner(WalkPlanner):
     """
-    Act with a policy trained on :class:`~sb3_ecpp.envs.targets.TargetChoice` (see
-    :mod:`sb3_ecpp.learned_planner`), from the same observations as every planner.
+    Act with a policy trained on :class:`~sb3_ecpp.planners.learned.choice.TargetChoice` (see
+    :mod:`sb3_ecpp.planners.learned.training`), from the same observations as every planner.
 
     At the episode start it plans the whole walk: from its view of the field it asks the model, decision
     after decision, for one of the energy-safe candidates (masked) and extends the walk by the shortest path
-    there, as the :class:`~sb3_ecpp.envs.targets.TargetChoice` env would; once everything is covered the walk
+    there, as the :class:`~sb3_ecpp.planners.learned.choice.TargetChoice` env would; once everything is covered the walk
     goes to the nearest charger. With ``shorten=True`` the walk is then cut into sorties again
     (:func:`~sb3_ecpp.planners.sorties.shorten_walk`): the same cells in the same order, with the charger
     detours where they cost least. With ``samples > 0`` it also plans that many walks choosing at random from
@@ -43,7 +43,7 @@ class LearnedPlanner(WalkPlanner):
     :param samples: walks sampled besides the first one (needs a DiscreteSAC model: its actor's logits)
     :param temperature: the sampled walks choose with probabilities ``softmax(logits / temperature)``
     :param time_limit: seconds a plan may take before it stops sampling (None: all ``samples`` walks)
-    :param compiled: make the walks with :mod:`sb3_ecpp.planners.rollout` (numba) where the actor is an MLP on
+    :param compiled: make the walks with :mod:`sb3_ecpp.planners.learned.compiled` (numba) where the actor is an MLP on
         flat observations: the same decisions, several times faster (False: in Python, the reference)
     :param greedy_walk: also plan the energy-aware greedy planner's walk (the first candidate at every decision, no
         network) and keep it where it is the shortest: a classical fallback, so that the plan is never longer than
@@ -111,7 +111,7 @@ class LearnedPlanner(WalkPlanner):
         logits = _logits_function(self.model)  # this plan reads the model's weights as they are now
         layers = numpy_layers(self.model) if self.compiled else None
         if layers is not None:
-            from sb3_ecpp.planners.rollout import CompiledRollout
+            from sb3_ecpp.planners.learned.compiled import CompiledRollout
 
             compiled = CompiledRollout(chooser, layers)
             here = view.position[0] * chooser.n_cols + view.position[1]
@@ -168,29 +168,10 @@ class LearnedPlanner(WalkPlanner):
     def _rollout(self, view: View, chooser: TargetChooser, moves_used: int,
                  choose: Callable[[np.ndarray, np.ndarray], int]) -> Tuple[List[Cell], bool]:
         """One walk of choices, as the TargetChoice env makes it; and whether it covers every free cell."""
-        n_cols = chooser.n_cols
-        here = view.position[0] * n_cols + view.position[1]
-        covered = bytearray(view.covered.ravel().astype(np.uint8).tobytes())
-        covered[here] = 1
-        n_covered = sum(covered)
-        heading = (0, 0)
-        walk = [here]
-        limit = 20 * chooser.n_free  # a policy that loops forever still ends (its walk is then incomplete)
-        while n_covered < chooser.n_free and len(walk) < limit:
-            decision = chooser.decide(here, moves_used, covered, n_covered, heading)
-            self.decisions += 1
-            path = chooser.path(decision, choose(decision.observation, decision.mask), here, covered)
-            if not path:  # on a charger with nothing left in reach: the battery cannot cover the rest
-                break
-            for cell in path:
-                n_covered += 1 - covered[cell]
-                covered[cell] = 1
-                moves_used = 0 if chooser.is_charger[cell] else moves_used + 1
-            (r0, c0), (r1, c1) = divmod(here, n_cols), divmod(path[-1], n_cols)
-            heading, here = (r1 - r0, c1 - c0), path[-1]
-            walk += path
-        walk += chooser.path_home(here, covered)
-        return [divmod(cell, n_cols) for cell in walk], n_covered == chooser.n_free
+        here = view.position[0] * chooser.n_cols + view.position[1]
+        walk, complete, decisions = walk_choices(chooser, here, moves_used, view.covered, choose)
+        self.decisions += decisions
+        return [divmod(cell, chooser.n_cols) for cell in walk.cells], complete
 
     def _first_choice(self, logits: Optional[Callable[[np.ndarray], np.ndarray]]) -> Callable[[np.ndarray, np.ndarray], int]:
         """The first walk's choice: the masked argmax of the actor's logits (the same choice as a deterministic
