@@ -30,3 +30,15 @@ def test_the_algorithm_imports_nothing_above_it():
                 [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
             for name in names:
                 assert not name.startswith(above), f"{path.name} imports {name}"
+
+
+def test_the_planes_and_the_energy_rules_have_one_home():
+    """Nothing outside envs/world.py spells a plane index or repeats the energy parameters' check."""
+    import re
+
+    for path in PACKAGE.rglob("*.py"):
+        if path.name == "world.py":
+            continue
+        text = path.read_text()
+        assert not re.search(r"\b_?obs\[[0-9]\]", text), f"{path.relative_to(PACKAGE)} indexes a plane by number"
+        assert "must be > 0, got {max_energy}" not in text, f"{path.relative_to(PACKAGE)} repeats the energy check"

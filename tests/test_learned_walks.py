@@ -1,7 +1,6 @@
 """The compiled walk of the learned planner against the reference Python walk, on generated fields."""
 
 import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 

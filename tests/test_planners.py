@@ -122,7 +122,7 @@ def test_registry_and_bad_arguments():
         RRTPlanner(goal_bias=2.0)
     with pytest.raises(ValueError, match="sweep"):
         BoustrophedonPlanner(sweep="diagonal")
-    with pytest.raises(ValueError, match="max_energy must be > 0"):
+    with pytest.raises(ValueError, match=r"max_energy \(E_max\) must be > 0"):
         GreedyPlanner(max_energy=0, energy_per_move=1, min_energy=10)
 
 

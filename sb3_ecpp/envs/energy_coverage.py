@@ -14,6 +14,7 @@ from gymnasium import spaces
 from sb3_ecpp.envs.generate import LAYOUTS, generate_map
 from sb3_ecpp.envs.grid import MOVES, GridMap, MapError
 from sb3_ecpp.envs.maps import MapLike, load_map
+from sb3_ecpp.envs.world import CHARGERS, COVERAGE, ENERGY, FRONTIER, OBSTACLES, ROBOT, check_energy_parameters, finite
 from sb3_ecpp.envs import render as rendering
 
 OBSERVATION_MODES = {"paper": 4, "energy": 5, "frontier": 6}
@@ -25,15 +26,6 @@ RESET_OPTIONS = ("map", "max_energy")
 MAX_SHAPING = 100.0
 
 
-def _finite(name: str, value: Any) -> float:
-    """``value`` as a finite float, or a ValueError naming the argument."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    if not math.isfinite(float(value)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return float(value)
-
-
 def _finite_pair(name: str, values: Any, length: int, meaning: str) -> Tuple[float, ...]:
     """``values`` as ``length`` finite floats, or a ValueError naming the argument and what it holds."""
     try:
@@ -42,7 +34,7 @@ def _finite_pair(name: str, values: Any, length: int, meaning: str) -> Tuple[flo
         raise ValueError(f"{name} must be {meaning}, got {values!r}") from None
     if len(items) != length:
         raise ValueError(f"{name} must be {meaning} ({length} numbers), got {values!r}")
-    return tuple(_finite(f"{name}[{i}]", v) for i, v in enumerate(items))
+    return tuple(finite(f"{name}[{i}]", v) for i, v in enumerate(items))
 
 
 def _action_index(action: Any) -> int:
@@ -185,25 +177,17 @@ class EnergyCoverageEnv(gym.Env):
         render_mode: Optional[str] = None,
     ) -> None:
         super().__init__()
-        max_energy = _finite("max_energy", max_energy)
-        energy_per_move = _finite("energy_per_move", energy_per_move)
-        min_energy = _finite("min_energy", min_energy)
-        charge_rate = _finite("charge_rate", charge_rate)
-        stranded_penalty = _finite("stranded_penalty", stranded_penalty)
-        frontier_shaping = _finite("frontier_shaping", frontier_shaping)
-        shaping_gamma = _finite("shaping_gamma", shaping_gamma)
+        max_energy, energy_per_move, min_energy = check_energy_parameters(max_energy, energy_per_move, min_energy)
+        charge_rate = finite("charge_rate", charge_rate)
+        stranded_penalty = finite("stranded_penalty", stranded_penalty)
+        frontier_shaping = finite("frontier_shaping", frontier_shaping)
+        shaping_gamma = finite("shaping_gamma", shaping_gamma)
         reward_weights = _finite_pair("reward_weights", reward_weights, 3, "(psi1, psi2, psi3)")
         coverage_reward = _finite_pair("coverage_reward", coverage_reward, 2, "(new cell, revisit)")
         safety_reward = _finite_pair("safety_reward", safety_reward, 2, "(safe, unsafe)")
         if max_steps is not None and (isinstance(max_steps, bool) or not isinstance(max_steps, numbers.Real)
                                       or not math.isfinite(max_steps) or not float(max_steps).is_integer()):
             raise ValueError(f"max_steps must be a positive integer or None, got {max_steps!r}")
-        if not max_energy > 0:
-            raise ValueError(f"max_energy (E_max) must be > 0, got {max_energy}")
-        if not energy_per_move > 0:
-            raise ValueError(f"energy_per_move (eta_m) must be > 0, got {energy_per_move}")
-        if not min_energy >= 0:
-            raise ValueError(f"min_energy (e_min) must be >= 0, got {min_energy}")
         if not charge_rate > 0:
             raise ValueError(f"charge_rate must be > 0, got {charge_rate}")
         if not math.isfinite(max_energy / charge_rate):  # a denormal rate: a recharge would never end
@@ -309,8 +293,8 @@ class EnergyCoverageEnv(gym.Env):
         self.reachable_cells = grid_map.n_free
         self.max_steps = self._max_steps_arg if self._max_steps_arg is not None else 3 * self.reachable_cells
         self._static_obs = np.zeros(self.observation_space.shape, dtype=np.float32)
-        self._static_obs[0] = grid_map.obstacles
-        self._static_obs[1] = grid_map.chargers
+        self._static_obs[OBSTACLES] = grid_map.obstacles
+        self._static_obs[CHARGERS] = grid_map.chargers
 
     def _generate_feasible_map(self) -> GridMap:
         for _ in range(100):
@@ -376,10 +360,10 @@ class EnergyCoverageEnv(gym.Env):
         self.trajectory: List[Tuple[int, int]] = [self.grid_map.base]
         self.recharge_points: List[Tuple[int, int]] = []
         self._obs = self._static_obs.copy()
-        self._obs[2].flat[self._base] = 1.0
-        self._obs[3].flat[self._base] = 1.0
+        self._obs[ROBOT].flat[self._base] = 1.0
+        self._obs[COVERAGE].flat[self._base] = 1.0
         if self._energy_plane:
-            self._obs[4].fill(1.0)
+            self._obs[ENERGY].fill(1.0)
         self._frontier_distance = self._frontier_field() if self._needs_frontier else None
         if self.render_mode == "human":
             self.render()
@@ -403,15 +387,15 @@ class EnergyCoverageEnv(gym.Env):
             self._collisions += 1
         else:
             self._path_length += 1
-            obs[2].flat[pos] = 0.0
-            obs[2].flat[nxt] = 1.0
+            obs[ROBOT].flat[pos] = 0.0
+            obs[ROBOT].flat[nxt] = 1.0
             self._pos = pos = nxt
             self.trajectory.append(divmod(nxt, self._n_cols))
         new_cell = not self._covered[pos]
         if new_cell:
             self._covered[pos] = 1
             self._n_covered += 1
-            obs[3].flat[pos] = 1.0
+            obs[COVERAGE].flat[pos] = 1.0
         if self._is_charger[pos] and self._energy < self.max_energy:
             self._mission_time += math.ceil((self.max_energy - self._energy) / self.charge_rate)
             self._energy = self.max_energy
@@ -434,7 +418,7 @@ class EnergyCoverageEnv(gym.Env):
             self._success = terminated = True
         truncated = not terminated and self._steps >= self.max_steps
         if self._energy_plane:
-            obs[4].fill(self._energy / self.max_energy)
+            obs[ENERGY].fill(self._energy / self.max_energy)
         if self._needs_frontier:
             before = self._frontier_distance[previous]
             self._frontier_distance = self._frontier_field()
@@ -451,7 +435,7 @@ class EnergyCoverageEnv(gym.Env):
         return obs.copy(), reward, terminated, truncated, info
 
     def _frontier_field(self) -> List[int]:
-        """Path distance of every cell to the nearest uncovered cell (then to a charger); fills plane 5."""
+        """Path distance of every cell to the nearest uncovered cell (then to a charger); fills the FRONTIER plane."""
         covered = self._covered
         n_cells = len(covered)
         distance = [-1] * n_cells
@@ -473,7 +457,7 @@ class EnergyCoverageEnv(gym.Env):
                         grown.append(nxt)
             frontier = grown
         if self._frontier_plane:
-            plane = self._obs[5].reshape(-1)
+            plane = self._obs[FRONTIER].reshape(-1)
             plane[:] = [1.0 / (1 + x) if x >= 0 and self._free_flat[i] else 0.0 for i, x in enumerate(distance)]
         return [max(x, 0) for x in distance]
 
@@ -553,9 +537,9 @@ class EnergyCoverageEnv(gym.Env):
         The state as the planners read it, whatever ``observation_mode`` the policy sees: the five
         ``"energy"`` planes (obstacles, chargers, robot, coverage, ``energy / max_energy``), a copy.
         """
-        planes = np.empty((5, *self.grid_map.shape), dtype=np.float32)
-        planes[:4] = self._obs[:4]
-        planes[4].fill(self._energy / self.max_energy)
+        planes = np.empty((ENERGY + 1, *self.grid_map.shape), dtype=np.float32)
+        planes[:ENERGY] = self._obs[:ENERGY]
+        planes[ENERGY].fill(self._energy / self.max_energy)
         return planes
 
     @property

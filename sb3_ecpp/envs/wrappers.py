@@ -9,6 +9,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from sb3_ecpp.envs import world
+
 
 class SafetyShield(gym.Wrapper):
     """
@@ -114,8 +116,8 @@ class EgocentricView(gym.ObservationWrapper):
     :param radius: Cells seen in each direction from the robot.
     """
 
-    #: Plane indices of the env's observation (see EnergyCoverageEnv's "Observation Space").
-    OBSTACLES, POSITION, ENERGY, FRONTIER = 0, 2, 4, 5
+    #: Plane indices of the env's observation (:mod:`sb3_ecpp.envs.world`).
+    OBSTACLES, POSITION, ENERGY, FRONTIER = world.OBSTACLES, world.ROBOT, world.ENERGY, world.FRONTIER
 
     def __init__(self, env: gym.Env, radius: int = 4) -> None:
         super().__init__(env)

@@ -12,8 +12,8 @@ import gymnasium as gym
 import numpy as np
 
 from sb3_ecpp.envs.grid import MOVES, UNREACHABLE, Cell, bfs_distances, descend
+from sb3_ecpp.envs.world import CHARGERS, COVERAGE, ENERGY, ENERGY_PARAMETERS, OBSTACLES, ROBOT, check_energy_parameters
 
-OBSTACLES, CHARGERS, ROBOT, COVERAGE, ENERGY = range(5)
 
 
 @dataclass
@@ -79,10 +79,6 @@ def nearest_target(free: np.ndarray, start: Cell, targets: np.ndarray) -> Option
     if not reachable.any():
         return None
     return argmin_cell(np.where(reachable, dist, np.iinfo(np.int64).max))
-
-
-#: The energy parameters a planner must be told, the env's attribute names.
-ENERGY_PARAMETERS = ("max_energy", "energy_per_move", "min_energy")
 
 
 class UnboundPlannerError(RuntimeError):
@@ -201,13 +197,7 @@ class Planner:
         return self
 
     def _set_energy(self, values: Dict[str, Any]) -> None:
-        max_energy, energy_per_move, min_energy = (float(values[name]) for name in ENERGY_PARAMETERS)
-        if not max_energy > 0:
-            raise ValueError(f"max_energy must be > 0, got {max_energy}")
-        if not energy_per_move > 0:
-            raise ValueError(f"energy_per_move must be > 0, got {energy_per_move}")
-        if not min_energy >= 0:
-            raise ValueError(f"min_energy must be >= 0, got {min_energy}")
+        max_energy, energy_per_move, min_energy = check_energy_parameters(*(values[n] for n in ENERGY_PARAMETERS))
         self.max_energy, self.energy_per_move, self.min_energy = max_energy, energy_per_move, min_energy
 
     def check_env(self, env: Union[gym.Env, Any]) -> None:
