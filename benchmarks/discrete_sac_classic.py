@@ -50,7 +50,7 @@ TASKS = ("CartPole-v1", "Acrobot-v1", "MountainCar-v0", "LunarLander-v3")
 #: have (or a random policy's, for LunarLander) to the env's reward threshold.
 SCORE_RANGES = {"CartPole-v1": (0.0, 475.0), "Acrobot-v1": (-500.0, -100.0), "MountainCar-v0": (-200.0, -110.0),
                 "LunarLander-v3": (-200.0, 200.0)}
-#: DiscreteSAC's one setting for every task (its CartPole setting of benchmarks/discrete_sac_cartpole.py).
+#: DiscreteSAC's one setting for every task (the setting that solved CartPole in an earlier sweep).
 DISCRETE_SAC = dict(learning_rate=1e-3, batch_size=64, buffer_size=100_000, learning_starts=1_000, tau=0.01,
                     train_freq=1, gradient_steps=1, policy_kwargs=dict(net_arch=[256, 256]))
 #: DiscreteSAC's own default of ``target_entropy_ratio`` (the runs CSV records the ratio of each run).

@@ -40,12 +40,11 @@ def test_paper_system_refuses_bad_arguments(arguments, message):
     assert not (BENCHMARKS / "runs" / "paper_system" / "no_such_map_paper_tf1_seed0").exists()
 
 
-@pytest.mark.parametrize("script", ["her_bitflipping.py", "masked_identity.py"])
-def test_entropy_sweeps_refuse_a_ratio_that_is_neither_a_number_nor_a_schedule(script):
-    result = subprocess.run([sys.executable, script, "--ratios", "0.1", "lin_0.5_x"], cwd=BENCHMARKS,
-                            capture_output=True, text=True, timeout=120)
+def test_classic_benchmark_refuses_a_ratio_that_is_neither_a_number_nor_a_schedule():
+    result = subprocess.run([sys.executable, "discrete_sac_classic.py", "--target-entropy-ratio", "0.1", "lin_0.5_x"],
+                            cwd=BENCHMARKS, capture_output=True, text=True, timeout=120)
     assert result.returncode == 2, result.stderr
-    assert "--ratios: 'lin_0.5_x' is neither a number nor lin_START_END_FRACTION" in result.stderr
+    assert "'lin_0.5_x' is neither a number nor lin_START_END_FRACTION" in result.stderr
     assert "Traceback" not in result.stderr
 
 
