@@ -34,6 +34,7 @@ import numpy as np
 
 from sb3_ecpp.envs.generate import MAX_SIZE
 from sb3_ecpp.envs.grid import UNREACHABLE, GridMap, MapError, bfs_distances
+from sb3_ecpp.extras import require
 
 ROLES = ("boundary", "obstacle", "charger", "base")
 
@@ -186,6 +187,8 @@ def field_from_geojson(data: Dict[str, Any], cell_size: float = 1.0, angle: Unio
     :param name: the field's name (error messages, the grid's name)
     :raises FieldError: naming the feature, cell or argument at fault
     """
+    for module in ("shapely", "pyproj"):
+        require(module, "fields", "reading a GeoJSON field")
     import shapely
     from shapely import affinity, contains_xy
     from shapely.geometry import Point

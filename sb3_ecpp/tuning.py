@@ -22,14 +22,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
-import optuna
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_ecpp.evaluation import evaluate
+from sb3_ecpp.extras import require
 from sb3_ecpp.files import atomic_write, atomic_write_text
 from sb3_ecpp.recipe import PRESETS, hyperparameters, recipe_env_kwargs
 from sb3_ecpp.training import make_env_factory, train_model
+
+optuna = require("optuna", "tune", "tuning (sb3_ecpp.tuning, sb3-ecpp tune)")
 
 #: Seconds between a running trial's heartbeats, and after how many without one a trial counts as dead.
 HEARTBEAT_INTERVAL, HEARTBEAT_GRACE = 30, 120

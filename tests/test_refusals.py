@@ -101,3 +101,14 @@ def test_output_paths_that_cannot_be_folders_are_refused_before_work(capsys, tmp
     assert "--out" in one_line_error(capsys, ["demo", "--out", str(a_file)])
     err = one_line_error(capsys, ["train", "--tensorboard-log", str(a_file / "tb"), "--out", str(tmp_path / "o")])
     assert f"--tensorboard-log {a_file / 'tb'} cannot be a folder" in err
+
+
+def test_a_missing_optional_dependency_names_the_extra_that_installs_it(monkeypatch):
+    import sys
+
+    from sb3_ecpp.extras import MissingExtraError, require
+
+    monkeypatch.setitem(sys.modules, "elkai", None)  # as if it were not installed: import elkai raises ImportError
+    with pytest.raises(MissingExtraError, match=r'the tour planner needs elkai, which is not installed: '
+                                                r'pip install "sb3-ecpp\[tour\]"'):
+        require("elkai", "tour", "the tour planner")

@@ -30,6 +30,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from sb3_ecpp.envs.grid import MOVES, Cell, GridMap, bfs_distances, descend
+from sb3_ecpp.extras import require
 from sb3_ecpp.planners.base import View, WalkPlanner
 from sb3_ecpp.planners.walks import InfeasibleMapError, check_coverable, moves_per_charge, simulate_walk
 from sb3_ecpp.planners.sorties import INF as _INF
@@ -115,7 +116,7 @@ def covering_order(problem: Problem, runs: int = 1, relabel: Optional[np.random.
     ``W + D(node)`` (``W`` larger than any walk) makes the cheapest tour the path from the robot through every
     target plus the way home from its last one. ``relabel`` shuffles the node order LKH sees, for restarts.
     """
-    import elkai  # the LKH solver; imported here so that the package imports without it
+    elkai = require("elkai", "tour", "the tour planner (its LKH solver)")  # only here: the package imports without it
 
     nodes = np.arange(problem.n_targets + 1)
     if problem.n_targets == 0:
