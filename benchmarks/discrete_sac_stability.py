@@ -36,7 +36,7 @@ import shutil
 import time
 from functools import partial
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, Tuple
 
 import numpy as np
 import torch as th
@@ -71,6 +71,16 @@ VARIANTS: Dict[str, Dict[str, Any]] = {
     "no_critic_entropy": dict(critic_entropy=False),
     # faster learning everywhere (actor, and critics and temperature, which follow it by default)
     "learning_rate_1e-3": dict(learning_rate=1e-3),
+    # the temperature starts at 0.1 instead of 1: a short run is not spent exploring uniformly
+    "ent_coef_auto_0.1": dict(ent_coef="auto_0.1"),
+    "ent_coef_auto_0.01": dict(ent_coef="auto_0.01"),
+    # the temperature learns 10x faster than the actor
+    "ent_coef_learning_rate_3e-3": dict(ent_coef_learning_rate=3e-3),
+    # the critics on the env's return and a temperature starting at 0.1
+    "no_critic_entropy_auto_0.1": dict(critic_entropy=False, ent_coef="auto_0.1"),
+    # other entropy targets (the default's target_entropy_ratio is 0.1 of the valid actions' maximum entropy)
+    "target_entropy_ratio_0.5": dict(target_entropy_ratio=0.5),
+    "target_entropy_ratio_0.02": dict(target_entropy_ratio=0.02),
 }
 
 
@@ -124,7 +134,7 @@ def classic_case(task: str, seed: int, options: Dict[str, Any]) -> Case:
 def paper_case(seed: int, options: Dict[str, Any]) -> Case:
     from sb3_ecpp.evaluation import evaluate
     from sb3_ecpp.recipe import PRESETS
-    from sb3_ecpp.training import make_env_factory
+    from sb3_ecpp.recipe import make_env_factory
 
     config = PRESETS["paper"].replace(extractor="fast")
     factory = make_env_factory(config.env_kwargs({"map": "map1"}), view=config.view)
@@ -139,8 +149,8 @@ def paper_case(seed: int, options: Dict[str, Any]) -> Case:
 
 #: Each case's runs: a name and a builder taking the variant's options.
 CASES: Dict[str, List[Tuple[str, Callable[[Dict[str, Any]], Case]]]] = {
-    "her": [(f"her_seed{s}", partial(her_case, s)) for s in (0, 1, 2)],
-    "masked_identity": [(f"masked_identity_seed{s}", partial(masked_identity_case, s)) for s in (0, 1, 2)],
+    "her": [(f"her_seed{s}", partial(her_case, s)) for s in range(5)],
+    "masked_identity": [(f"masked_identity_seed{s}", partial(masked_identity_case, s)) for s in range(5)],
     "acrobot": [("acrobot_seed1", partial(classic_case, "Acrobot-v1", 1))],
     "lunarlander": [(f"lunarlander_seed{s}", partial(classic_case, "LunarLander-v3", s)) for s in (0, 1)],
     "paper_map1": [("paper_map1_seed0", partial(paper_case, 0))],

@@ -20,7 +20,7 @@ from _rl import run_all
 from sb3_ecpp.planners import PLANNERS
 from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
 from sb3_ecpp.evaluation import evaluate
-from sb3_ecpp.training import demonstration_kwargs
+from sb3_ecpp.recipe import demonstration_kwargs
 
 RECIPE = dict(view="egocentric", extractor="mlp", eval_freq=5_000, eval_episodes=5)
 #: Where the trained policy is saved (not in git); paper_layouts.py evaluates it on the four charger layouts.

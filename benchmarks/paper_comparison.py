@@ -29,13 +29,13 @@ from sb3_ecpp.planners import PLANNERS
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate, summarize
 from sb3_ecpp.paper import paper_cell
-from sb3_ecpp.training import demonstration_kwargs
+from sb3_ecpp.recipe import demonstration_kwargs
 
 #: every policy is evaluated on the map it was trained on, where greedy actions did at least as well as sampled
 #: ones on Map 1 (training_budget.md), so all RL rows act greedily, for checkpoint selection too. On Map 3 one
 #: DiscreteSAC seed of five then cycled (91.3 %); the previous, sampled run of this table had none (README).
 RECIPE = dict(CLI_RECIPE, deterministic_eval=True)
-#: the same, warm-started from one greedy-planner episode on the training map (sb3_ecpp.planners.demonstrations)
+#: the same, warm-started from one greedy-planner episode on the training map (sb3_ecpp.planners.demonstrator)
 DEMO_RECIPE = dict(RECIPE, **demonstration_kwargs(1))
 RL_METHODS = ("discrete_sac", "discrete_sac_demos", "maskable_ppo", "dqn")
 

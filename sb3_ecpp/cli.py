@@ -261,7 +261,8 @@ def _method(name: str, env_kwargs: Dict[str, Any], seed: int, device: str, trust
     it is evaluated with greedy actions."""
     from sb3_ecpp.planners import PLANNERS
     from sb3_ecpp.envs import EnergyCoverageEnv
-    from sb3_ecpp.training import TrainedPolicy, make_env_factory
+    from sb3_ecpp.training import TrainedPolicy
+    from sb3_ecpp.recipe import make_env_factory
 
     if name in PLANNERS:
         return PLANNERS[name](EnergyCoverageEnv(**env_kwargs), seed=seed), make_env_factory(env_kwargs), True

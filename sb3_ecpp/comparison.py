@@ -90,7 +90,7 @@ def compare_methods(
     from sb3_ecpp.envs import EnergyCoverageEnv
     from sb3_ecpp.planners import PLANNERS, lower_bound
     from sb3_ecpp.planners.walks import moves_per_charge
-    from sb3_ecpp.training import make_env_factory
+    from sb3_ecpp.recipe import make_env_factory
 
     out = Path(out)
     saved = out / METHODS_FOLDER

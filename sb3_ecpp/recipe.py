@@ -7,6 +7,7 @@ tuning, the benchmarks and the RL Zoo files (``zoo_configs/``, generated from he
   cloned at the start) and ``"paper"`` (the paper's system: the whole field in four planes, its extractor,
   Table 1's settings, no masks, no demonstrations).
 - :func:`hyperparameters`: the algorithm's constructor settings for a view, an extractor and a history.
+- :func:`make_env_factory` (and :meth:`TrainConfig.make_env`): the env a run trains and is evaluated on.
 - :func:`zoo_hyperparameters`: the recipe as the RL Zoo's YAML reads it.
 """
 
@@ -15,10 +16,14 @@ from __future__ import annotations
 import copy
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional
+from typing import Any, Callable, Dict, List, Optional
 
-from sb3_ecpp.paper import PAPER_HYPERPARAMETERS
+import gymnasium as gym
+from stable_baselines3.common.monitor import Monitor
+
+from sb3_ecpp.envs import EgocentricView, EnergyCoverageEnv, FrameHistory, SafetyShield
 from sb3_ecpp.extractors import CoverageAttentionLSTMExtractor
+from sb3_ecpp.paper import PAPER_HYPERPARAMETERS
 
 #: The algorithms a run may train (their classes: :data:`sb3_ecpp.training.ALGORITHMS`).
 ALGORITHM_NAMES = ("discrete_sac", "dqn", "qrdqn", "ppo", "maskable_ppo")
@@ -110,6 +115,26 @@ def recipe_env_kwargs(env_kwargs: Dict[str, Any], view: str) -> Dict[str, Any]:
     return {**VIEW_ENV_DEFAULTS[view], **{k: v for k, v in env_kwargs.items() if v is not None}}
 
 
+def make_env_factory(env_kwargs: Dict[str, Any], history: int = 1, shield: bool = False, view: str = "global",
+                     radius: int = EGOCENTRIC_RADIUS):
+    """A picklable-enough factory for one training or evaluation env."""
+    if view not in VIEWS:
+        raise ValueError(f"view must be one of {', '.join(VIEWS)}, got {view!r}")
+
+    def factory() -> gym.Env:
+        env: gym.Env = EnergyCoverageEnv(**env_kwargs)
+        if shield:
+            env = SafetyShield(env)
+        if view == "egocentric":
+            env = EgocentricView(env, radius)
+        env = Monitor(env, info_keywords=("coverage", "violations", "stranded"))
+        if history > 1:
+            env = FrameHistory(env, history)
+        return env
+
+    return factory
+
+
 @dataclass
 class TrainConfig:
     """
@@ -172,6 +197,10 @@ class TrainConfig:
         """The env settings a run on ``env_kwargs`` uses (the observation mode this config reads)."""
         chosen = {**env_kwargs, **({"observation_mode": self.observation_mode} if self.observation_mode else {})}
         return recipe_env_kwargs(chosen, self.view)
+
+    def make_env(self, env_kwargs: Dict[str, Any]) -> Callable[[], gym.Env]:
+        """A factory of this config's training env on ``env_kwargs`` (the view, the shield, the frame history)."""
+        return make_env_factory(self.env_kwargs(env_kwargs), self.history, self.shielded, self.view)
 
     def to_dict(self) -> Dict[str, Any]:
         return dataclasses.asdict(self)

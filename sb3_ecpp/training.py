@@ -8,7 +8,6 @@ import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Tuple, Union
 
-import gymnasium as gym
 import numpy as np
 import yaml
 from sb3_contrib import MaskablePPO, QRDQN
@@ -16,29 +15,13 @@ from stable_baselines3 import DQN, PPO
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.monitor import Monitor
 
 from sb3_ecpp.callbacks import CoverageEvalCallback, CoverageMetricsCallback
-from sb3_ecpp.planners.demonstrations import collect_demonstrations
+from sb3_ecpp.planners.demonstrator import collect_demonstrations
 from sb3_ecpp.discrete_sac import DiscreteSAC
-from sb3_ecpp.envs import EgocentricView, EnergyCoverageEnv, FrameHistory, SafetyShield
 from sb3_ecpp.files import atomic_write_text, latest_checkpoint_set, write_checkpoint_set
 from sb3_ecpp.trust import check_model_zip, check_trusted, sign, write_signed
-from sb3_ecpp.recipe import (  # noqa: F401  (the recipe's names, also read from here)
-    DEMONSTRATION_DEFAULTS,
-    EGOCENTRIC_RADIUS,
-    EXTRACTORS,
-    MASK_AWARE,
-    OBSERVATION_KEYS,
-    PRESETS,
-    RANDOM_MAP_DEMONSTRATIONS,
-    VIEW_ENV_DEFAULTS,
-    VIEWS,
-    TrainConfig,
-    demonstration_kwargs,
-    hyperparameters,
-    recipe_env_kwargs,
-)
+from sb3_ecpp.recipe import OBSERVATION_KEYS, TrainConfig, make_env_factory, recipe_env_kwargs
 
 ALGORITHMS = {
     "discrete_sac": DiscreteSAC,
@@ -47,26 +30,6 @@ ALGORITHMS = {
     "ppo": PPO,
     "maskable_ppo": MaskablePPO,
 }
-def make_env_factory(env_kwargs: Dict[str, Any], history: int = 1, shield: bool = False, view: str = "global",
-                     radius: int = EGOCENTRIC_RADIUS):
-    """A picklable-enough factory for one training or evaluation env."""
-    if view not in VIEWS:
-        raise ValueError(f"view must be one of {', '.join(VIEWS)}, got {view!r}")
-
-    def factory() -> gym.Env:
-        env: gym.Env = EnergyCoverageEnv(**env_kwargs)
-        if shield:
-            env = SafetyShield(env)
-        if view == "egocentric":
-            env = EgocentricView(env, radius)
-        env = Monitor(env, info_keywords=("coverage", "violations", "stranded"))
-        if history > 1:
-            env = FrameHistory(env, history)
-        return env
-
-    return factory
-
-
 def train_model(
     config: Union[str, TrainConfig],
     env_kwargs: Dict[str, Any],

@@ -28,8 +28,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.extras import require
 from sb3_ecpp.files import atomic_write, atomic_write_text
-from sb3_ecpp.recipe import PRESETS, hyperparameters, recipe_env_kwargs
-from sb3_ecpp.training import make_env_factory, train_model
+from sb3_ecpp.recipe import PRESETS, hyperparameters, make_env_factory, recipe_env_kwargs
+from sb3_ecpp.training import train_model
 
 optuna = require("optuna", "tune", "tuning (sb3_ecpp.tuning, sb3-ecpp tune)")
 

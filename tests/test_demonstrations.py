@@ -5,10 +5,11 @@ import pytest
 
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.planners import GreedyPlanner
-from sb3_ecpp.planners.demonstrations import collect_demonstrations
+from sb3_ecpp.planners.demonstrator import collect_demonstrations
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate
-from sb3_ecpp.training import TrainedPolicy, make_env_factory, train_model
+from sb3_ecpp.training import TrainedPolicy, train_model
+from sb3_ecpp.recipe import make_env_factory
 
 EGOCENTRIC_MAP1 = make_env_factory({"map": "map1", "observation_mode": "frontier"}, view="egocentric")
 

@@ -6,7 +6,7 @@ import pytest
 
 event_accumulator = pytest.importorskip("tensorboard.backend.event_processing.event_accumulator")
 
-from sb3_ecpp.training import train_model  # noqa: E402
+from sb3_ecpp.training import train_model
 
 
 def test_tensorboard_scalars_of_a_short_run(tmp_path):

@@ -6,7 +6,8 @@ import pytest
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.paper import PAPER_HYPERPARAMETERS
 from sb3_ecpp.evaluation import evaluate
-from sb3_ecpp.training import TrainedPolicy, hyperparameters, recipe_env_kwargs, train_model
+from sb3_ecpp.training import TrainedPolicy, train_model
+from sb3_ecpp.recipe import hyperparameters, recipe_env_kwargs
 
 FAST = {"learning_starts": 100, "batch_size": 16, "policy_kwargs": {"net_arch": [32]}}
 

@@ -470,7 +470,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
     # ------------------------------------------------------------------ demonstrations
     def add_demonstrations(self, demonstrations: Demonstrations, to_replay_buffer: bool = True) -> None:
         """
-        Learn from a planner's transitions (:func:`sb3_ecpp.planners.demonstrations.collect_demonstrations`).
+        Learn from a planner's transitions (:func:`sb3_ecpp.planners.demonstrator.collect_demonstrations`).
 
         They are kept for :meth:`pretrain_actor` and the ``bc_coef`` term, and (``to_replay_buffer``) written to the
         replay buffer like collected experience, where the critics learn from them until newer transitions push
