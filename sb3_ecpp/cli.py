@@ -292,6 +292,24 @@ def _is_geojson(field: str) -> bool:
     return Path(field).suffix.lower() in (".geojson", ".json")
 
 
+def _battery(args: argparse.Namespace) -> Any:
+    """The battery of ``plan``'s flags: --battery / --battery-wh in a user's units, or --max-energy in moves."""
+    from sb3_ecpp.units import Battery, battery_from
+
+    in_units = any(v is not None for v in (args.battery, args.battery_wh, args.reserve, args.reserve_wh))
+    if in_units and (args.max_energy is not None or args.min_energy is not None):
+        raise ValueError("give the battery once: --battery / --battery-wh (a user's units) or --max-energy / "
+                         "--min-energy (moves of one cell), not both")
+    if args.wh_per_m is not None and args.battery_wh is None and args.battery is None and args.max_energy is None:
+        raise ValueError("--wh-per-m converts --battery-wh; give the battery too")
+    if in_units:
+        return battery_from(args.cell_size, args.battery, args.reserve, args.battery_wh, args.reserve_wh,
+                            args.wh_per_m)
+    moves_full = 100.0 if args.max_energy is None else args.max_energy
+    moves_reserve = 10.0 if args.min_energy is None else args.min_energy
+    return Battery(moves_full * args.cell_size, moves_reserve * args.cell_size, args.wh_per_m)
+
+
 def plan(args: argparse.Namespace) -> int:
     """
     Plan one mission on a field with no training: a GeoJSON field (boundary, obstacles, chargers, base; see
@@ -304,6 +322,7 @@ def plan(args: argparse.Namespace) -> int:
     from sb3_ecpp.planners import PLANNERS, LearnedPlanner
     from sb3_ecpp.planners.walks import check_coverable, moves_per_charge
     from sb3_ecpp.routes import plan_route, write_route_geojson, write_waypoints
+    from sb3_ecpp.units import charge_rate_for, minutes, step_seconds
 
     georeference = None
     if args.field is None or _is_geojson(args.field):
@@ -320,7 +339,12 @@ def plan(args: argparse.Namespace) -> int:
         print(f"Field {path.name}: centre {location}")
     else:
         grid_map, label = args.field, args.field
-    env = EnergyCoverageEnv(map=grid_map, max_energy=args.max_energy, min_energy=args.min_energy)
+    battery = _battery(args)
+    max_energy, min_energy = battery.env_energy(args.cell_size)
+    seconds_per_step = step_seconds(args.cell_size, args.speed)
+    charging = {} if args.charge_minutes is None else dict(
+        charge_rate=charge_rate_for(max_energy, args.charge_minutes, seconds_per_step))
+    env = EnergyCoverageEnv(map=grid_map, max_energy=max_energy, min_energy=min_energy, **charging)
     # every planner: a field the reserve makes infeasible is refused before planning, naming the cells
     check_coverable(env.grid_map, moves_per_charge(env.max_energy, env.energy_per_move, env.min_energy))
     learned = args.planner == "learned" or (args.planner not in PLANNERS and Path(args.planner).is_file())
@@ -352,15 +376,21 @@ def plan(args: argparse.Namespace) -> int:
     rows = [
         ("coverage", f"{100 * info['coverage']:.1f} % ({info['cells_covered']}/{info['reachable_cells']} cells)"),
         ("success", info["success"]), ("violations", info["violations"]), ("stranded", info["stranded"]),
-        ("length", f"{route.moves * args.cell_size:g} m ({route.moves} moves)"),
-        ("energy used", f"{info['energy_used']:g}"), ("recharges", info["recharges"]),
-        ("mission time", f"{info['mission_time']} steps (moves and charging)"),
+        ("length", f"{route.moves * args.cell_size:g} m ({route.moves} moves, {info['turns']} turns)"),
+        ("battery", f"{battery.range_m:g} m of driving, {battery.reserve_m:g} m reserve"
+                    + (f" ({battery.wh(battery.range_m):g} Wh, {battery.wh(battery.reserve_m):g} Wh)"
+                       if battery.wh_per_m else "")),
+        ("energy used", f"{info['energy_used'] * args.cell_size:g} m of driving"
+                        + (f", {battery.wh(info['energy_used'] * args.cell_size):g} Wh" if battery.wh_per_m else "")),
+        ("recharges", info["recharges"]),
+        ("mission time", f"{minutes(info['mission_time'], seconds_per_step):.1f} min at {args.speed:g} m/s "
+                         f"({info['mission_time']} steps, moves and charging)"),
         ("planning time", f"{route.planning_seconds:.2f} s"),
     ]
     if georeference is not None:
         rows.append(("location", location))
         rows.append(("CRS", f"{georeference.crs} (grid turned {georeference.angle:.1f} degrees from east)"))
-    summary = [f"{args.planner} on {label} (E_max {env.max_energy:g}, cells of {args.cell_size:g} m):"]
+    summary = [f"{args.planner} on {label} (E_max {env.max_energy:g} moves, cells of {args.cell_size:g} m):"]
     summary += [f"  {key:14s} {value}" for key, value in rows]
 
     def write(folder: Path) -> None:  # the route's files as one set: --out holds the old set or this one
@@ -509,8 +539,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-limit", type=POSITIVE, default=None,
                    help="learned planner: seconds of planning, sampling walks (up to --samples) while another fits; "
                         "the first walk is always planned (default: no limit)")
-    p.add_argument("--max-energy", type=POSITIVE, default=100.0, help="battery capacity E_max (default: 100)")
-    p.add_argument("--min-energy", type=NON_NEGATIVE, default=10.0, help="reserve e_min (default: 10)")
+    p.add_argument("--battery", type=POSITIVE, default=None, metavar="METRES",
+                   help="the battery as metres of driving on a full charge (converted with --cell-size)")
+    p.add_argument("--reserve", type=NON_NEGATIVE, default=None, metavar="METRES",
+                   help="with --battery: metres of driving kept in reserve (default: 10 cells)")
+    p.add_argument("--battery-wh", type=POSITIVE, default=None, metavar="WH",
+                   help="the battery in Wh (needs --wh-per-m)")
+    p.add_argument("--wh-per-m", type=POSITIVE, default=None, metavar="WH",
+                   help="Wh one metre of driving takes (with --battery-wh; the summary then reports Wh)")
+    p.add_argument("--reserve-wh", type=NON_NEGATIVE, default=None, metavar="WH",
+                   help="with --battery-wh: Wh kept in reserve (default: 10 cells of driving)")
+    p.add_argument("--speed", type=POSITIVE, default=1.0, metavar="M/S",
+                   help="driving speed for the mission time in minutes (default: 1 m/s)")
+    p.add_argument("--charge-minutes", type=POSITIVE, default=None, metavar="MIN",
+                   help="minutes an empty battery takes to charge full (default: the env's charge rate, 5 energy "
+                        "units per move's time)")
+    p.add_argument("--max-energy", type=POSITIVE, default=None,
+                   help="the battery in the env's units, moves of one cell (default: 100; --battery says it in "
+                        "metres)")
+    p.add_argument("--min-energy", type=NON_NEGATIVE, default=None,
+                   help="the reserve in moves of one cell (default: 10)")
     p.add_argument("--cell-size", type=POSITIVE, default=1.0, help="cell width in metres (default: 1)")
     p.add_argument("--angle", type=_angle, default="auto",
                    help="GeoJSON fields: the grid's column direction in degrees counter-clockwise from east, or "

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import time
 from dataclasses import dataclass, field
@@ -38,6 +39,8 @@ class Route:
     info: Dict[str, Any]  # the env's final info: coverage, success, recharges, mission time, ...
     planning_seconds: float
     grid_shape: Tuple[int, int] = field(default=(0, 0))
+    #: whether the robot recharged on arriving at each waypoint (the last one too, whose event is ``"end"``)
+    recharged: List[bool] = field(default_factory=list)
 
     @property
     def moves(self) -> int:
@@ -63,7 +66,7 @@ def plan_route(planner: Any, env: Any, seed: int = 0, progress_bar: bool = False
     world = env.unwrapped
     obs, info = env.reset(seed=seed)
     cells: List[Cell] = [world.position]
-    energies, events = [float(world.energy)], ["start"]
+    energies, events, recharged_at = [float(world.energy)], ["start"], [False]
     takes_masks = takes_action_masks(planner)
     begin = time.perf_counter()
     start = True
@@ -79,10 +82,12 @@ def plan_route(planner: Any, env: Any, seed: int = 0, progress_bar: bool = False
                 cells.append(world.position)
                 energies.append(energy_before - world.energy_per_move if recharged else float(world.energy))
                 events.append("recharge" if recharged else "move")
+                recharged_at.append(recharged)
             if terminated or truncated:
                 break
     events[-1] = "end" if info["success"] else events[-1]
-    return Route(cells, energies, events, dict(info), time.perf_counter() - begin, world.grid_map.shape)
+    return Route(cells, energies, events, dict(info), time.perf_counter() - begin, world.grid_map.shape,
+                 recharged_at)
 
 
 def _coordinates(route: Route, georeference: Any, cell_size: float) -> Tuple[np.ndarray, np.ndarray]:
@@ -97,7 +102,10 @@ def _coordinates(route: Route, georeference: Any, cell_size: float) -> Tuple[np.
 def write_waypoints(route: Route, filename: Union[str, os.PathLike], cell_size: float = 1.0,
                     georeference: Optional[Any] = None) -> None:
     """
-    ``step, row, col, x_m, y_m, [lon, lat,] energy, event`` per waypoint, at cell centres.
+    ``step, row, col, x_m, y_m, [lon, lat,] heading_deg, energy, event, recharged`` per waypoint, at cell centres:
+    ``heading_deg`` is the direction of the move that arrived there (0 north, 90 east, in the metric CRS; empty at
+    the start), ``recharged`` 1 where the robot recharged on arrival (so the column sums to the summary's
+    recharges, the last arrival included).
 
     :param georeference: where the field lies (:class:`sb3_ecpp.fields.Georeference`): ``x_m, y_m`` are then in its
         metric CRS and ``lon, lat`` are added; without it ``x`` runs east along the columns and ``y`` north from the
@@ -107,12 +115,15 @@ def write_waypoints(route: Route, filename: Union[str, os.PathLike], cell_size: 
     lonlat = georeference.to_lonlat(x, y) if georeference is not None else None
     with open(filename, "w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(["step", "row", "col", "x_m", "y_m"] + (["lon", "lat"] if lonlat else []) + ["energy", "event"])
+        writer.writerow(["step", "row", "col", "x_m", "y_m"] + (["lon", "lat"] if lonlat else [])
+                        + ["heading_deg", "energy", "event", "recharged"])
+        recharged = route.recharged or [event == "recharge" for event in route.events]
         for step, ((row, col), energy, event) in enumerate(zip(route.cells, route.energies, route.events)):
             where = [f"{x[step]:.3f}", f"{y[step]:.3f}"]
             if lonlat:
                 where += [f"{lonlat[0][step]:.8f}", f"{lonlat[1][step]:.8f}"]
-            writer.writerow([step, row, col] + where + [f"{energy:g}", event])
+            heading = "" if step == 0 else f"{math.degrees(math.atan2(x[step] - x[step - 1], y[step] - y[step - 1])) % 360:.1f}"
+            writer.writerow([step, row, col] + where + [heading, f"{energy:g}", event, int(recharged[step])])
 
 
 def route_geojson(route: Route, georeference: Any, lonlat: bool = True) -> Dict[str, Any]:

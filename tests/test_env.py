@@ -407,3 +407,28 @@ def test_masks_and_render_before_reset_and_bad_reset_options_are_refused_by_name
         env.reset(options={"mapp": "map2"})
     env.reset(options={"map": "map2"})
     assert env.action_masks().any()
+
+
+def test_turns_are_counted_and_a_turn_cost_spends_energy():
+    """A straight corridor has no turn; a U (right, down, left) two; a reversal counts as two 90-degree turns."""
+    corridor = "B.....\n"
+    env = EnergyCoverageEnv(map=corridor, max_energy=50, min_energy=0, turn_cost=2.0)
+    env.reset(seed=0)
+    for _ in range(5):
+        _, _, _, _, info = env.step(3)  # right
+    assert info["turns"] == 0 and info["energy"] == 45.0
+    u_map = "B..\n#..\n...\n"
+    env = EnergyCoverageEnv(map=u_map, max_energy=50, min_energy=0, turn_cost=2.0)
+    env.reset(seed=0)
+    for action in (3, 3, 1, 1, 2, 2):  # right, right, down, down, left, left: two turns
+        _, _, _, _, info = env.step(action)
+    assert info["turns"] == 2 and info["energy_used"] == 6 + 2 * 2.0
+    env.step(3)  # back right: a reversal
+    assert env.step(0)[4]["turns"] == 2 + 2 + 1  # then up: one more
+    free = EnergyCoverageEnv(map=u_map, max_energy=50, min_energy=0)  # no cost: the paper's energy, turns still counted
+    free.reset(seed=0)
+    for action in (3, 3, 1):
+        _, _, _, _, info = free.step(action)
+    assert info["turns"] == 1 and info["energy"] == 47.0
+    with pytest.raises(ValueError, match="turn_cost must be >= 0"):
+        EnergyCoverageEnv(turn_cost=-1)

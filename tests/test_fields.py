@@ -132,6 +132,13 @@ def test_a_planned_route_round_trips_through_geojson_and_csv(tmp_path, lonlat):
     assert {row["event"] for row in rows} == {"start", "move", "recharge", "end"}
     arrival = [float(row["energy"]) for row in rows if row["event"] == "recharge"]
     assert all(10.0 <= energy < 60.0 for energy in arrival)  # arrives with the reserve kept, then charges
+    # the recharged column counts every recharge, the final arrival's too: as many as the summary's
+    assert sum(int(row["recharged"]) for row in rows) == route.info["recharges"]
+    assert rows[0]["heading_deg"] == ""
+    for before, row in zip(rows, rows[1:]):  # each heading points from the previous waypoint to this one
+        heading = math.radians(float(row["heading_deg"]))
+        dx, dy = float(row["x_m"]) - float(before["x_m"]), float(row["y_m"]) - float(before["y_m"])
+        assert abs(dx - math.sin(heading)) < 1e-3 and abs(dy - math.cos(heading)) < 1e-3
 
 
 def test_the_grid_can_turn_along_the_field():

@@ -97,7 +97,7 @@ _ODD_VALUES = st.one_of(
     st.text(max_size=5), st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=4),
     st.tuples(st.integers(-5, 50), st.integers(-5, 50)),
 )
-_ENV_ARGUMENTS = ("max_energy", "energy_per_move", "min_energy", "charge_rate", "reward_weights", "coverage_reward",
+_ENV_ARGUMENTS = ("max_energy", "energy_per_move", "min_energy", "charge_rate", "turn_cost", "reward_weights", "coverage_reward",
                   "safety_reward", "stranded_penalty", "frontier_shaping", "shaping_gamma", "max_steps",
                   "observation_mode", "map_size", "obstacle_density", "n_chargers", "layout", "require_return",
                   "render_mode")

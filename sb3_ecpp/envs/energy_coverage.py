@@ -131,6 +131,10 @@ class EnergyCoverageEnv(gym.Env):
     :param energy_per_move: Energy ``eta_m`` spent by every step, blocked or not.
     :param min_energy: Reserve ``e_min`` that must remain after the way back to a charger.
     :param charge_rate: Energy refilled per time step of mission time while charging.
+    :param turn_cost: Energy spent per 90-degree change of heading between two moves (a reversal is two turns),
+        on top of ``energy_per_move``; 0 (the default) is the paper's rules. ``info["turns"]`` counts the turns
+        either way. The safety rule and :meth:`action_masks` count moves only: with a turn cost, keep a reserve
+        ``min_energy`` that also pays for the turns of a way home.
     :param reward_weights: ``(psi1, psi2, psi3)``.
     :param coverage_reward: ``C`` for ``(new cell, revisit)``.
     :param safety_reward: ``S`` for ``(safe, unsafe)``.
@@ -161,6 +165,7 @@ class EnergyCoverageEnv(gym.Env):
         energy_per_move: float = 1.0,
         min_energy: float = 10.0,
         charge_rate: float = 5.0,
+        turn_cost: float = 0.0,
         reward_weights: Sequence[float] = (1.0, 0.5, 0.7),
         coverage_reward: Sequence[float] = (1.0, -1.0),
         safety_reward: Sequence[float] = (0.5, -3.0),
@@ -179,6 +184,9 @@ class EnergyCoverageEnv(gym.Env):
         super().__init__()
         max_energy, energy_per_move, min_energy = check_energy_parameters(max_energy, energy_per_move, min_energy)
         charge_rate = finite("charge_rate", charge_rate)
+        turn_cost = finite("turn_cost", turn_cost)
+        if turn_cost < 0:
+            raise ValueError(f"turn_cost must be >= 0, got {turn_cost}")
         stranded_penalty = finite("stranded_penalty", stranded_penalty)
         frontier_shaping = finite("frontier_shaping", frontier_shaping)
         shaping_gamma = finite("shaping_gamma", shaping_gamma)
@@ -227,6 +235,7 @@ class EnergyCoverageEnv(gym.Env):
         self.frontier_shaping = float(frontier_shaping)
         self.shaping_gamma = float(shaping_gamma)
         self.require_return = bool(require_return)
+        self.turn_cost = turn_cost
         self.observation_mode = observation_mode
         self._energy_plane = observation_mode in ("energy", "frontier")
         self._frontier_plane = observation_mode == "frontier"
@@ -351,6 +360,8 @@ class EnergyCoverageEnv(gym.Env):
         self._collisions = 0
         self._recharges = 0
         self._path_length = 0
+        self._turns = 0
+        self._heading = -1  # the last move's action (-1: none yet)
         self._energy_used = 0.0
         self._mission_time = 0
         self._stranded = False
@@ -387,6 +398,14 @@ class EnergyCoverageEnv(gym.Env):
             self._collisions += 1
         else:
             self._path_length += 1
+            if self._heading >= 0 and action != self._heading:
+                turns = 2 if MOVES[action][0] == -MOVES[self._heading][0] and MOVES[action][1] == -MOVES[
+                    self._heading][1] else 1
+                self._turns += turns
+                if self.turn_cost:
+                    self._energy -= self.turn_cost * turns
+                    self._energy_used += self.turn_cost * turns
+            self._heading = action
             obs[ROBOT].flat[pos] = 0.0
             obs[ROBOT].flat[nxt] = 1.0
             self._pos = pos = nxt
@@ -474,6 +493,7 @@ class EnergyCoverageEnv(gym.Env):
             "collisions": self._collisions,
             "recharges": self._recharges,
             "path_length": self._path_length,
+            "turns": self._turns,
             "energy_used": self._energy_used,
             "mission_time": self._mission_time,
             "safe": self._safe,
