@@ -8,7 +8,7 @@ from types import ModuleType
 #: The package's extras and what each adds (setup.cfg's ``[options.extras_require]``).
 EXTRAS = {
     "fields": ("shapely", "pyproj"),
-    "tour": ("elkai",),
+    "tour": ("elkai", "pyvrp"),
     "tune": ("optuna",),
 }
 

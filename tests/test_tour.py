@@ -124,3 +124,59 @@ def test_bad_settings_are_refused():
         TourPlanner(setting="best")
     with pytest.raises(ValueError, match="time_limit must be > 0"):
         TourPlanner(setting="quality", time_limit=0)
+
+
+def test_routed_sorties_are_safe_covering_and_never_longer_than_the_tour():
+    """With routing (PyVRP's sorties, chained and re-cut), the walk is simulated safe and covering, and never longer
+    than the walk without it; on a tiny field it is the brute-force optimum."""
+    pytest.importorskip("pyvrp")
+    from sb3_ecpp.envs import generate_map
+
+    for seed in (3, 8):
+        grid_map = generate_map(14, n_chargers=2, seed=seed)
+        moves = int(2 * grid_map.return_distance.max()) + 6
+        covered = np.zeros(grid_map.shape, bool)
+        covered[grid_map.base] = True
+        plain = plan_tour(grid_map.free, grid_map.chargers, grid_map.base, covered, moves)
+        routed = plan_tour(grid_map.free, grid_map.chargers, grid_map.base, covered, moves, routing_time=2.0)
+        check = simulate_walk(routed.walk, grid_map.free, grid_map.chargers, covered, moves)
+        assert check["violations"] == 0 and check["complete"] and check["ends_on_charger"] and check["adjacent"]
+        assert routed.length <= plain.length
+    # a 2 x 4 field, the base in a corner, 8 moves a charge: breadth-first over every walk
+    free = np.ones((2, 4), bool)
+    chargers = np.zeros_like(free)
+    chargers[0, 0] = True
+    covered = np.zeros_like(free)
+    covered[0, 0] = True
+    routed = plan_tour(free, chargers, (0, 0), covered, 8, routing_time=1.0)
+    assert routed.length == _shortest_safe_cover(free, chargers, (0, 0), 8)
+
+
+def _shortest_safe_cover(free, chargers, start, moves, longest=14):
+    """The fewest moves of a safe covering walk from ``start`` that ends on a charger (breadth-first over states)."""
+    from sb3_ecpp.envs.grid import bfs_distances
+
+    home = bfs_distances(free, [tuple(c) for c in np.argwhere(chargers)])
+    cells = [tuple(c) for c in np.argwhere(free)]
+    index = {c: i for i, c in enumerate(cells)}
+    full = (1 << len(cells)) - 1
+    start_state = (start, 0, 1 << index[start])
+    frontier, seen = [start_state], {start_state}
+    for length in range(1, longest + 1):
+        nxt_frontier = []
+        for (r, c), used, mask in frontier:
+            for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                cell = (r + dr, c + dc)
+                if not (0 <= cell[0] < free.shape[0] and 0 <= cell[1] < free.shape[1]) or not free[cell]:
+                    continue
+                k = 0 if chargers[cell] else used + 1
+                if k + home[cell] > moves:
+                    continue
+                state = (cell, k, mask | (1 << index[cell]))
+                if state[2] == full and chargers[cell]:
+                    return length
+                if state not in seen:
+                    seen.add(state)
+                    nxt_frontier.append(state)
+        frontier = nxt_frontier
+    raise AssertionError("no walk found")

@@ -305,7 +305,7 @@ class TourPlan:
 
 def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.ndarray, moves: Optional[int],
               start_moves: int = 0, setting: str = "fast", time_limit: Optional[float] = None,
-              seed: int = 0) -> TourPlan:
+              seed: int = 0, routing_time: float = 0.0) -> TourPlan:
     """
     The shortest energy-safe covering walk this module can find from ``start``.
 
@@ -318,7 +318,10 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     :param setting: ``"fast"`` (one covering walk, cut into sorties) or ``"quality"`` (polished until
         ``time_limit``)
     :param time_limit: seconds the quality setting may spend (default 30)
-    :param seed: seed of the restarts' relabelling
+    :param seed: seed of the restarts' relabelling (and of the routing search)
+    :param routing_time: seconds for solving the sorties as a vehicle-routing problem
+        (:mod:`sb3_ecpp.planners.sortie_routing`, PyVRP) when the robot starts on a charger with a full battery; its
+        walk is kept where it is shorter (0: no routing). It pays where the battery binds hard.
     :raises InfeasibleMapError: a cell out of the battery's reach
     """
     if setting not in SETTINGS:
@@ -342,6 +345,15 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     greedy_split = split_into_sorties(problem, greedy) if len(greedy) == problem.n_targets + 1 else None
     if greedy_split is not None and (split is None or greedy_split.length < split.length):
         order, split = greedy, greedy_split
+    if routing_time > 0 and not no_battery:
+        from sb3_ecpp.planners.sortie_routing import chain_routes, solve_sorties
+
+        routes = solve_sorties(problem, routing_time, seed)
+        if routes is not None:
+            routed = chain_routes(problem, routes)
+            routed_split = split_into_sorties(problem, routed)
+            if routed_split is not None and (split is None or routed_split.length < split.length):
+                order, split = routed, routed_split
     if split is None:
         raise InfeasibleMapError(f"no safe walk from {start} with {moves - start_moves} moves of charge left")
     restarts = 0
@@ -391,24 +403,31 @@ class TourPlanner(WalkPlanner):
     :param time_limit: seconds of polishing per plan in the quality setting (default 30)
     :param energy_aware: plan safe sorties (False: the covering walk with the battery ignored)
     :param seed: seed of the quality setting's restarts
+    :param routing_time: seconds for routing the sorties with PyVRP at a mission's start (see :func:`plan_tour`;
+        0: no routing)
     :param kwargs: the energy parameters and ``observation_mode`` of :class:`~sb3_ecpp.planners.base.Planner`
     :raises InfeasibleMapError: from ``predict`` at an episode start, when a cell is out of the battery's reach
     """
 
     def __init__(self, env=None, setting: str = "fast", time_limit: Optional[float] = None,
-                 energy_aware: bool = True, seed: Optional[int] = None, **kwargs) -> None:
+                 energy_aware: bool = True, seed: Optional[int] = None, routing_time: float = 0.0,
+                 **kwargs) -> None:
         if setting not in SETTINGS:
             raise ValueError(f"setting must be one of {SETTINGS}, got {setting!r}")
         if time_limit is not None and not time_limit > 0:
             raise ValueError(f"time_limit must be > 0 seconds, got {time_limit}")
         super().__init__(env, energy_aware=energy_aware, seed=seed, **kwargs)
+        if not (np.isfinite(routing_time) and routing_time >= 0):
+            raise ValueError(f"routing_time must be >= 0 seconds, got {routing_time}")
         self.setting = setting
         self.time_limit = time_limit
+        self.routing_time = float(routing_time)
         self.last_plan: Optional[TourPlan] = None
         self._plan_cache: Dict[bytes, TourPlan] = {}
 
     def __repr__(self) -> str:
-        return f"TourPlanner(setting={self.setting!r}, energy_aware={self.energy_aware})"
+        return (f"TourPlanner(setting={self.setting!r}, energy_aware={self.energy_aware}, "
+                f"routing_time={self.routing_time})")
 
     def moves_per_charge(self) -> Optional[int]:
         """``L`` of the env the planner is bound to (None when the battery is ignored)."""
@@ -426,7 +445,7 @@ class TourPlanner(WalkPlanner):
         if found is None:
             seed = 0 if self.seed is None else self.seed
             found = plan_tour(view.free, view.chargers, view.position, view.covered, L, start_moves,
-                              self.setting, self.time_limit, seed)
+                              self.setting, self.time_limit, seed, self.routing_time)
             self._plan_cache[key] = found
         self.last_plan = found
         return found
