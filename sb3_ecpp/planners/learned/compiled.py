@@ -82,6 +82,34 @@ class CompiledRollout:
         return cells[:length].tolist(), bool(complete)
 
 
+_warmed_up = False
+
+
+def warm_up() -> None:
+    """
+    Load (or compile) the machine code once per process, on a two-cell field -- the walk's and the sortie
+    program's: the first call of a numba function loads its cache from disk (about a second), which must not count
+    against a plan's time limit.
+    """
+    global _warmed_up
+    if _warmed_up:
+        return
+    chooser = TargetChooser(np.ones((1, 2), bool), np.array([[True, False]]), np.array([[0, 1]]), 10, 1)
+    size = chooser.observation_size
+    rollout = CompiledRollout(chooser, [("linear", np.zeros((size, 2), np.float32), np.zeros(2, np.float32)),
+                                        ("ReLU", None, None),
+                                        ("linear", np.zeros((2, chooser.n_actions), np.float32),
+                                         np.zeros(chooser.n_actions, np.float32))])
+    rollout.walk(0, 0, np.zeros(2, bool))
+    rollout.walk(0, 0, np.zeros(2, bool), 0.3, np.full(40, 0.5))
+    from sb3_ecpp.planners.sorties import Recut, charger_fields_of  # the re-cut every kept walk goes through
+
+    free, chargers = np.ones((1, 2), bool), np.array([[True, False]])
+    Recut([(0, 0), (0, 1), (0, 0)], free, chargers, np.zeros((1, 2), bool), 10, 0,
+          charger_fields_of(free, chargers)).walk()
+    _warmed_up = True
+
+
 def _flat_mlp(layers: Layers) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The MLP as one float32 vector (each layer's weight as (out, in), then its bias), shapes and activations."""
     chunks, shapes, activations = [], [], []

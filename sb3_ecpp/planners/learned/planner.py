@@ -42,7 +42,8 @@ class LearnedPlanner(WalkPlanner):
     :param shorten: re-cut each walk into sorties (False: the policy's own charger detours)
     :param samples: walks sampled besides the first one (needs a DiscreteSAC model: its actor's logits)
     :param temperature: the sampled walks choose with probabilities ``softmax(logits / temperature)``
-    :param time_limit: seconds a plan may take before it stops sampling (None: all ``samples`` walks)
+    :param time_limit: seconds of planning before it stops sampling (None: all ``samples`` walks); loading the
+        compiled walk's machine code on a process's first plan is not counted
     :param compiled: make the walks with :mod:`sb3_ecpp.planners.learned.compiled` (numba) where the actor is an MLP on
         flat observations: the same decisions, several times faster (False: in Python, the reference)
     :param greedy_walk: also plan the energy-aware greedy planner's walk (the first candidate at every decision, no
@@ -103,7 +104,12 @@ class LearnedPlanner(WalkPlanner):
 
     def plan_walk(self, view: View) -> List[Cell]:
         """The shortest of the policy's walks from ``view`` (see the class docstring); its time is
-        ``last_plan_time_s``, the walks it planned ``last_plan_walks``."""
+        ``last_plan_time_s``, the walks it planned ``last_plan_walks`` (the time counts planning only, not loading
+        numba's machine code on a process's first plan)."""
+        if self.compiled:
+            from sb3_ecpp.planners.learned.compiled import warm_up
+
+            warm_up()
         begin = time.perf_counter()
         L = moves_per_charge(self.max_energy, self.energy_per_move, self.min_energy)
         chooser = TargetChooser(view.free, view.chargers, view.return_distance, L, self.n_candidates)
