@@ -180,3 +180,12 @@ def _shortest_safe_cover(free, chargers, start, moves, longest=14):
                     nxt_frontier.append(state)
         frontier = nxt_frontier
     raise AssertionError("no walk found")
+
+
+def test_a_field_too_large_for_the_memory_is_refused_before_any_is_asked_for():
+    from sb3_ecpp.planners.tour import FieldTooLargeError, check_memory, problem_memory
+
+    assert problem_memory(9_811, 110 * 110) > 1e9  # the 1 ha field at 1 m: over a gigabyte of distances
+    with pytest.raises(FieldTooLargeError, match=r"for 9810 cells to cover on a 110 x 110 grid .*\(--planner greedy"):
+        check_memory(9_811, (110, 110), available=2 * 2**30)
+    check_memory(226, (15, 15), available=2 * 2**30)  # a 15 x 15 map fits easily

@@ -23,6 +23,7 @@ Every walk is re-simulated under the env's rules (:func:`simulate_walk`) before 
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 from typing import Dict, List, Optional, Sequence, Tuple
@@ -83,12 +84,58 @@ class Problem:
     node_of: Dict[Cell, int]  # the node of each cell that is one
 
 
+class FieldTooLargeError(ValueError):
+    """The tour planner would need more memory than the machine has free (the message says which planner scales)."""
+
+
+def available_memory() -> Optional[int]:
+    """Bytes of memory free for a new allocation (Linux's MemAvailable; None where it cannot be read)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def problem_memory(n_nodes: int, grid_cells: int) -> int:
+    """Bytes the tour planner's all-pairs path distances take: each node's distance field over the grid while the
+    searches grow (int32 plus three bool planes and their temporaries), the node-to-node matrix (int64), and that
+    matrix again as the Python lists LKH (elkai) reads (about 40 bytes an entry)."""
+    return n_nodes * grid_cells * 10 + n_nodes * n_nodes * (8 + 40)
+
+
+def check_memory(n_nodes: int, shape: Tuple[int, int], available: Optional[int] = None) -> None:
+    """
+    Refuse a field whose distances would not fit in the memory that is free (half of it, leaving room for the
+    rest of the process), before any is asked for.
+
+    :raises FieldTooLargeError: naming the cells, the memory needed and free, and the planners that scale
+    """
+    available = available_memory() if available is None else available
+    needed = problem_memory(n_nodes, shape[0] * shape[1])
+    if available is not None and needed > available / 2:
+        raise FieldTooLargeError(
+            f"the tour planner would need about {needed / 2**30:.1f} GiB for {n_nodes - 1} cells to cover on a "
+            f"{shape[0]} x {shape[1]} grid (all-pairs path distances), and {available / 2**30:.1f} GiB are free: "
+            f"plan this field with the greedy or the learned planner (--planner greedy / learned), which scale, or "
+            f"with larger cells (--cell-size)")
+
+
 def build_problem(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.ndarray, moves: int,
                   start_moves: int) -> Problem:
-    """The nodes, distances and charger chains of covering every uncovered free cell from ``start``."""
+    """The nodes, distances and charger chains of covering every uncovered free cell from ``start``.
+
+    :raises FieldTooLargeError: when the distances would not fit in the memory that is free"""
     targets = [tuple(int(v) for v in c) for c in np.argwhere(free & ~covered) if tuple(c) != tuple(start)]
     extra = [tuple(int(v) for v in c) for c in np.argwhere(chargers & free) if tuple(c) not in set(targets)]
     cells: List[Cell] = [tuple(start)] + targets + [c for c in extra if c != tuple(start)]  # type: ignore[list-item]
+    check_memory(len(cells), free.shape)
     fields = all_pairs_distances(free, cells)
     rows, cols = np.array([c[0] for c in cells]), np.array([c[1] for c in cells])
     distance = fields[:, rows, cols].astype(np.int64)
