@@ -189,6 +189,23 @@ def test_sb3s_current_her_performance_test_with_the_critics_on_the_env_reward():
     assert np.mean(model.ep_success_buffer) > 0.90
 
 
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="undirected exploration: the right action is never tried in about 13 % of "
+                                       "the states in 2 048 steps (docs/discrete_sac.md); 81 of 90 over 5 seeds")
+def test_sb3_contribs_current_masked_identity_test():
+    """sb3-contrib's ``test_identity`` for MaskablePPO as of April 2026 (commit 0ca7fdd), with its settings and its
+    bar: InvalidActionEnvDiscrete(dim=70, n_invalid_actions=55), gamma 0.1, seed 32, 2 048 steps, then 20 masked
+    evaluation episodes with a mean reward of at least 90. DiscreteSAC does not reach it yet: strict, so the day it
+    passes this test says so."""
+    from sb3_contrib.common.envs import InvalidActionEnvDiscrete
+    from sb3_contrib.common.maskable.evaluation import evaluate_policy
+
+    env = InvalidActionEnvDiscrete(dim=70, n_invalid_actions=55)
+    model = DiscreteSAC("MlpPolicy", env, gamma=0.1, seed=32, use_masking=True)
+    model.learn(2048)
+    evaluate_policy(model, env, n_eval_episodes=20, reward_threshold=90, warn=False)
+
+
 def test_a_custom_logger_receives_the_training_keys(tmp_path):
     model = DiscreteSAC("MlpPolicy", "CartPole-v1", seed=0, **TINY)
     model.set_logger(configure(str(tmp_path), ["csv"]))
