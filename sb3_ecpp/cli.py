@@ -7,6 +7,7 @@ import datetime
 import os
 import platform
 import sys
+import time
 from pathlib import Path
 from typing import Any, Dict, List, Optional
 
@@ -308,6 +309,25 @@ def _battery(args: argparse.Namespace) -> Any:
     moves_full = 100.0 if args.max_energy is None else args.max_energy
     moves_reserve = 10.0 if args.min_energy is None else args.min_energy
     return Battery(moves_full * args.cell_size, moves_reserve * args.cell_size, args.wh_per_m)
+
+
+def train_planner(args: argparse.Namespace) -> int:
+    """
+    Train a learned planner the way the shipped one was made: the tour planner's walks on random 15x15 fields with a
+    battery drawn from [35, 100] per episode, recorded as choices of the next cell (TargetChoice) and cloned into
+    DiscreteSAC's actor, DAgger rounds (the model drives, the tour planner labels), then optionally Soft
+    Actor-Critic on the shortening reward. Writes OUT/model.zip (signed) and OUT/config.yaml; plan with it by
+    `sb3-ecpp plan --planner OUT/model.zip`.
+    """
+    from sb3_ecpp.planners.learned.training import train_learned_planner
+
+    begin = time.perf_counter()
+    train_learned_planner(args.timesteps, out=args.out, demonstrations=args.demonstrations,
+                          pretrain_steps=args.pretrain_steps, dagger_rounds=args.dagger_rounds,
+                          dagger_episodes=args.dagger_episodes, seed=args.seed, progress_bar=True)
+    print(f"Trained in {time.perf_counter() - begin:.0f} s: {Path(args.out) / 'model.zip'}")
+    print(f"Plan with it: sb3-ecpp plan --planner {Path(args.out) / 'model.zip'}")
+    return 0
 
 
 def plan(args: argparse.Namespace) -> int:
@@ -618,6 +638,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--algo-overrides", default="{}", help="JSON of fixed DiscreteSAC settings (default: {})")
     p.add_argument("--out", default="ecpp_output/tune", help="output folder (default: ecpp_output/tune)")
     p.set_defaults(func=tune)
+
+    p = sub.add_parser("train-planner", help="train a learned planner: clone the tour planner, DAgger, optional RL",
+                       description=train_planner.__doc__)
+    p.add_argument("--demonstrations", type=DEMONSTRATIONS, default=800,
+                   help="tour-guide episodes on random 15x15 fields to clone (default: 800; about 10 min)")
+    p.add_argument("--pretrain-steps", type=STEPS, default=20_000,
+                   help="behaviour-cloning steps of the actor, after the demonstrations and each DAgger round "
+                        "(default: 20000)")
+    p.add_argument("--dagger-rounds", type=COUNT, default=1,
+                   help="rounds in which the model drives and the tour guide labels its choices (default: 1)")
+    p.add_argument("--dagger-episodes", type=EPISODES, default=40, help="episodes per DAgger round (default: 40)")
+    p.add_argument("--timesteps", type=STEPS, default=0,
+                   help="Soft Actor-Critic decisions after the cloning, with the cloning term kept (default: 0, the "
+                        "shipped policy's; see benchmarks/results/beat_greedy.md)")
+    p.add_argument("--seed", type=COUNT, default=0, help="random seed (default: 0)")
+    p.add_argument("--out", default="runs/learned_planner", help="output folder (default: runs/learned_planner)")
+    p.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
+    p.add_argument("--threads", type=THREADS, default=1, help="torch CPU threads (default: 1)")
+    p.set_defaults(func=train_planner)
 
     p = sub.add_parser("demo", help="run a random-but-safe policy on a map and draw its path", description=demo.__doc__)
     _add_env_arguments(p)

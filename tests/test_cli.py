@@ -301,3 +301,18 @@ def test_tune_checks_the_map_and_the_overrides_before_any_trial(tmp_path, capsys
         err = capsys.readouterr().err
         assert exit_info.value.code == 2 and message in err and "Traceback" not in err
     assert not (tmp_path / "t" / "study.db").exists()  # refused before a study was made
+
+
+def test_train_planner_trains_a_model_that_plan_takes(tmp_path, capsys):
+    out = tmp_path / "planner"
+    assert main(["train-planner", "--demonstrations", "2", "--pretrain-steps", "20", "--dagger-rounds", "0",
+                 "--out", str(out)]) == 0
+    assert f"Plan with it: sb3-ecpp plan --planner {out / 'model.zip'}" in capsys.readouterr().out
+    assert (out / "model.zip").exists() and (out / "config.yaml").exists()
+    # its own model is signed: plan loads it without --trust-model
+    assert main(["plan", "map2", "--planner", str(out / "model.zip"), "--max-energy", "40",
+                 "--out", str(tmp_path / "plan")]) == 0
+    assert "violations     0" in capsys.readouterr().out
+    with pytest.raises(SystemExit):  # a second run into the same folder needs --overwrite
+        main(["train-planner", "--demonstrations", "2", "--out", str(out)])
+    assert "--overwrite" in capsys.readouterr().err
