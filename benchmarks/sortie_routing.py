@@ -94,7 +94,7 @@ def summary(rows) -> str:
         times = [float(r["seconds"]) for r in rows if r["method"] == method]
         lines.append(f"- {method}: {np.mean(ratios):.3f}x (worst {max(ratios):.3f}x) over {len(ratios)} fields, "
                      f"{np.mean(times):.1f} s mean, {max(times):.1f} s max")
-    lines += ["", f"One core per plan; the machine ({machine()}) ran another training job on its second core."]
+    lines += ["", f"One core per plan; the machine ({machine()}) ran a training job on its second core and, at times, tests and other benchmarks besides: the times are upper bounds."]
     return "\n".join(lines)
 
 
