@@ -44,6 +44,7 @@ def test_train_then_evaluate_a_saved_run(tmp_path, capsys):
     assert "coverage_pct" in capsys.readouterr().out
 
 
+@pytest.mark.slow  # 50 s: a whole compare
 def test_compare_writes_its_table_and_pictures(tmp_path, capsys):
     out = tmp_path / "compare"
     assert main(["compare", "--map", "paper_example", "--timesteps", "300", "--eval-freq", "0", "--episodes", "1",
@@ -55,6 +56,7 @@ def test_compare_writes_its_table_and_pictures(tmp_path, capsys):
     assert (out / "comparison.png").read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.mark.slow  # 45 s: a compare stopped and resumed
 def test_compare_interrupted_keeps_what_finished_and_resumes_there(tmp_path, capsys, monkeypatch):
     import sb3_ecpp.comparison as comparison
 

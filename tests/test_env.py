@@ -15,7 +15,7 @@ from sb3_ecpp.envs import ENV_IDS, EnergyCoverageEnv, MapError, builtin_map, for
 UP, DOWN, LEFT, RIGHT = range(4)
 INFO_KEYS = {
     "coverage", "cells_covered", "reachable_cells", "energy", "violations", "stranded", "success",
-    "is_success", "collisions", "recharges", "path_length", "energy_used", "mission_time", "safe",
+    "is_success", "collisions", "recharges", "path_length", "turns", "energy_used", "mission_time", "safe",
 }
 
 

@@ -63,6 +63,7 @@ def test_best_checkpoint_is_kept_and_reloads_on_another_map(tmp_path):
     assert result.summary["violations"].mean == 0.0  # masks keep it safe whatever it learned
 
 
+@pytest.mark.slow  # 40 s: a learning check
 def test_recipe_learns_the_small_example_map():
     model, config = train_model("discrete_sac", {"map": "paper_example", "max_energy": 30}, 2_000, seed=0,
                                 eval_freq=500, eval_episodes=2)

@@ -33,6 +33,7 @@ def test_three_trial_study_writes_its_outputs(tmp_path):
     assert len((tmp_path / "trials.csv").read_text().splitlines()) == 4
 
 
+@pytest.mark.slow  # 30 s: a worker killed and a study resumed
 def test_study_resumes_from_sqlite_after_a_kill(tmp_path):
     storage = f"sqlite:///{tmp_path / 'study.db'}"
     # create the schema before the worker starts: two processes creating it at once race on alembic_version
@@ -58,6 +59,7 @@ def test_study_resumes_from_sqlite_after_a_kill(tmp_path):
     assert sum(t.state == optuna.trial.TrialState.COMPLETE for t in after.trials) == kept + 1
 
 
+@pytest.mark.slow  # 35 s: two worker processes
 def test_two_workers_share_a_journal_study(tmp_path):
     journal = str(tmp_path / "study.log")
     command = [sys.executable, "-m", "sb3_ecpp.cli",
@@ -157,6 +159,7 @@ def _postgres_url():
     return url
 
 
+@pytest.mark.slow  # 30 s: two worker processes on PostgreSQL
 def test_two_workers_share_a_postgresql_study(tmp_path):
     url = _postgres_url()
     name = f"shared-pg-{os.getpid()}-{int(time.time())}"
