@@ -432,3 +432,12 @@ def test_turns_are_counted_and_a_turn_cost_spends_energy():
     assert info["turns"] == 1 and info["energy"] == 47.0
     with pytest.raises(ValueError, match="turn_cost must be >= 0"):
         EnergyCoverageEnv(turn_cost=-1)
+
+
+def test_a_turn_cost_larger_than_the_charge_empties_the_battery_and_no_more():
+    env = EnergyCoverageEnv(map="B..\n#..\n...\n", max_energy=50, min_energy=0, turn_cost=98.0)
+    env.reset(seed=0)
+    env.step(3)  # right
+    obs, _, terminated, _, info = env.step(1)  # down: a turn dearer than what is left
+    assert info["energy"] == 0.0 and terminated and info["stranded"]
+    assert env.observation_space.contains(obs)

@@ -402,9 +402,10 @@ class EnergyCoverageEnv(gym.Env):
                 turns = 2 if MOVES[action][0] == -MOVES[self._heading][0] and MOVES[action][1] == -MOVES[
                     self._heading][1] else 1
                 self._turns += turns
-                if self.turn_cost:
-                    self._energy -= self.turn_cost * turns
-                    self._energy_used += self.turn_cost * turns
+                if self.turn_cost:  # a battery runs down to empty, not below
+                    spent = min(self.turn_cost * turns, max(self._energy, 0.0))
+                    self._energy -= spent
+                    self._energy_used += spent
             self._heading = action
             obs[ROBOT].flat[pos] = 0.0
             obs[ROBOT].flat[nxt] = 1.0
