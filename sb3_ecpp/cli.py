@@ -308,7 +308,8 @@ def _battery(args: argparse.Namespace) -> Any:
                             args.wh_per_m)
     moves_full = 100.0 if args.max_energy is None else args.max_energy
     moves_reserve = 10.0 if args.min_energy is None else args.min_energy
-    return Battery(moves_full * args.cell_size, moves_reserve * args.cell_size, args.wh_per_m)
+    return Battery(moves_full * args.cell_size, moves_reserve * args.cell_size, args.wh_per_m,
+                   moves=(moves_full, moves_reserve))
 
 
 def train_planner(args: argparse.Namespace) -> int:

@@ -21,14 +21,19 @@ class Battery:
     :param range_m: metres driven on a full charge
     :param reserve_m: metres of driving kept in reserve (the env's ``min_energy``)
     :param wh_per_m: the consumption, when the battery was given in Wh (None: metres only)
+    :param moves: the env's ``(max_energy, min_energy)`` when the battery was given in moves (``--max-energy``)
     """
 
     range_m: float
     reserve_m: float
     wh_per_m: Optional[float] = None
+    #: ``(max_energy, min_energy)`` as given in moves of one cell, kept as given (no round trip through metres)
+    moves: Optional[Tuple[float, float]] = None
 
     def env_energy(self, cell_size: float) -> Tuple[float, float]:
         """``(max_energy, min_energy)`` of the env on cells of ``cell_size`` metres (energy 1 per move)."""
+        if self.moves is not None:
+            return self.moves
         return self.range_m / cell_size, self.reserve_m / cell_size
 
     def wh(self, metres: float) -> Optional[float]:
