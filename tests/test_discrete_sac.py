@@ -93,7 +93,7 @@ def test_target_entropy_ratio_follows_a_schedule_and_is_logged(tmp_path):
         small_model(target_entropy_ratio=LinearSchedule(1.5, 0.1, 0.5))
 
 
-@pytest.mark.parametrize("critic_entropy, target_q", [(True, "min"), (False, "min"), (True, "mean")])
+@pytest.mark.parametrize("critic_entropy, target_q", [(True, "min"), (False, "min"), (True, "mean"), ("centred", "min")])
 def test_the_critics_target_value(critic_entropy, target_q):
     model = small_model(critic_entropy=critic_entropy, target_q=target_q)
     obs = th.as_tensor(np.random.default_rng(0).normal(size=(5, 4)), dtype=th.float32)
@@ -106,11 +106,16 @@ def test_the_critics_target_value(critic_entropy, target_q):
         q1, q2 = model.critic_target(obs)
     assert not th.allclose(q1, q2)
     q = (q1 + q2) / 2 if target_q == "mean" else th.minimum(q1, q2)
-    bonus = -(probs * log_probs).sum(dim=1, keepdim=True) * alpha if critic_entropy else 0.0
+    entropies = -(probs * log_probs).sum(dim=1, keepdim=True)
+    bonus = {True: alpha * entropies, False: 0.0, "centred": alpha * (entropies - entropies.mean())}[critic_entropy]
     th.testing.assert_close(value, (probs * q).sum(dim=1, keepdim=True) + bonus)
-    th.testing.assert_close(next_entropy, -(probs * log_probs).sum(dim=1, keepdim=True))
+    th.testing.assert_close(next_entropy, entropies)
+    if critic_entropy == "centred":  # no bonus on average over the batch
+        th.testing.assert_close((value - (probs * q).sum(dim=1, keepdim=True)).mean(), th.tensor(0.0))
     with pytest.raises(ValueError, match="target_q must be 'min' or 'mean'"):
         small_model(target_q="max")
+    with pytest.raises(ValueError, match="critic_entropy must be True, False or 'centred'"):
+        small_model(critic_entropy="centered")
 
 
 def test_default_target_entropy_ratio_and_paper_hyperparameters():
@@ -273,6 +278,7 @@ def test_multi_env_progress_bar_n_steps_and_callbacks(tmp_path):
 
 
 # ---------------------------------------------------------------- learning
+@pytest.mark.slow  # 30 s: a learning check
 def test_learns_identity_env():
     env = IdentityEnv(4)
     model = DiscreteSAC("MlpPolicy", env, seed=0, learning_starts=100, policy_kwargs=dict(net_arch=[64]), learning_rate=1e-3)

@@ -105,8 +105,11 @@ class CriticBiasCallback(BaseCallback):
             probs, log_probs = masked_categorical(self.model.actor.logits(obs), masks)
             entropies = (-(probs * log_probs).sum(dim=1)).cpu().numpy()
         # the entropy bonus of s_{t+1} belongs to step t; the state after the last step is not known (0)
-        temperature = self._temperature() if getattr(self.model, "critic_entropy", True) else 0.0
-        bonus = temperature * np.append(entropies[1:], 0.0)
+        critic_entropy = getattr(self.model, "critic_entropy", True)
+        temperature = self._temperature() if critic_entropy else 0.0
+        # "centred": the bonus less its mean (here over the episode, as the update takes it over a batch)
+        next_entropies = entropies[1:] - (entropies.mean() if critic_entropy == "centred" else 0.0)
+        bonus = temperature * np.append(next_entropies, 0.0)
         returns = discounted_returns(np.asarray(trace["rewards"]) + gamma * bonus, gamma)
         keep = np.ones(n, dtype=bool)
         if truncated:

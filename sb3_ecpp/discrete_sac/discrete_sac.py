@@ -129,7 +129,10 @@ class DiscreteSAC(OffPolicyAlgorithm):
         and does not bind while the policy can follow its entropy target
     :param critic_entropy: whether the critics' target includes the entropy bonus (the soft value
         ``E_pi[Q - alpha log pi]``, as in SAC); False: ``E_pi[Q]``, the entropy acting on the actor alone (the
-        decoupled variant studied for Atari in "Dissecting Discrete Soft Actor-Critic", 2025)
+        decoupled variant studied for Atari in "Dissecting Discrete Soft Actor-Critic", 2025); ``"centred"``: the
+        bonus less its mean over the batch, ``alpha * (H(s') - mean H)``, so the critics keep the preference for
+        states with more options open but the bonus adds no reward per step on average, and an episode that goes on
+        is not worth more than one that reaches its goal (reward centring applied to the entropy reward)
     :param target_q: how the target critics' estimates are combined: ``"min"`` (clipped double Q, as in SAC) or
         ``"mean"`` (their average: less underestimation, as in "Revisiting Discrete Soft Actor-Critic", 2022)
     :param use_masking: read ``action_masks()`` from the env and restrict everything to the valid actions
@@ -185,7 +188,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
         target_entropy: Union[str, float] = "auto",
         target_entropy_ratio: Union[float, Schedule] = 0.1,
         max_ent_coef: float = 1e3,
-        critic_entropy: bool = True,
+        critic_entropy: Union[bool, str] = True,
         target_q: str = "min",
         use_masking: bool = False,
         max_grad_norm: Optional[float] = None,
@@ -244,7 +247,9 @@ class DiscreteSAC(OffPolicyAlgorithm):
         self.target_entropy = target_entropy
         self.target_entropy_ratio = target_entropy_ratio
         self.max_ent_coef = max_ent_coef
-        self.critic_entropy = bool(critic_entropy)
+        if critic_entropy not in (True, False, "centred"):
+            raise ValueError(f"critic_entropy must be True, False or 'centred', got {critic_entropy!r}")
+        self.critic_entropy = critic_entropy
         self.target_q = target_q
         self.target_update_interval = target_update_interval
         self.use_masking = use_masking
@@ -357,9 +362,13 @@ class DiscreteSAC(OffPolicyAlgorithm):
         next_probs, next_log_probs = self.actor.action_probs(next_observations, next_masks)
         next_qs = th.stack(self.critic_target(next_observations))
         next_q = next_qs.mean(dim=0) if self.target_q == "mean" else th.min(next_qs, dim=0).values
-        value = soft_state_value(next_probs, next_log_probs, next_q,
-                                 ent_coef if self.critic_entropy else th.zeros_like(ent_coef))
-        return value, entropy(next_probs, next_log_probs)
+        next_entropy = entropy(next_probs, next_log_probs)
+        if self.critic_entropy == "centred":
+            value = (next_probs * next_q).sum(dim=1, keepdim=True) + ent_coef * (next_entropy - next_entropy.mean())
+        else:
+            value = soft_state_value(next_probs, next_log_probs, next_q,
+                                     ent_coef if self.critic_entropy else th.zeros_like(ent_coef))
+        return value, next_entropy
 
     def _clip(self, parameters: Any) -> float:
         """Clip the gradient norm to ``max_grad_norm`` (if set); return the norm before clipping."""
@@ -414,7 +423,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
                 # ending an episode (reaching a goal) loses value, and the learner turns away from the goal
                 diagnostics["reward"].append(replay_data.rewards.mean().item())
                 diagnostics["entropy_bonus"].append((ent_coef * next_entropy).mean().item()
-                                                    if self.critic_entropy else 0.0)
+                                                    if self.critic_entropy is True else 0.0)
 
             # Q(s, a) of the action taken, for every critic
             actions = replay_data.actions.long().reshape(-1, 1)
