@@ -59,12 +59,14 @@ def run(job: Dict[str, Any]) -> Dict[str, Any]:
 
     torch.set_num_threads(1)
     from sb3_ecpp.evaluation import evaluate
+    from sb3_ecpp.recipe import TrainConfig
     from sb3_ecpp.training import TrainedPolicy, train_model
 
     log = _episode_logger()
     start = time.time()
-    model, config = train_model(job["algo"], job["env_kwargs"], job["timesteps"], seed=job["seed"],
-                                extra_callbacks=[log], **job.get("train_kwargs", {}))
+    run = TrainConfig.bare(job["algo"], env=job["env_kwargs"], timesteps=job["timesteps"], seed=job["seed"],
+                           **job.get("train_kwargs", {}))
+    model, config = train_model(run, callbacks=[log])
     train_seconds = time.time() - start
     trained = TrainedPolicy(model, config)
     evaluations = {}

@@ -42,8 +42,8 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 from _common import RESULTS, parse_ratio, write_results
 from sb3_ecpp import DiscreteSAC
+from sb3_ecpp.checkpoints import LatestCheckpoint, SigtermAsInterrupt, load_latest
 from sb3_ecpp.files import latest_checkpoint_set
-from sb3_ecpp.training import LatestCheckpoint, SigtermAsInterrupt
 
 TASKS = ("CartPole-v1", "Acrobot-v1", "MountainCar-v0", "LunarLander-v3")
 #: Each task's score range for the target "DQN's score - 5 % of the range": from the worst return an episode can
@@ -91,7 +91,8 @@ def settings(algo: str, task: str, ratio: Any, dsac_settings: str = "zoo_dqn") -
 
 ALGOS = {"discrete_sac": DiscreteSAC, "dqn": DQN, "qrdqn": QRDQN}
 #: ``--dsac-variant``: DiscreteSAC's critic target (SAC's soft value with clipped double Q, or a variant of it).
-VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "mean_q": dict(target_q="mean")}
+VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centred_critic_entropy":
+            dict(critic_entropy="centred"), "mean_q": dict(target_q="mean")}
 
 
 #: In-progress runs keep their latest model and replay buffer here, so that a stopped run goes on where it was.
@@ -157,16 +158,15 @@ def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict
     env = make_vec_env(task, n_envs=1, seed=seed)
     folder = checkpoint_folder(task, algo, seed, ratio, dsac_settings)
     done, spent, episodes, episodes_complete = 0, 0.0, [], True
-    latest = latest_checkpoint_set(folder)
-    if latest is not None:
-        state = yaml.safe_load((latest / "state.yaml").read_text())
+    loaded = load_latest(folder, ALGOS[algo], env)  # this benchmark's own checkpoint: trusted
+    if loaded is not None:
+        model, state = loaded
         done, spent = int(state["step"]), float(state["train_seconds"])
+        latest = latest_checkpoint_set(folder)
         # A checkpoint written before the benchmark recorded training episodes has none of those before the stop.
         episodes_complete = (latest / "train_episodes.yaml").exists()
         if episodes_complete:
             episodes = yaml.safe_load((latest / "train_episodes.yaml").read_text()) or []
-        model = ALGOS[algo].load(latest / "model.zip", env=env)
-        model.load_replay_buffer(latest / "replay_buffer.pkl")
         print(f"{task} {algo} seed {seed}: resuming at step {done} of {timesteps}", flush=True)
     else:
         model = ALGOS[algo]("MlpPolicy", env, seed=seed, verbose=0, **kwargs)
@@ -294,7 +294,8 @@ def main() -> None:
                              "(default), or one fixed setting for every task")
     parser.add_argument("--dsac-variant", choices=list(VARIANTS), default="soft",
                         help="DiscreteSAC's critic target: SAC's soft value with clipped double Q (default), without "
-                             "the entropy bonus (no_critic_entropy), or with the critics' mean (mean_q); the runs' "
+                             "the entropy bonus (no_critic_entropy), with the bonus less its batch mean "
+                             "(centred_critic_entropy), or with the critics' mean (mean_q); the runs' "
                              "settings column reads SETTINGS/VARIANT")
     parser.add_argument("--speed", action="store_true", help="measure the cost per gradient step instead")
     parser.add_argument("--summary-only", action="store_true", help="write the table from the runs so far, run nothing")

@@ -40,16 +40,15 @@ from typing import Any, Callable, Dict, List, Tuple
 
 import numpy as np
 import torch as th
-import yaml
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 
 from _common import RESULTS, write_results
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.discrete_sac.diagnostics import CriticBiasCallback
-from sb3_ecpp.files import atomic_write, latest_checkpoint_set, write_checkpoint_set
-from sb3_ecpp.training import SigtermAsInterrupt
+from sb3_ecpp.checkpoints import LatestCheckpoint, SigtermAsInterrupt, load_latest
+from sb3_ecpp.files import atomic_write
 
 #: A case's model, its budget in env steps and its score function.
 Case = Tuple[DiscreteSAC, int, Callable[[DiscreteSAC], float]]
@@ -69,6 +68,8 @@ VARIANTS: Dict[str, Dict[str, Any]] = {
     "default": {},
     # the entropy bonus on the actor only: the critics learn the env's own return (no alpha * H(s') per step)
     "no_critic_entropy": dict(critic_entropy=False),
+    # the critics' bonus less its batch mean: no reward per step on average, the preference for open states kept
+    "centred_critic_entropy": dict(critic_entropy="centred"),
     # faster learning everywhere (actor, and critics and temperature, which follow it by default)
     "learning_rate_1e-3": dict(learning_rate=1e-3),
     # the temperature starts at 0.1 instead of 1: a short run is not spent exploring uniformly
@@ -159,59 +160,29 @@ RUN_COLUMNS = ["case", "run", "variant", "timesteps", "score", "wall_s"]
 
 
 # ---------------------------------------------------------------- running, checkpoints and resume
-class Checkpoint(BaseCallback):
-    """Every ``every`` steps: the model, its replay buffer and the run's clock in ``folder`` as one checkpoint set
-    (:func:`sb3_ecpp.files.write_checkpoint_set`: a kill at any moment leaves the previous complete set)."""
-
-    def __init__(self, folder: Path, every: int, seconds_before: float):
-        super().__init__()
-        self.folder, self.every, self.seconds_before = folder, every, seconds_before
-        self.started = time.time()
-
-    def _on_step(self) -> bool:
-        if self.num_timesteps % self.every < self.training_env.num_envs and self.num_timesteps >= self.every:
-            self.save()
-        return True
-
-    def save(self) -> None:
-        state = dict(step=int(self.model.num_timesteps),
-                     wall_s=round(self.seconds_before + time.time() - self.started, 1))
-
-        def write(folder: Path) -> None:
-            self.model.save(folder / "model.zip")
-            self.model.save_replay_buffer(folder / "replay_buffer.pkl")
-            (folder / "state.yaml").write_text(yaml.safe_dump(state))
-
-        write_checkpoint_set(self.folder, state["step"], write)
-
-
 def run_one(case: str, run: str, variant: str, build: Callable[[Dict[str, Any]], Case]) -> Dict:
     folder = RUNS / f"{run}_{variant}"
     folder.mkdir(parents=True, exist_ok=True)
     model, timesteps, score = build(VARIANTS[variant])
-    latest = latest_checkpoint_set(folder)
-    seconds_before = 0.0
-    if latest is not None:  # this benchmark's own checkpoint: trusted
-        state = yaml.safe_load((latest / "state.yaml").read_text())
-        model = DiscreteSAC.load(latest / "model.zip", env=model.env)
-        model.load_replay_buffer(latest / "replay_buffer.pkl")
-        seconds_before = float(state["wall_s"])
+    loaded = load_latest(folder, DiscreteSAC, model.env)  # this benchmark's own checkpoint: trusted
+    checkpoint = LatestCheckpoint(folder, CHECKPOINT_EVERY)
+    if loaded is not None:
+        model, state = loaded
+        checkpoint.started -= float(state["train_seconds"])  # the run's wall time counts the time before the stop
         print(f"{run} {variant}: resuming at step {state['step']}")
     segment = int(model.num_timesteps)
     model.set_logger(configure(str(folder / f"log_from_{segment}"), ["csv"]))
-    checkpoint = Checkpoint(folder, CHECKPOINT_EVERY, seconds_before)
-    started = time.time()
     try:
         with SigtermAsInterrupt():  # a scheduler's or timeout's SIGTERM saves the run as Ctrl-C does
             model.learn(timesteps - segment, callback=CallbackList([CriticBiasCallback(), checkpoint]),
                         log_interval=1 if timesteps > 10_000 else 4, reset_num_timesteps=segment == 0)
     except KeyboardInterrupt:
         if timesteps > CHECKPOINT_EVERY:
-            checkpoint.save()
+            checkpoint.save(time.time() - checkpoint.started)
             print(f"{run} {variant}: saved at step {model.num_timesteps}; run the same command to go on")
         raise
     result = dict(case=case, run=run, variant=variant, timesteps=int(model.num_timesteps), score=score(model),
-                  wall_s=round(seconds_before + time.time() - started, 1))
+                  wall_s=round(time.time() - checkpoint.started, 1))
     keep_curves(folder, run, variant)
     with open(RUNS_FILE, "a", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=RUN_COLUMNS)

@@ -84,13 +84,13 @@ def train(map_name: str, args: argparse.Namespace) -> None:
     callbacks = [log, StopAtBudget(log, args.episodes, args.timesteps)]
     if status in ("running", "interrupted") and latest_checkpoint_set(out / CHECKPOINTS) is not None:
         print(f"{out.name}: resuming from its latest checkpoint")
-        resume_training(out, progress_bar=True, extra_callbacks=callbacks)
+        resume_training(out, progress_bar=True, callbacks=callbacks)
     else:
         config = PRESETS["paper"].replace(extractor=args.extractor, eval_freq=args.eval_freq, eval_episodes=5,
-                                          overrides=dict(train_freq=args.train_freq, use_masking=args.masks))
+                                          overrides=dict(train_freq=args.train_freq, use_masking=args.masks),
+                                          env={"map": map_name}, timesteps=args.timesteps, seed=args.seed)
         print(f"{out.name}: training from scratch")
-        train_model(config, {"map": map_name}, args.timesteps, out, seed=args.seed, progress_bar=True,
-                    extra_callbacks=callbacks)
+        train_model(config, out, progress_bar=True, callbacks=callbacks)
     evaluate_best(out, peak_rss_gb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6)
 
 

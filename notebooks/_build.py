@@ -74,10 +74,11 @@ robot (`EgocentricView`) with a plane that points at the uncovered cells, action
 checkpoint of the run is kept. With action masks the robot never runs out of energy, even untrained."""),
     ("code", """
 from sb3_ecpp.evaluation import record_episode
+from sb3_ecpp.recipe import TrainConfig
 from sb3_ecpp.training import TrainedPolicy, train_model
 
-model, config = train_model("discrete_sac", {"map": "map1"}, TOTAL_TIMESTEPS, seed=SEED, eval_freq=1_000,
-                            progress_bar=True)
+run = TrainConfig.bare("discrete_sac", env={"map": "map1"}, timesteps=TOTAL_TIMESTEPS, seed=SEED, eval_freq=1_000)
+model, config = train_model(run, progress_bar=True)
 trained = TrainedPolicy(model, config)
 factory = trained.env_factory({"map": "map1"})
 result = evaluate(model, factory, n_episodes=3, seed=SEED, deterministic=trained.deterministic)
@@ -156,11 +157,12 @@ import matplotlib.pyplot as plt
 import numpy as np
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+from sb3_ecpp.recipe import TrainConfig
 from sb3_ecpp.training import train_model"""),
     ("code", """
 if RUN is None:
-    train_model("discrete_sac", {"map": "map1", "max_steps": 200}, TOTAL_TIMESTEPS, seed=SEED,
-                tensorboard_log="runs/notebook", overrides={"learning_starts": 500})
+    train_model(TrainConfig.bare("discrete_sac", env={"map": "map1", "max_steps": 200}, timesteps=TOTAL_TIMESTEPS,
+                                 seed=SEED, overrides={"learning_starts": 500}), tensorboard_log="runs/notebook")
     RUN = sorted(glob.glob("runs/notebook/DiscreteSAC_*"), key=os.path.getmtime)[-1]
 events = EventAccumulator(RUN)
 events.Reload()

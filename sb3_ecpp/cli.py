@@ -9,11 +9,11 @@ import platform
 import sys
 import time
 from pathlib import Path
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from sb3_ecpp.recipe import PRESETS, RANDOM_MAP_DEMONSTRATIONS, demonstration_kwargs, hyperparameters
+from sb3_ecpp.recipe import PRESETS, RANDOM_MAP_DEMONSTRATIONS, TrainConfig, demonstration_kwargs, hyperparameters
 
 RECIPE = PRESETS["recipe"]
 
@@ -159,11 +159,23 @@ def _resolve_paper_settings(args: argparse.Namespace) -> None:
 
 
 def _training_kwargs(args: argparse.Namespace) -> Dict[str, Any]:
+    """The run's choices (:class:`~sb3_ecpp.recipe.TrainConfig` fields) and how to carry it out
+    (:data:`~sb3_ecpp.training.RUN_OPTIONS`), as ``compare.yaml`` keeps them."""
     demos = demonstration_kwargs(args.demonstrations, args.pretrain_steps, args.bc_coef) if args.demonstrations else {}
     return dict(demos, seed=args.seed, extractor=args.extractor, history=args.history, paper=args.paper_settings,
                 view=args.view, eval_freq=args.eval_freq, deterministic_eval=True if args.deterministic else None,
                 tensorboard_log=args.tensorboard_log, device=args.device,
                 progress_bar=True)
+
+
+def _train_config(algo: str, env_kwargs: Dict[str, Any], timesteps: int,
+                  training_kwargs: Dict[str, Any]) -> Tuple[TrainConfig, Dict[str, Any]]:
+    """The :class:`~sb3_ecpp.recipe.TrainConfig` of a command's run, and the options of :func:`train_model`."""
+    from sb3_ecpp.training import RUN_OPTIONS
+
+    choices = {k: v for k, v in training_kwargs.items() if k not in RUN_OPTIONS}
+    options = {k: v for k, v in training_kwargs.items() if k in RUN_OPTIONS}
+    return TrainConfig.bare(algo, env=env_kwargs, timesteps=timesteps, **choices), options
 
 
 def _map_label(args: argparse.Namespace) -> str:
@@ -240,7 +252,8 @@ def train(args: argparse.Namespace) -> int:
         if not args.demonstrations and args.algo not in ("ppo", "maskable_ppo") and args.timesteps <= starts:
             raise ValueError(f"--timesteps {args.timesteps} trains nothing: {args.algo} learns only after "
                              f"learning_starts={starts} steps")
-        model, config = train_model(args.algo, _env_kwargs(args), args.timesteps, out, **_training_kwargs(args))
+        run, options = _train_config(args.algo, _env_kwargs(args), args.timesteps, _training_kwargs(args))
+        model, config = train_model(run, out, **options)
         env_kwargs = _env_kwargs(args)
     trained = TrainedPolicy(model, config)
     factory = trained.env_factory(env_kwargs)

@@ -31,7 +31,8 @@ def _train_or_resume(env_kwargs: Dict[str, Any], timesteps: int, run: Path, trai
                      log: Callable[[str], None], trusted: bool = True):
     """DiscreteSAC for the comparison: the finished run in ``run`` if there is one, resumed if interrupted."""
     from sb3_ecpp.files import latest_checkpoint_set
-    from sb3_ecpp.training import CHECKPOINTS, TrainedPolicy, resume_training, train_model
+    from sb3_ecpp.recipe import TrainConfig
+    from sb3_ecpp.training import CHECKPOINTS, RUN_OPTIONS, TrainedPolicy, resume_training, train_model
 
     config_file = run / "config.yaml"
     status = (yaml.safe_load(config_file.read_text()) or {}).get("status") if config_file.exists() else None
@@ -44,7 +45,9 @@ def _train_or_resume(env_kwargs: Dict[str, Any], timesteps: int, run: Path, trai
                                         progress_bar=training_kwargs.get("progress_bar", False),
                                         tensorboard_log=training_kwargs.get("tensorboard_log"), trusted=trusted)
     else:
-        model, config = train_model("discrete_sac", env_kwargs, timesteps, run, **training_kwargs)
+        choices = {k: v for k, v in training_kwargs.items() if k not in RUN_OPTIONS}
+        config = TrainConfig.bare("discrete_sac", env=env_kwargs, timesteps=timesteps, **choices)
+        model, config = train_model(config, run, **{k: v for k, v in training_kwargs.items() if k in RUN_OPTIONS})
     return TrainedPolicy(model, config)
 
 
@@ -74,7 +77,9 @@ def compare_methods(
     :param env_kwargs: the env (:class:`~sb3_ecpp.envs.EnergyCoverageEnv` keyword arguments)
     :param out: the output folder: ``comparison.md``, ``comparison.csv``, ``comparison.png`` at the end
     :param timesteps: DiscreteSAC's training steps
-    :param training_kwargs: further arguments of :func:`~sb3_ecpp.training.train_model` (seed, recipe, ...)
+    :param training_kwargs: the run's :class:`~sb3_ecpp.recipe.TrainConfig` fields (seed, demonstrations, view,
+        ...; the others are those of ``TrainConfig.bare("discrete_sac")``) and the options of
+        :func:`~sb3_ecpp.training.train_model` (:data:`~sb3_ecpp.training.RUN_OPTIONS`)
     :param planners: the planners compared (names of :data:`~sb3_ecpp.planners.PLANNERS`)
     :param episodes: evaluation episodes per planner
     :param sac_episodes: evaluation episodes of DiscreteSAC

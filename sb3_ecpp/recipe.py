@@ -138,7 +138,9 @@ def make_env_factory(env_kwargs: Dict[str, Any], history: int = 1, shield: bool 
 @dataclass
 class TrainConfig:
     """
-    Every choice of a training run besides the env and the budget (the package's recipe by default).
+    Every choice of a training run (the package's recipe by default): what :func:`~sb3_ecpp.training.train_model`
+    trains, on which env, for how long, from which seed. :data:`PRESETS` leave the env, the budget and the seed at
+    their defaults; ``PRESETS["recipe"].replace(env={"map": "map2"}, timesteps=50_000)`` is a run of the recipe.
 
     :param algo: one of :data:`ALGORITHM_NAMES`
     :param view: ``"egocentric"`` (a window centred on the robot) or ``"global"`` (the whole field)
@@ -153,6 +155,10 @@ class TrainConfig:
     :param eval_episodes: episodes per checkpoint evaluation
     :param deterministic_eval: select checkpoints with greedy actions (None: sample DiscreteSAC's policy)
     :param overrides: the algorithm's settings on top of :func:`hyperparameters`
+    :param env: the env's keyword arguments (:class:`~sb3_ecpp.envs.EnergyCoverageEnv`; the view's defaults,
+        :data:`VIEW_ENV_DEFAULTS`, fill in the rest)
+    :param timesteps: env steps to train for
+    :param seed: seed of the model, the env and the demonstrations
     """
 
     algo: str = "discrete_sac"
@@ -168,11 +174,26 @@ class TrainConfig:
     eval_episodes: int = 3
     deterministic_eval: Optional[bool] = None
     overrides: Dict[str, Any] = field(default_factory=dict)
+    env: Dict[str, Any] = field(default_factory=dict)
+    timesteps: int = 30_000
+    seed: int = 0
 
     def __post_init__(self) -> None:
         hyperparameters(self.algo, self.extractor, self.history, self.paper, self.view)  # validates them
         if self.demonstrations and self.algo != "discrete_sac":
             raise ValueError(f"demonstrations are for discrete_sac only, not {self.algo}")
+        if self.demonstrations < 0 or self.pretrain_steps < 0:
+            raise ValueError(f"demonstrations and pretrain_steps must be >= 0, got {self.demonstrations} and "
+                             f"{self.pretrain_steps}")
+        if not isinstance(self.env, dict):
+            raise TypeError(f"env must be a dict of the env's keyword arguments, got {self.env!r}")
+        if int(self.timesteps) < 1:
+            raise ValueError(f"timesteps must be >= 1, got {self.timesteps!r}")
+
+    @classmethod
+    def bare(cls, algo: str, **changes: Any) -> "TrainConfig":
+        """The bare algorithm with the recipe's settings for it: no demonstrations, no checkpoint selection."""
+        return cls(**{"algo": algo, "demonstrations": 0, "pretrain_steps": 0, "bc_coef": 0.0, "eval_freq": 0, **changes})
 
     def replace(self, **changes: Any) -> "TrainConfig":
         """A copy with ``changes``."""
@@ -193,13 +214,16 @@ class TrainConfig:
         """Whether the run trains behind a SafetyShield: algorithms that cannot read masks, outside the paper's system."""
         return self.algo not in MASK_AWARE and not self.paper
 
-    def env_kwargs(self, env_kwargs: Dict[str, Any]) -> Dict[str, Any]:
-        """The env settings a run on ``env_kwargs`` uses (the observation mode this config reads)."""
+    def env_kwargs(self, env_kwargs: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
+        """The env settings a run on ``env_kwargs`` (None: :attr:`env`) uses: the view's defaults, the observation
+        mode this config reads."""
+        env_kwargs = self.env if env_kwargs is None else env_kwargs
         chosen = {**env_kwargs, **({"observation_mode": self.observation_mode} if self.observation_mode else {})}
         return recipe_env_kwargs(chosen, self.view)
 
-    def make_env(self, env_kwargs: Dict[str, Any]) -> Callable[[], gym.Env]:
-        """A factory of this config's training env on ``env_kwargs`` (the view, the shield, the frame history)."""
+    def make_env(self, env_kwargs: Optional[Dict[str, Any]] = None) -> Callable[[], gym.Env]:
+        """A factory of this config's training env on ``env_kwargs`` (None: :attr:`env`): the view, the shield,
+        the frame history."""
         return make_env_factory(self.env_kwargs(env_kwargs), self.history, self.shielded, self.view)
 
     def to_dict(self) -> Dict[str, Any]:
@@ -221,7 +245,9 @@ class TrainConfig:
                    demonstrations=demonstrations, pretrain_steps=int(arguments.get("pretrain_steps", 0)),
                    bc_coef=bc_coef, eval_freq=int(arguments.get("eval_freq", 0)),
                    eval_episodes=int(arguments.get("eval_episodes", 3)),
-                   deterministic_eval=arguments.get("deterministic_eval"), overrides=overrides)
+                   deterministic_eval=arguments.get("deterministic_eval"), overrides=overrides,
+                   env=dict(arguments.get("env_kwargs") or {}), timesteps=int(arguments.get("timesteps", 30_000)),
+                   seed=int(arguments.get("seed", 0)))
 
     @classmethod
     def from_dict(cls, data: Dict[str, Any]) -> "TrainConfig":

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import time
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 import yaml
@@ -17,10 +16,11 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_ecpp.callbacks import CoverageEvalCallback, CoverageMetricsCallback
+from sb3_ecpp.checkpoints import LatestCheckpoint, SigtermAsInterrupt, load_latest
 from sb3_ecpp.planners.demonstrator import collect_demonstrations
 from sb3_ecpp.discrete_sac import DiscreteSAC
-from sb3_ecpp.files import atomic_write_text, latest_checkpoint_set, write_checkpoint_set
-from sb3_ecpp.trust import check_model_zip, check_trusted, sign, write_signed
+from sb3_ecpp.files import atomic_write_text, latest_checkpoint_set
+from sb3_ecpp.trust import check_model_zip, check_trusted, write_signed
 from sb3_ecpp.recipe import OBSERVATION_KEYS, TrainConfig, make_env_factory, recipe_env_kwargs
 
 ALGORITHMS = {
@@ -30,30 +30,30 @@ ALGORITHMS = {
     "ppo": PPO,
     "maskable_ppo": MaskablePPO,
 }
+#: The keyword arguments of :func:`train_model` that say how a run is carried out, not what it trains.
+RUN_OPTIONS = ("tensorboard_log", "device", "progress_bar", "verbose")
+
+
 def train_model(
-    config: Union[str, TrainConfig],
-    env_kwargs: Dict[str, Any],
-    timesteps: int,
+    config: TrainConfig,
     out: Optional[Path] = None,
     *,
-    seed: int = 0,
+    callbacks: Optional[List[BaseCallback]] = None,
     tensorboard_log: Optional[str] = None,
     device: str = "auto",
     progress_bar: bool = False,
     verbose: int = 0,
-    extra_callbacks: Optional[List[Any]] = None,
-    _resume: bool = False,
-    **choices: Any,
 ) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
     """
-    Train what ``config`` says on one env; save ``model.zip`` and ``config.yaml`` in ``out``.
+    Train the run ``config`` describes; save ``model.zip`` and ``config.yaml`` in ``out``.
 
-    ``train_model(PRESETS["recipe"], {"map": "map1"}, 30_000, out="runs/x")`` is what ``sb3-ecpp train`` runs;
-    ``train_model("dqn", ...)`` trains the bare algorithm with the recipe's settings for it (no demonstrations, no
-    checkpoint selection) -- :class:`~sb3_ecpp.recipe.TrainConfig` says what each choice means.
+    ``train_model(PRESETS["recipe"].replace(env={"map": "map1"}, timesteps=30_000), out="runs/x")`` is what
+    ``sb3-ecpp train`` runs; ``train_model(TrainConfig.bare("dqn", env=...))`` trains the bare algorithm with the
+    recipe's settings for it (no demonstrations, no checkpoint selection) -- :class:`~sb3_ecpp.recipe.TrainConfig`
+    says what each choice means.
 
-    Nothing is lost when ``out`` is given: ``config.yaml`` is written first (``status: running`` and the arguments
-    of this call), the best checkpoint goes to ``out/checkpoints/best_model.zip`` the moment it is found, and every
+    Nothing is lost when ``out`` is given: ``config.yaml`` is written first (``status: running`` and the run's
+    config), the best checkpoint goes to ``out/checkpoints/best_model.zip`` the moment it is found, and every
     ``eval_freq`` steps (2 000 without evaluations) the latest weights, the replay buffer and the selection state go
     to ``out/checkpoints/latest*``. Ctrl-C or SIGTERM saves them too and raises :class:`TrainingInterrupted`;
     :func:`resume_training` continues the run to its total steps.
@@ -62,138 +62,136 @@ def train_model(
     With ``eval_freq > 0`` the policy is evaluated every ``eval_freq`` steps on a separate env
     (:class:`CoverageEvalCallback`, under ``eval/`` in TensorBoard) and the best checkpoint (coverage, then
     return) is the one returned and saved -- the final weights are saved as ``last_model.zip`` beside it.
+    ``deterministic_eval`` left None samples DiscreteSAC's policy and takes the greedy action of the others.
 
-    :param config: a :class:`~sb3_ecpp.recipe.TrainConfig` (e.g. ``PRESETS["recipe"]``) or an algorithm's name
-        (:data:`~sb3_ecpp.recipe.ALGORITHM_NAMES`): ``TrainConfig(algo=name, demonstrations=0, pretrain_steps=0,
-        bc_coef=0, eval_freq=0)``
-    :param env_kwargs: the env (:class:`~sb3_ecpp.envs.EnergyCoverageEnv` keyword arguments)
-    :param timesteps: env steps to train for
+    :param config: the run (e.g. ``PRESETS["recipe"].replace(env=..., timesteps=...)``)
     :param out: the run's folder (None: nothing written)
-    :param seed: seed of the model, the env and the demonstrations
-    :param choices: :class:`~sb3_ecpp.recipe.TrainConfig` fields that replace the config's (``view="global"``,
-        ``demonstrations=1``, ``overrides={...}``, ...). ``deterministic_eval`` left None samples DiscreteSAC's policy
-        and takes the greedy action of the others: on the map it was trained and selected on, DiscreteSAC's greedy
-        action did as well or better (benchmarks/results/training_budget.md); on maps it never saw it can cycle
-        between covered cells, where the sampled policy moves on.
+    :param callbacks: SB3 callbacks run beside the package's own
     :return: the model and its configuration (what ``config.yaml`` holds)
     """
-    base = config if isinstance(config, TrainConfig) else TrainConfig(algo=config, demonstrations=0,
-                                                                      pretrain_steps=0, bc_coef=0.0, eval_freq=0)
-    unknown = sorted(set(choices) - {f.name for f in dataclasses.fields(TrainConfig)})
-    if unknown:
-        raise TypeError(f"train_model() got unknown choices {unknown}; TrainConfig has "
-                        f"{', '.join(f.name for f in dataclasses.fields(TrainConfig))}")
-    if choices.get("overrides") is None:
-        choices.pop("overrides", None)
-    chosen = base.replace(**choices)
-    algo, view, extractor, history, paper = chosen.algo, chosen.view, chosen.extractor, chosen.history, chosen.paper
-    eval_freq, eval_episodes, deterministic_eval = chosen.eval_freq, chosen.eval_episodes, chosen.deterministic_eval
-    demonstrations, pretrain_steps = chosen.demonstrations, chosen.pretrain_steps
-    overrides = dict(chosen.overrides)
-    if demonstrations and chosen.bc_coef:
-        overrides.setdefault("bc_coef", chosen.bc_coef)
-    env_kwargs = chosen.env_kwargs(env_kwargs)
-    if demonstrations < 0 or pretrain_steps < 0:
-        raise ValueError(f"demonstrations and pretrain_steps must be >= 0, got {demonstrations} and {pretrain_steps}")
-    if pretrain_steps > 0 and demonstrations < 1:
+    if not isinstance(config, TrainConfig):
+        raise TypeError(f"config must be a TrainConfig (PRESETS['recipe'].replace(...) or TrainConfig.bare(algo, "
+                        f"...)), got {type(config).__name__}")
+    if config.pretrain_steps > 0 and config.demonstrations < 1:
         raise ValueError("pretrain_steps > 0 needs demonstrations >= 1")
-    if deterministic_eval is None:
-        deterministic_eval = algo != "discrete_sac"
-    arguments = dict(algo=algo, env_kwargs=_plain(env_kwargs), timesteps=timesteps, seed=seed, extractor=extractor,
-                     history=history, paper=paper, overrides=_plain(overrides), view=view, eval_freq=eval_freq,
-                     eval_episodes=eval_episodes, deterministic_eval=deterministic_eval,
-                     demonstrations=demonstrations, pretrain_steps=pretrain_steps)
-    checkpoint_dir = None if out is None else Path(out) / CHECKPOINTS
+    config = config.replace(env=config.env_kwargs(), deterministic_eval=_deterministic_eval(config))
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        if not _resume:
-            atomic_write_text(out / "config.yaml", yaml.safe_dump(dict(status="running", arguments=arguments),
-                                                                  sort_keys=False))
-    settings = chosen.hyperparameters()
-    factory = make_env_factory(env_kwargs, history, chosen.shielded, view)
-    env = make_vec_env(factory, n_envs=1, seed=seed)
-    policy = settings.pop("policy")
-    model = ALGORITHMS[algo](policy, env, seed=seed, tensorboard_log=tensorboard_log, device=device, verbose=verbose,
-                             **settings)
-    state: Dict[str, Any] = {}
-    if _resume:
-        assert checkpoint_dir is not None
-        latest_set = latest_checkpoint_set(checkpoint_dir)
-        assert latest_set is not None  # resume_training checked
-        state = yaml.safe_load((latest_set / "state.yaml").read_text())
-        model = ALGORITHMS[algo].load(latest_set / "model.zip", env=env, device=device,
-                                      tensorboard_log=tensorboard_log)
-        if hasattr(model, "load_replay_buffer") and (latest_set / "replay_buffer.pkl").exists():
-            model.load_replay_buffer(latest_set / "replay_buffer.pkl")
-    demo_summary = None
-    if demonstrations > 0:
-        assert isinstance(model, DiscreteSAC)
-        demos = collect_demonstrations(factory, demonstrations, seed=seed + 20_000)
-        # on resume they are in the saved replay buffer already; the cloning term needs them again
-        model.add_demonstrations(demos, to_replay_buffer=not _resume)
-        demo_summary = dict(episodes=demonstrations, transitions=len(demos), pretrain_steps=pretrain_steps,
-                            coverage_pct=100.0 * float(np.mean([e["coverage"] for e in demos.episodes])),
-                            path_length=float(np.mean([e["path_length"] for e in demos.episodes])))
-        if pretrain_steps > 0 and not _resume:
-            demo_summary["pretrain_loss"] = model.pretrain_actor(pretrain_steps)
-        elif _resume:
-            demo_summary["pretrain_loss"] = state.get("pretrain_loss")
-    callbacks: List[Any] = [CoverageMetricsCallback(), *(extra_callbacks or [])]
-    checkpoints = None
-    if eval_freq > 0:
-        eval_env = make_vec_env(factory, n_envs=1, seed=seed + 10_000)
-        checkpoints = CoverageEvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=eval_freq,
-                                           deterministic=deterministic_eval, verbose=0,
-                                           best_model_save_path=None if checkpoint_dir is None else str(checkpoint_dir))
+        atomic_write_text(out / "config.yaml", yaml.safe_dump(dict(status="running", arguments=_arguments(config),
+                                                                  train_config=_plain(config.to_dict())),
+                                                             sort_keys=False))
+    factory = config.make_env()
+    settings = config.hyperparameters()
+    model = ALGORITHMS[config.algo](settings.pop("policy"), make_vec_env(factory, n_envs=1, seed=config.seed),
+                                    seed=config.seed, tensorboard_log=tensorboard_log, device=device,
+                                    verbose=verbose, **settings)
+    return _run(model, config, factory, out, None, callbacks, progress_bar, device)
+
+
+def _deterministic_eval(config: TrainConfig) -> bool:
+    """Checkpoints of DiscreteSAC are selected on its sampled policy, the others' on their greedy action."""
+    return config.algo != "discrete_sac" if config.deterministic_eval is None else bool(config.deterministic_eval)
+
+
+def _arguments(config: TrainConfig) -> Dict[str, Any]:
+    """The run as ``config.yaml``'s ``arguments`` record it (read by :meth:`TrainConfig.from_arguments`)."""
+    overrides = dict(config.overrides)
+    if config.demonstrations and config.bc_coef:
+        overrides.setdefault("bc_coef", config.bc_coef)
+    return dict(algo=config.algo, env_kwargs=_plain(config.env), timesteps=config.timesteps, seed=config.seed,
+                extractor=config.extractor, history=config.history, paper=config.paper, overrides=_plain(overrides),
+                view=config.view, eval_freq=config.eval_freq, eval_episodes=config.eval_episodes,
+                deterministic_eval=config.deterministic_eval, demonstrations=config.demonstrations,
+                pretrain_steps=config.pretrain_steps)
+
+
+def _run(model: BaseAlgorithm, config: TrainConfig, factory: Callable[[], Any], out: Optional[Path],
+         state: Optional[Dict[str, Any]], callbacks: Optional[List[BaseCallback]], progress_bar: bool,
+         device: str) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
+    """Train ``model`` (new, or restored from a checkpoint whose ``state.yaml`` is ``state``) to
+    ``config.timesteps``; save the run."""
+    resumed = state is not None
+    state = state or {}
+    checkpoint_dir = None if out is None else out / CHECKPOINTS
+    demo_summary = _add_demonstrations(model, config, factory, resumed, state)
+    run_callbacks: List[BaseCallback] = [CoverageMetricsCallback(), *(callbacks or [])]
+    selection = None
+    if config.eval_freq > 0:
+        selection = CoverageEvalCallback(make_vec_env(factory, n_envs=1, seed=config.seed + 10_000),
+                                         n_eval_episodes=config.eval_episodes, eval_freq=config.eval_freq,
+                                         deterministic=bool(config.deterministic_eval), verbose=0,
+                                         best_model_save_path=None if checkpoint_dir is None else str(checkpoint_dir))
         if state.get("best_step") is not None:  # the selection goes on where it stopped
-            checkpoints.best_score = (state["best_coverage_pct"], state["best_return"])
-            checkpoints.best_timestep = state["best_step"]
-            best = ALGORITHMS[algo].load(checkpoint_dir / "best_model.zip", device=device)  # type: ignore[operator]
-            checkpoints.best_parameters = best.get_parameters()
-        callbacks.append(checkpoints)
+            assert checkpoint_dir is not None
+            selection.best_score = (state["best_coverage_pct"], state["best_return"])
+            selection.best_timestep = state["best_step"]
+            best = ALGORITHMS[config.algo].load(checkpoint_dir / "best_model.zip", device=device)
+            selection.best_parameters = best.get_parameters()
+        run_callbacks.append(selection)
     latest = None
     if checkpoint_dir is not None:
-        latest = LatestCheckpoint(checkpoint_dir, eval_freq or 2_000, checkpoints,
+        latest = LatestCheckpoint(checkpoint_dir, config.eval_freq or 2_000, selection,
                                   pretrain_loss=demo_summary and demo_summary.get("pretrain_loss"))
-        callbacks.append(latest)
+        run_callbacks.append(latest)
     start = time.time() - float(state.get("train_seconds", 0.0))
     if latest is not None:
         latest.started = start
     try:
         with SigtermAsInterrupt():
-            model.learn(timesteps - model.num_timesteps, callback=callbacks, progress_bar=progress_bar,
-                        reset_num_timesteps=not _resume, tb_log_name=algo if algo != "discrete_sac" else "DiscreteSAC")
+            model.learn(config.timesteps - model.num_timesteps, callback=run_callbacks, progress_bar=progress_bar,
+                        reset_num_timesteps=not resumed,
+                        tb_log_name="DiscreteSAC" if config.algo == "discrete_sac" else config.algo)
     except KeyboardInterrupt:
-        if latest is None:
+        if latest is None or out is None:
             raise
         latest.save(time.time() - start)
-        atomic_write_text(out / "config.yaml", yaml.safe_dump(dict(  # type: ignore[operator]
-            status="interrupted", step=int(model.num_timesteps), arguments=arguments), sort_keys=False))
-        raise TrainingInterrupted(out, int(model.num_timesteps), timesteps) from None
+        atomic_write_text(out / "config.yaml", yaml.safe_dump(dict(
+            status="interrupted", step=int(model.num_timesteps), arguments=_arguments(config),
+            train_config=_plain(config.to_dict())), sort_keys=False))
+        raise TrainingInterrupted(out, int(model.num_timesteps), config.timesteps) from None
     train_seconds = round(time.time() - start, 1)
-    if checkpoints is not None and checkpoints.best_parameters is not None:
+    if selection is not None and selection.best_parameters is not None:
         if out is not None:
             write_signed(out / "last_model.zip", model.save)  # the final weights, before the best checkpoint replaces them
-        model.set_parameters(checkpoints.best_parameters, exact_match=True)
-    config = dict(status="complete", arguments=arguments,
-                  train_config=_plain(TrainConfig.from_arguments(arguments).to_dict()),
-                  algo=algo, env_kwargs=_plain(env_kwargs), timesteps=timesteps, seed=seed, extractor=extractor,
-                  history=history, paper=paper, shield=chosen.shielded, view=view, train_seconds=train_seconds,
-                  deterministic_eval=deterministic_eval, demonstrations=demo_summary,
-                  hyperparameters=_plain({"policy": policy, **settings}))
-    if checkpoints is not None:
-        config["checkpoint"] = dict(eval_freq=eval_freq, eval_episodes=eval_episodes,
-                                    best_step=checkpoints.best_timestep,
-                                    best_coverage_pct=float(checkpoints.best_score[0]),
-                                    best_return=float(checkpoints.best_score[1]))
-        if checkpoints.last_summary is not None:  # the final weights' evaluation, beside the chosen one's
-            config["checkpoint"].update(last_coverage_pct=float(checkpoints.last_summary["coverage_pct"].mean),
-                                        last_path_length=float(checkpoints.last_summary["path_length"].mean))
+        model.set_parameters(selection.best_parameters, exact_match=True)
+    settings = config.hyperparameters()
+    summary = dict(status="complete", arguments=_arguments(config), train_config=_plain(config.to_dict()),
+                   algo=config.algo, env_kwargs=_plain(config.env), timesteps=config.timesteps, seed=config.seed,
+                   extractor=config.extractor, history=config.history, paper=config.paper, shield=config.shielded,
+                   view=config.view, train_seconds=train_seconds, deterministic_eval=config.deterministic_eval,
+                   demonstrations=demo_summary, hyperparameters=_plain(settings))
+    if selection is not None:
+        summary["checkpoint"] = dict(eval_freq=config.eval_freq, eval_episodes=config.eval_episodes,
+                                     best_step=selection.best_timestep,
+                                     best_coverage_pct=float(selection.best_score[0]),
+                                     best_return=float(selection.best_score[1]))
+        if selection.last_summary is not None:  # the final weights' evaluation, beside the chosen one's
+            summary["checkpoint"].update(last_coverage_pct=float(selection.last_summary["coverage_pct"].mean),
+                                         last_path_length=float(selection.last_summary["path_length"].mean))
     if out is not None:
         write_signed(out / "model.zip", model.save)
-        atomic_write_text(out / "config.yaml", yaml.safe_dump(config, sort_keys=False))
-    return model, config
+        atomic_write_text(out / "config.yaml", yaml.safe_dump(summary, sort_keys=False))
+    return model, summary
+
+
+def _add_demonstrations(model: BaseAlgorithm, config: TrainConfig, factory: Callable[[], Any], resumed: bool,
+                        state: Dict[str, Any]) -> Optional[Dict[str, Any]]:
+    """Give DiscreteSAC the config's planner episodes (and clone them before a new run); what they were."""
+    if config.demonstrations < 1:
+        return None
+    assert isinstance(model, DiscreteSAC)
+    demos = collect_demonstrations(factory, config.demonstrations, seed=config.seed + 20_000)
+    # on resume they are in the saved replay buffer already; the cloning term needs them again
+    model.add_demonstrations(demos, to_replay_buffer=not resumed)
+    summary = dict(episodes=config.demonstrations, transitions=len(demos), pretrain_steps=config.pretrain_steps,
+                   coverage_pct=100.0 * float(np.mean([e["coverage"] for e in demos.episodes])),
+                   path_length=float(np.mean([e["path_length"] for e in demos.episodes])))
+    if resumed:
+        summary["pretrain_loss"] = state.get("pretrain_loss")
+    elif config.pretrain_steps > 0:
+        summary["pretrain_loss"] = model.pretrain_actor(config.pretrain_steps)
+    return summary
 
 
 #: Where a run keeps its checkpoints: ``best_model.zip`` and the latest set (``model.zip``, ``replay_buffer.pkl``,
@@ -211,74 +209,8 @@ class TrainingInterrupted(Exception):
                          f"Resume with: {self.resume_command}")
 
 
-class LatestCheckpoint(BaseCallback):
-    """
-    Every ``every`` steps: the latest weights, the replay buffer and the checkpoint selection state, on disk as one
-    set that becomes current only once all of it is written; the previous set stays until then, so a run killed at
-    any moment (``kill -9``, an OOM kill, a power loss) resumes from a complete checkpoint.
-    """
-
-    def __init__(self, folder: Path, every: int, selection: Optional[CoverageEvalCallback] = None,
-                 pretrain_loss: Optional[float] = None):
-        super().__init__()
-        self.folder, self.every, self.selection, self.pretrain_loss = Path(folder), int(every), selection, pretrain_loss
-        self.started = time.time()
-
-    def _on_step(self) -> bool:
-        if self.n_calls % self.every == 0:
-            self.save(time.time() - self.started)
-        return True
-
-    def save(self, train_seconds: float) -> None:
-        state: Dict[str, Any] = dict(step=int(self.model.num_timesteps), train_seconds=round(train_seconds, 1),
-                                     pretrain_loss=self.pretrain_loss)
-        if self.selection is not None and self.selection.best_timestep is not None:
-            state.update(best_step=int(self.selection.best_timestep),
-                         best_coverage_pct=float(self.selection.best_score[0]),
-                         best_return=float(self.selection.best_score[1]))
-
-        def write(folder: Path) -> None:
-            self.model.save(folder / "model.zip")
-            sign(folder / "model.zip")
-            if hasattr(self.model, "save_replay_buffer"):
-                self.model.save_replay_buffer(folder / "replay_buffer.pkl")
-                sign(folder / "replay_buffer.pkl")
-            (folder / "state.yaml").write_text(yaml.safe_dump(state, sort_keys=False))
-            self.write_extra(folder)
-
-        write_checkpoint_set(self.folder, state["step"], write)
-
-    def write_extra(self, folder: Path) -> None:
-        """Write what a subclass needs to resume into the new set's ``folder`` (nothing here)."""
-
-
-class SigtermAsInterrupt:
-    """
-    Context manager: inside it, SIGTERM raises ``KeyboardInterrupt`` as Ctrl-C does, so that a run stopped by a job
-    scheduler or ``kill`` is saved by the same ``except KeyboardInterrupt`` path; the previous handler comes back on
-    exit. Outside the main thread (where Python cannot set signal handlers) it does nothing.
-    """
-
-    def __enter__(self):
-        import signal
-        import threading
-
-        self._previous = None
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-        return self
-
-    def __exit__(self, *exc):
-        import signal
-
-        if self._previous is not None:
-            signal.signal(signal.SIGTERM, self._previous)
-        return False
-
-
-def resume_training(out: Path, device: str = "auto", progress_bar: bool = False,
-                    tensorboard_log: Optional[str] = None,
-                    extra_callbacks: Optional[List[Any]] = None,
+def resume_training(out: Path, *, callbacks: Optional[List[BaseCallback]] = None,
+                    tensorboard_log: Optional[str] = None, device: str = "auto", progress_bar: bool = False,
                     trusted: bool = True) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
     """
     Continue an interrupted :func:`train_model` run in ``out`` to its total steps, from its latest checkpoint.
@@ -295,13 +227,13 @@ def resume_training(out: Path, device: str = "auto", progress_bar: bool = False,
     if not config_file.exists():
         raise FileNotFoundError(f"--resume {out}: no config.yaml there; is it the --out of a train run?")
     try:
-        config = yaml.safe_load(config_file.read_text()) or {}
+        recorded = yaml.safe_load(config_file.read_text()) or {}
     except yaml.YAMLError as error:
         raise ValueError(f"--resume {out}: config.yaml is not valid YAML ({error})") from None
-    if not isinstance(config, dict) or "arguments" not in config:
+    if not isinstance(recorded, dict) or "arguments" not in recorded:
         raise ValueError(f"--resume {out}: config.yaml holds no run arguments (written by an older version?)")
-    if config.get("status") == "complete":
-        raise ValueError(f"--resume {out}: that run is complete ({config['arguments']['timesteps']} steps)")
+    if recorded.get("status") == "complete":
+        raise ValueError(f"--resume {out}: that run is complete ({recorded['arguments']['timesteps']} steps)")
     latest = latest_checkpoint_set(out / CHECKPOINTS)
     if latest is None:
         raise FileNotFoundError(f"--resume {out}: no checkpoint yet (the run stopped before its first one); "
@@ -311,10 +243,13 @@ def resume_training(out: Path, device: str = "auto", progress_bar: bool = False,
             if file.suffix == ".zip":
                 check_model_zip(file)
             check_trusted(file, trusted, "replay buffer" if file.suffix == ".pkl" else "checkpoint")
-    arguments = dict(config["arguments"])
-    algo, env_kwargs, timesteps, seed = (arguments.pop(k) for k in ("algo", "env_kwargs", "timesteps", "seed"))
-    return train_model(algo, env_kwargs, timesteps, out, seed=seed, device=device, progress_bar=progress_bar,
-                       tensorboard_log=tensorboard_log, extra_callbacks=extra_callbacks, _resume=True, **arguments)
+    config = TrainConfig.from_arguments(recorded["arguments"])
+    factory = config.make_env()
+    loaded = load_latest(out / CHECKPOINTS, ALGORITHMS[config.algo], make_vec_env(factory, n_envs=1, seed=config.seed),
+                         device=device, tensorboard_log=tensorboard_log)
+    assert loaded is not None  # the latest set was found above
+    model, state = loaded
+    return _run(model, config, factory, out, state, callbacks, progress_bar, device)
 
 
 class TrainedPolicy:

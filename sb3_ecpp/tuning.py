@@ -28,7 +28,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.extras import require
 from sb3_ecpp.files import atomic_write, atomic_write_text
-from sb3_ecpp.recipe import PRESETS, hyperparameters, make_env_factory, recipe_env_kwargs
+from sb3_ecpp.recipe import PRESETS, TrainConfig, hyperparameters, make_env_factory, recipe_env_kwargs
 from sb3_ecpp.training import train_model
 
 optuna = require("optuna", "tune", "tuning (sb3_ecpp.tuning, sb3-ecpp tune)")
@@ -166,9 +166,10 @@ def objective(trial: optuna.Trial, config: TuningConfig, multi_objective: bool =
     callback = TrialEvalCallback(trial, eval_freq, score, multi_objective)
     overrides = {**config.algo_overrides, **algo}
     try:
-        model, _ = train_model("discrete_sac", env_kwargs, config.timesteps, seed=config.seed,
-                               overrides=overrides, extra_callbacks=[callback], view=config.view,
-                               extractor=config.extractor, deterministic_eval=config.deterministic_eval)
+        run = TrainConfig.bare("discrete_sac", env=env_kwargs, timesteps=config.timesteps, seed=config.seed,
+                               overrides=overrides, view=config.view, extractor=config.extractor,
+                               deterministic_eval=config.deterministic_eval)
+        model, _ = train_model(run, callbacks=[callback])
     except (RuntimeError, ValueError) as error:
         # a diverged network shows up as NaN probabilities inside torch before any loss is logged
         if "nan" in str(error).lower() or "inf" in str(error).lower():

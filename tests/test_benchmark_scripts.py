@@ -31,12 +31,15 @@ BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
     (["--maps", "map1", "--timesteps", "0"], "--timesteps must be a whole number >= 1, got 0"),
     (["--train-freq", "-1"], "--train-freq must be a whole number >= 1, got -1"),
 ])
-def test_paper_system_refuses_bad_arguments(arguments, message):
-    result = subprocess.run([sys.executable, "paper_system.py", *arguments], cwd=BENCHMARKS, capture_output=True,
-                            text=True, timeout=120)
-    assert result.returncode == 2, result.stderr
-    assert message in result.stderr
-    assert "Traceback" not in result.stderr
+def test_paper_system_refuses_bad_arguments(arguments, message, monkeypatch, capsys):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import paper_system
+
+    monkeypatch.setattr(sys, "argv", ["paper_system.py", *arguments])
+    with pytest.raises(SystemExit) as stopped:  # argparse's exit: status 2 and one line on stderr
+        paper_system.main()
+    assert stopped.value.code == 2
+    assert message in capsys.readouterr().err
     assert not (BENCHMARKS / "runs" / "paper_system" / "no_such_map_paper_tf1_seed0").exists()
 
 
@@ -124,15 +127,15 @@ def test_stability_benchmark_run_resumes_from_its_checkpoint_set_and_reports(tmp
                             policy_kwargs=dict(net_arch=[8]), seed=0, **options)
         return model, 300, lambda m: float(m.num_timesteps)
 
-    StoppedAt150 = stopped_at(150, stability.Checkpoint)
+    StoppedAt150 = stopped_at(150, stability.LatestCheckpoint)
 
-    original = stability.Checkpoint
-    monkeypatch.setattr(stability, "Checkpoint", StoppedAt150)
+    original = stability.LatestCheckpoint
+    monkeypatch.setattr(stability, "LatestCheckpoint", StoppedAt150)
     with pytest.raises(KeyboardInterrupt):
         stability.run_one("tiny", "tiny_seed0", "default", tiny)
     latest = latest_checkpoint_set(tmp_path / "runs" / "tiny_seed0_default")
     assert yaml.safe_load((latest / "state.yaml").read_text())["step"] == 150  # saved at the stop
-    monkeypatch.setattr(stability, "Checkpoint", original)
+    monkeypatch.setattr(stability, "LatestCheckpoint", original)
     row = stability.run_one("tiny", "tiny_seed0", "default", tiny)
     assert "resuming at step 150" in capsys.readouterr().out
     assert row["timesteps"] >= 300 and ("tiny_seed0", "default") in stability.finished_runs()

@@ -9,7 +9,7 @@ from sb3_ecpp.planners.demonstrator import collect_demonstrations
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.training import TrainedPolicy, train_model
-from sb3_ecpp.recipe import make_env_factory
+from sb3_ecpp.recipe import TrainConfig, make_env_factory
 
 EGOCENTRIC_MAP1 = make_env_factory({"map": "map1", "observation_mode": "frontier"}, view="egocentric")
 
@@ -79,25 +79,29 @@ def test_behaviour_cloning_fits_the_planner_actions():
 
 
 def test_bc_term_is_trained_and_logged_and_the_model_saves_without_it(tmp_path):
-    model, config = train_model("discrete_sac", {"map": "map1"}, 300, out=tmp_path, seed=0, demonstrations=1,
-                                overrides=dict(bc_coef=1.0, learning_starts=100, batch_size=16))
+    model, config = train_model(TrainConfig.bare("discrete_sac", env={"map": "map1"}, timesteps=300, demonstrations=1,
+                                                 overrides=dict(bc_coef=1.0, learning_starts=100, batch_size=16)),
+                                out=tmp_path)
     assert config["demonstrations"]["transitions"] == greedy_path_length("map1")
     assert config["demonstrations"]["coverage_pct"] == 100.0
     assert model.logger.name_to_value["train/bc_loss"] > 0.0
     loaded = DiscreteSAC.load(tmp_path / "model.zip")
     assert loaded.demonstrations is None and loaded.bc_coef == 1.0
     with pytest.raises(ValueError, match="discrete_sac"):
-        train_model("maskable_ppo", {"map": "map1"}, 64, demonstrations=1)
+        TrainConfig.bare("maskable_ppo", demonstrations=1)
     with pytest.raises(ValueError, match="must be >= 0"):
-        train_model("discrete_sac", {"map": "map1"}, 64, demonstrations=-1)
+        TrainConfig.bare("discrete_sac", demonstrations=-1)
     with pytest.raises(ValueError, match="demonstrations >= 1"):
-        train_model("discrete_sac", {"map": "map1"}, 64, pretrain_steps=10)
+        train_model(TrainConfig.bare("discrete_sac", pretrain_steps=10))
+    with pytest.raises(TypeError, match="config must be a TrainConfig"):
+        train_model("discrete_sac")
 
 
+@pytest.mark.slow  # 15 s: a learning check
 def test_warm_started_policy_follows_the_planner_on_its_map():
     """Cheap learning check: 1 500 cloning steps on one greedy episode give a policy with the planner's path."""
-    model, config = train_model("discrete_sac", {"map": "map1"}, 200, seed=0, demonstrations=1, pretrain_steps=1_500,
-                                overrides=dict(bc_coef=1.0, learning_starts=200))
+    model, config = train_model(TrainConfig.bare("discrete_sac", env={"map": "map1"}, timesteps=200, demonstrations=1,
+                                                 pretrain_steps=1_500, overrides=dict(bc_coef=1.0, learning_starts=200)))
     trained = TrainedPolicy(model, config)
     result = evaluate(model, trained.env_factory({"map": "map1"}), n_episodes=1, seed=0, deterministic=True)
     assert result.summary["coverage_pct"].mean >= 97.0

@@ -160,8 +160,9 @@ TRAIN_KILLED = textwrap.dedent("""
                 os.kill(os.getpid(), signal.SIGKILL)
 
     setattr(DiscreteSAC, name, killing)
-    config = PRESETS["recipe"].replace(demonstrations=0, pretrain_steps=0, eval_freq=300, eval_episodes=1)
-    train_model(config, {"map": "paper_example", "max_energy": 28.0}, 900, out, seed=0)
+    config = PRESETS["recipe"].replace(demonstrations=0, pretrain_steps=0, eval_freq=300, eval_episodes=1,
+                                       env={"map": "paper_example", "max_energy": 28.0}, timesteps=900)
+    train_model(config, out)
 """)
 
 

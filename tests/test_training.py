@@ -7,7 +7,7 @@ from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.paper import PAPER_HYPERPARAMETERS
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.training import TrainedPolicy, train_model
-from sb3_ecpp.recipe import hyperparameters, recipe_env_kwargs
+from sb3_ecpp.recipe import TrainConfig, hyperparameters, recipe_env_kwargs
 
 FAST = {"learning_starts": 100, "batch_size": 16, "policy_kwargs": {"net_arch": [32]}}
 
@@ -45,8 +45,8 @@ def test_recipe_rejects_bad_choices():
 
 
 def test_best_checkpoint_is_kept_and_reloads_on_another_map(tmp_path):
-    model, config = train_model("discrete_sac", {"map": "map1", "max_steps": 60}, 600, out=tmp_path, seed=0,
-                                overrides=FAST, eval_freq=200, eval_episodes=1)
+    model, config = train_model(TrainConfig.bare("discrete_sac", env={"map": "map1", "max_steps": 60}, timesteps=600,
+                                                 overrides=FAST, eval_freq=200, eval_episodes=1), out=tmp_path)
     checkpoint = config["checkpoint"]
     assert checkpoint["best_step"] in (200, 400, 600)
     assert 0.0 < checkpoint["best_coverage_pct"] <= 100.0
@@ -65,8 +65,8 @@ def test_best_checkpoint_is_kept_and_reloads_on_another_map(tmp_path):
 
 @pytest.mark.slow  # 40 s: a learning check
 def test_recipe_learns_the_small_example_map():
-    model, config = train_model("discrete_sac", {"map": "paper_example", "max_energy": 30}, 2_000, seed=0,
-                                eval_freq=500, eval_episodes=2)
+    model, config = train_model(TrainConfig.bare("discrete_sac", env={"map": "paper_example", "max_energy": 30},
+                                                 timesteps=2_000, eval_freq=500, eval_episodes=2))
     assert isinstance(model, DiscreteSAC)
     trained = TrainedPolicy(model, config)
     result = evaluate(model, trained.env_factory({"map": "paper_example", "max_energy": 30}), n_episodes=5, seed=1,
@@ -101,14 +101,14 @@ def test_the_zoo_files_of_the_recipe_are_the_recipe():
 
 
 def test_a_preset_trains_as_the_command_line_does(tmp_path):
-    """train_model(PRESETS["recipe"], ...) is what sb3-ecpp train runs: the same arguments reach the run."""
+    """train_model(PRESETS["recipe"].replace(...)) is what sb3-ecpp train runs: the same arguments reach the run."""
     import yaml
 
     from sb3_ecpp.cli import _resolve_paper_settings, _training_kwargs, build_parser
     from sb3_ecpp.recipe import PRESETS, TrainConfig
 
-    _, config = train_model(PRESETS["recipe"].replace(eval_freq=0, pretrain_steps=50), {"map": "paper_example"}, 200,
-                            out=tmp_path / "preset")
+    _, config = train_model(PRESETS["recipe"].replace(eval_freq=0, pretrain_steps=50, env={"map": "paper_example"},
+                                                      timesteps=200), out=tmp_path / "preset")
     args = build_parser().parse_args(["train", "--map", "paper_example", "--eval-freq", "0", "--pretrain-steps", "50"])
     _resolve_paper_settings(args)
     cli = _training_kwargs(args)
@@ -118,8 +118,8 @@ def test_a_preset_trains_as_the_command_line_does(tmp_path):
     assert recorded["env_kwargs"]["observation_mode"] == "frontier"
     # config.yaml holds the run's TrainConfig, which loads back into the dataclass
     trained = TrainedPolicy.load(tmp_path / "preset")
-    assert trained.train_config == PRESETS["recipe"].replace(eval_freq=0, pretrain_steps=50,
-                                                             observation_mode="frontier", deterministic_eval=False)
+    assert trained.train_config == PRESETS["recipe"].replace(eval_freq=0, pretrain_steps=50, timesteps=200,
+                                                             env=recorded["env_kwargs"], deterministic_eval=False)
     paper = PRESETS["paper"]
     assert (paper.view, paper.extractor, paper.observation_mode, paper.demonstrations) == ("global", "paper", "paper", 0)
     assert TrainConfig.from_dict(paper.to_dict()) == paper

@@ -72,8 +72,9 @@ def test_resume_refuses_a_checkpoint_it_did_not_write(tmp_path, capsys, signing_
     from sb3_ecpp.files import latest_checkpoint_set
 
     out = tmp_path / "run"
-    config = PRESETS["recipe"].replace(demonstrations=0, pretrain_steps=0, eval_freq=200, eval_episodes=1)
-    train_model(config, {"map": "paper_example", "max_energy": 28.0}, 400, out, seed=0)
+    config = PRESETS["recipe"].replace(demonstrations=0, pretrain_steps=0, eval_freq=200, eval_episodes=1,
+                                       env={"map": "paper_example", "max_energy": 28.0}, timesteps=400)
+    train_model(config, out)
     import yaml
 
     state = yaml.safe_load((out / "config.yaml").read_text())
