@@ -19,8 +19,12 @@ Fields: 50 unseen 15x15 maps (generator seeds 10000+, never drawn in training) a
 10 unseen 30x30 fields with 3 chargers, and 50x50 / 100x100 fields, each with E_max = 2 * (largest return distance)
 + 10 + 8 so that the battery binds. One episode per field and method (every method is deterministic here).
 
+`--ablation` asks instead which part of the learned planner does the work (`learned_planner_ablation.md`): the same
+choice env driven by its first candidate (greedy), a random allowed one, each learned model and the tour guide.
+
 Usage: python benchmarks/beat_greedy.py --model MODEL.zip [--maps 50] [--large 10] [--sizes 50 100] [--fields 2]
        python benchmarks/beat_greedy.py --model MODEL.zip --name beat_greedy_quick --maps 10 --large 2 --sizes
+       python benchmarks/beat_greedy.py --ablation --maps 30 [--e-max 40 100] [--ablation-models NAME=PATH ...]
 """
 
 from __future__ import annotations
@@ -40,6 +44,8 @@ from sb3_ecpp.envs import EnergyCoverageEnv, builtin_map, generate_map
 from sb3_ecpp.evaluation import evaluate, record_episode
 from sb3_ecpp.planners import PLANNERS, GreedyPlanner, LearnedPlanner, lower_bound
 from sb3_ecpp.planners.base import WalkPlanner
+from sb3_ecpp.planners.learned.choice import TargetChoice
+from sb3_ecpp.planners.learned.training import TourGuide
 from sb3_ecpp.planners.sorties import shorten_walk
 from sb3_ecpp.planners.walks import moves_per_charge, simulate_walk
 
@@ -84,12 +90,13 @@ def field_sets(n_maps: int, n_large: int, sizes: List[int], n_fields: int) -> Di
 
 def previous_recipe(path: Path, timesteps: int):
     """The random-map DiscreteSAC of benchmarks/generalization.py (trained once into ``path``)."""
+    from sb3_ecpp.recipe import TrainConfig
     from sb3_ecpp.training import TrainedPolicy, train_model
 
     if not (path / "model.zip").exists():
         print(f"training the previous random-map recipe into {path} ({timesteps} steps) ...")
-        train_model("discrete_sac", dict(map="random"), timesteps, path, view="egocentric", extractor="mlp",
-                    eval_freq=5_000, eval_episodes=5)
+        train_model(TrainConfig.bare("discrete_sac", env=dict(map="random"), timesteps=timesteps, view="egocentric",
+                                     extractor="mlp", eval_freq=5_000, eval_episodes=5), path)
     return TrainedPolicy.load(path, device="cpu")
 
 
@@ -162,6 +169,83 @@ def greedy_resplit(grid_map, max_energy: float, greedy: dict) -> dict:
             "episode_s": greedy["episode_s"] + seconds}
 
 
+def ablation_fields(n_maps: int, max_energy: float) -> list:
+    """Unseen 15x15 fields (seeds 10000+) the battery can cover."""
+    maps, seed = [], 10_000
+    while len(maps) < n_maps:
+        grid_map = generate_map(15, seed=seed)
+        seed += 1
+        if not grid_map.energy_infeasible_cells(max_energy, 1.0, 10.0):
+            maps.append(grid_map)
+    return maps
+
+
+def ablation_episode(grid_map, max_energy: float, chooser: str, models: Dict, seed: int) -> Dict[str, float]:
+    """One episode of the choice env driven by ``chooser``."""
+    env = TargetChoice(EnergyCoverageEnv(map=grid_map, max_energy=max_energy))
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(seed)
+    guide = TourGuide(env) if chooser == "tour guide" else None
+    model = models.get(chooser)
+    begin = time.perf_counter()
+    done, info = False, {}
+    while not done:
+        mask = env.action_masks()
+        if chooser == "first candidate":
+            action = int(np.flatnonzero(mask)[0])
+        elif chooser == "random candidate":
+            action = int(rng.choice(np.flatnonzero(mask)))
+        elif guide is not None:
+            action = guide.act()
+        else:
+            action = int(model.predict(obs[None], deterministic=True, action_masks=mask[None])[0][0])
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+    return dict(path=float(info["path_length"]), coverage=100 * float(info["coverage"]),
+                success=float(info["success"]), stranded=float(info["stranded"]), seconds=time.perf_counter() - begin)
+
+
+def ablation(args: argparse.Namespace) -> None:
+    """Which part of the learned planner does the work? The same ``TargetChoice`` env (the K = 8 nearest cells the
+    battery can reach and return from, or a charger; every choice safe by construction) on the same unseen 15x15
+    fields, driven by: the first candidate (this *is* the greedy planner), a uniformly random allowed choice (the
+    choice space alone), each learned model of ``--ablation-models``, and the tour guide (the demonstrator, following
+    the tour planner's walk and replanning where a choice leaves it: what imitation could reach)."""
+    import torch
+
+    torch.set_num_threads(1)
+    models = {}
+    for item in args.ablation_models:
+        name, _, path = item.partition("=")
+        probe = EnergyCoverageEnv(map="map1")
+        models[f"learned: {name}"] = LearnedPlanner(path, probe).model
+    choosers = ["first candidate", "random candidate", *models, "tour guide"]
+    rows: List[Dict] = []
+    for max_energy in args.e_max:
+        maps = ablation_fields(args.maps, max_energy)
+        results = {c: [ablation_episode(g, max_energy, c, models, i) for i, g in enumerate(tqdm(maps, desc=c))] for c in choosers}
+        greedy = np.array([r["path"] for r in results["first candidate"]])
+        for chooser in choosers:
+            runs = results[chooser]
+            path = np.array([r["path"] for r in runs])
+            rows.append(dict(E_max=f"{max_energy:g}", chooser=chooser, fields=len(runs),
+                             coverage_pct=f"{np.mean([r['coverage'] for r in runs]):.2f}",
+                             success_pct=f"{100 * np.mean([r['success'] for r in runs]):.0f}",
+                             stranded=f"{sum(r['stranded'] for r in runs):.0f}", path=f"{path.mean():.1f}",
+                             vs_greedy=f"{np.mean(path / greedy):.3f}",
+                             seconds=f"{np.mean([r['seconds'] for r in runs]):.3f}"))
+            print(rows[-1], flush=True)
+    notes = f"""
+{args.maps} unseen 15x15 fields per battery (generator seeds 10000+, skipping fields the battery cannot cover), one
+episode each in `TargetChoice` (K = 8). `vs_greedy`: mean over fields of the path divided by the first candidate's
+(the greedy planner's walk); `seconds`: one episode on one core. Models: {args.ablation_models}.
+"""
+    write_results("learned_planner_ablation", "Which part of the learned planner does the work", rows,
+                  ["E_max", "chooser", "fields", "coverage_pct", "success_pct", "stranded", "path", "vs_greedy",
+                   "seconds"], notes)
+
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--model", help="the learned planner's model.zip (required unless --plot-only)")
@@ -177,7 +261,17 @@ def main() -> None:
                         help="unseen 15x15 fields per battery that the tour's quality setting plans (default 10)")
     parser.add_argument("--name", default="beat_greedy")
     parser.add_argument("--plot-only", action="store_true", help="redraw the picture from NAME_runs.csv")
+    parser.add_argument("--ablation", action="store_true",
+                        help="instead: which part does the work (learned_planner_ablation.md): the choice env driven "
+                             "by the first candidate, a random one, each --ablation-models, the tour guide, on "
+                             "--maps unseen 15x15 fields at each --e-max")
+    parser.add_argument("--ablation-models", nargs="*", default=["shipped=learned-planner-v1"],
+                        help="NAME=PATH of learned planners for --ablation (a model.zip or a shipped name)")
+    parser.add_argument("--e-max", type=float, nargs="+", default=[40.0, 100.0], help="--ablation's batteries")
     args = parser.parse_args()
+    if args.ablation:
+        ablation(args)
+        return
     if args.plot_only:
         with open(RESULTS / f"{args.name}_runs.csv") as f:
             plot_frontier(list(csv.DictReader(f)), RESULTS / f"{args.name}.png")

@@ -8,27 +8,31 @@ evaluation every 2 000 steps, and are then evaluated on 20 episodes. Their mean 
 (each seed's 20-episode mean); the planners' over 20 seeded runs. A tight-energy regime (E_max 40) runs beside
 the paper's E_max 100.
 
-Also written, for paper_curves.py and paper_compute.py: ``paper_comparison_runs.csv`` (one row per training run:
-time, peak memory, predict latency, chosen checkpoint) and ``paper_curves_data.csv`` (every training episode).
+Also written: ``paper_comparison_runs.csv`` (one row per training run: time, peak memory, predict latency, chosen
+checkpoint) and ``paper_curves_data.csv`` (every training episode), and from them Figures 3-4 (``paper_curves.md``
+and ``.png``: training reward and coverage against episodes) and Table 4 (``paper_compute.md``: training time, peak
+memory and inference time beside the paper's GPUs); ``--figures`` writes only those two from the runs on disk.
 
 Usage: python benchmarks/paper_comparison.py [--seeds 5] [--timesteps 12000] [--workers 2] [--maps map1 map2 map3]
        python benchmarks/paper_comparison.py --replot   # redraw paper_comparison.png from the CSV
+       python benchmarks/paper_comparison.py --figures  # Figures 3-4 and Table 4 from the runs on disk
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+from collections import defaultdict
 
 import numpy as np
 
 from sb3_ecpp.comparison import HEURISTIC_PLANNERS
-from _common import fmt, RESULTS, write_results
+from _common import fmt, machine, RESULTS, write_results
 from _rl import CLI_RECIPE, run_all, seed_means
 from sb3_ecpp.planners import PLANNERS
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate, summarize
-from sb3_ecpp.paper import paper_cell
+from sb3_ecpp.paper import TABLE4, paper_cell
 from sb3_ecpp.recipe import demonstration_kwargs
 
 #: every policy is evaluated on the map it was trained on, where greedy actions did at least as well as sampled
@@ -100,6 +104,122 @@ def plot(rows: list, path) -> None:
     fig.savefig(path, dpi=90)
 
 
+def moving_average(values: np.ndarray, window: int) -> np.ndarray:
+    kernel = np.ones(min(window, len(values))) / min(window, len(values))
+    return np.convolve(values, kernel, mode="valid")
+
+
+def first_reaching(curve: np.ndarray, level: float, window: int) -> str:
+    hits = np.flatnonzero(curve >= level)
+    return str(int(hits[0]) + window) if hits.size else "not reached"
+
+
+def write_curves(window: int = 10, e_max: str = "100") -> None:
+    """Figures 3 and 4: training reward and coverage against training episodes on Maps 1-3, from
+    ``paper_curves_data.csv`` (every training episode of this script's runs), as ``paper_curves.png`` (mean over
+    seeds, shaded min-max, a ``window``-episode moving average) and a table of when each method's training coverage
+    settled: the first episode whose moving average reaches 90 % and 97 %. The paper reports its curves converging
+    after 400-600 episodes."""
+    source = RESULTS / "paper_curves_data.csv"
+    if not source.exists():
+        raise SystemExit(f"{source} is missing: run python benchmarks/paper_comparison.py first")
+    runs = defaultdict(list)
+    with open(source) as f:
+        for row in csv.DictReader(f):
+            if row["E_max"] == e_max:
+                runs[(row["map"], row["method"], row["seed"])].append(row)
+    maps = sorted({key[0] for key in runs})
+    methods = sorted({key[1] for key in runs}, key=lambda m: (m != "discrete_sac", m))
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, len(maps), figsize=(5 * len(maps), 7), squeeze=False)
+    rows = []
+    for col, map_name in enumerate(maps):
+        for method in methods:
+            seeds = [runs[key] for key in sorted(runs) if key[0] == map_name and key[1] == method]
+            if not seeds:
+                continue
+            length = min(len(s) for s in seeds)
+            if length < window:
+                continue
+            for r, metric in enumerate(("reward", "coverage_pct")):
+                curves = np.array([moving_average(np.array([float(e[metric]) for e in s[:length]]), window)
+                                   for s in seeds])
+                x = np.arange(window, length + 1)
+                axes[r, col].plot(x, curves.mean(axis=0), label=f"{method} ({len(seeds)} seeds)")
+                axes[r, col].fill_between(x, curves.min(axis=0), curves.max(axis=0), alpha=0.2)
+                if metric == "coverage_pct":
+                    mean_curve = curves.mean(axis=0)
+                    rows.append({"map": map_name, "method": method, "seeds": len(seeds), "episodes": length,
+                                 "steps_per_episode": f"{np.mean([int(s[-1]['timestep']) / len(s) for s in seeds]):.0f}",
+                                 "first_episode_90pct": first_reaching(mean_curve, 90.0, window),
+                                 "first_episode_97pct": first_reaching(mean_curve, 97.0, window),
+                                 "final_coverage_pct": f"{mean_curve[-1]:.1f}",
+                                 "final_reward": f"{np.mean([float(e['reward']) for s in seeds for e in s[-window:]]):.1f}"})
+        axes[0, col].set_title(f"{map_name}, E_max {e_max}")
+        axes[0, col].set_ylabel(f"training episode reward ({window}-ep. mean)")
+        axes[1, col].set_ylabel("training episode coverage %")
+        axes[1, col].set_xlabel("training episode")
+        axes[1, col].set_ylim(0, 102)
+        axes[0, col].legend(fontsize=8)
+    fig.suptitle("Training curves (paper Figures 3 and 4); shaded: min-max over seeds")
+    fig.tight_layout()
+    fig.savefig(RESULTS / "paper_curves.png", dpi=90)
+    columns = ["map", "method", "seeds", "episodes", "steps_per_episode", "first_episode_90pct", "first_episode_97pct",
+               "final_coverage_pct", "final_reward"]
+    notes = f"""
+From `paper_curves_data.csv` (the training episodes of `paper_comparison.py`'s runs), E_max {e_max}. Training
+episodes sample the policy, so they sit below the evaluated checkpoint; the first-episode columns use the seeds' mean
+{window}-episode moving average. The paper's curves settle after 400-600 episodes. Picture: `paper_curves.png`.
+"""
+    path = write_results("paper_curves", "Training curves against episodes (Figures 3 and 4)", rows, columns, notes)
+    print(path.read_text())
+
+
+
+def write_compute() -> None:
+    """Table 4 on this machine, from ``paper_comparison_runs.csv``: training time, peak memory and inference time of
+    this script's runs. Training time is the wall time of one run (two runs shared the two cores, one torch thread
+    each); peak memory is the run's process peak RSS; inference is the median ``predict()`` latency and the time of a
+    whole evaluation episode's decisions. The paper's Table 4 (GPUs) stands beside."""
+    source = RESULTS / "paper_comparison_runs.csv"
+    if not source.exists():
+        raise SystemExit(f"{source} is missing: run python benchmarks/paper_comparison.py first")
+    groups = defaultdict(list)
+    with open(source) as f:
+        for row in csv.DictReader(f):
+            groups[(row["method"], row["E_max"], row["timesteps"])].append(row)
+    rows = []
+    for (method, max_energy, timesteps), runs in sorted(groups.items()):
+        seconds = [float(r["train_seconds"]) for r in runs]
+        memory = [float(r["peak_memory_mb"]) for r in runs]
+        predict = [float(r["predict_ms"]) for r in runs]
+        path = [float(r["path_length"]) for r in runs]
+        rows.append({"hardware": f"this CPU ({method}, E_max {max_energy})", "runs": len(runs),
+                     "timesteps": timesteps, "training_h": f"{np.mean(seconds) / 3600:.3f}",
+                     "training_min": f"{np.mean(seconds) / 60:.1f} ± {np.std(seconds) / 60:.1f}",
+                     "memory_gb": f"{np.max(memory) / 1024:.2f}",
+                     "predict_ms": f"{np.median(predict):.2f}",
+                     "inference_s_per_episode": f"{np.median(predict) * np.mean(path) / 1000:.2f}"})
+    for hardware, (hours, memory, inference) in TABLE4.items():
+        rows.append({"hardware": f"paper: {hardware}", "training_h": f"{hours}", "memory_gb": f"{memory}",
+                     "inference_s_per_episode": f"{inference} (paper's 'inference time')"})
+    columns = ["hardware", "runs", "timesteps", "training_h", "training_min", "memory_gb", "predict_ms",
+               "inference_s_per_episode"]
+    notes = f"""
+The machine of the runs (`paper_comparison.md`'s provenance; this one is {machine()}), no GPU. `memory_gb` is the largest peak RSS of the runs (the whole Python process:
+interpreter, torch, replay buffer, envs). `inference_s_per_episode` = median predict latency x mean evaluation path
+length (decisions only, no env time). The paper does not say what its inference time of 120-280 s measures.
+"""
+    path = write_results("paper_compute", "Compute cost (Table 4) on a 2-core CPU", rows, columns, notes)
+    print(path.read_text())
+
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"])
@@ -119,10 +239,19 @@ def main() -> None:
                         help="result file name; its runs and curves go to NAME_runs.csv and, for the default name, "
                              "paper_curves_data.csv (default paper_comparison)")
     parser.add_argument("--replot", action="store_true", help="only redraw the PNG from NAME.csv")
+    parser.add_argument("--figures", action="store_true",
+                        help="only write Figures 3-4 (paper_curves.{md,png}) and Table 4 (paper_compute.md) from the "
+                             "runs on disk")
+    parser.add_argument("--window", type=int, default=10, help="the curves' moving-average window in episodes")
+    parser.add_argument("--e-max", default="100", help="the battery regime the curves show (default 100)")
     args = parser.parse_args()
     if args.replot:
         with open(RESULTS / f"{args.name}.csv") as f:
             plot(list(csv.DictReader(f)), RESULTS / f"{args.name}.png")
+        return
+    if args.figures:
+        write_curves(args.window, args.e_max)
+        write_compute()
         return
 
     energies = [100.0] + ([args.tight_energy] if args.tight_energy > 0 else [])
@@ -189,7 +318,7 @@ def main() -> None:
     columns = ["E_max", "map", "method", "runs", "episodes", "coverage_pct", "coverage_ci95", "violations",
                "stranded_pct", "success_pct", "path_length", "path_vs_greedy", "train_min", "paper_cov_viol"]
     modes = {"greedy actions" if r["config"]["deterministic_eval"] else "sampling its policy" for r in runs}
-    curves = "; training curves: `paper_curves_data.csv` (plotted by `paper_curves.py`)" if len(tables) > 1 else ""
+    curves = "; training curves: `paper_curves_data.csv` (plotted in `paper_curves.png`)" if len(tables) > 1 else ""
     tight = f"{args.tight_seeds} at E_max {args.tight_energy:g}" if args.tight_energy > 0 else "no tight regime"
     notes = f"""
 RL rows ({", ".join(args.methods)}): {args.seeds} DiscreteSAC training seeds per map at E_max 100 ({tight}),
@@ -207,6 +336,9 @@ wall minutes per run, {args.workers} run(s) at once on the two cores, one torch 
     path = write_results(args.name, "Table 3 reproduced: planners and RL on Maps 1-3", rows, columns, notes)
     plot(rows, RESULTS / f"{args.name}.png")
     print(path.read_text())
+    if args.name == "paper_comparison":
+        write_curves(args.window, args.e_max)
+        write_compute()
 
 
 if __name__ == "__main__":
