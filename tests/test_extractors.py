@@ -77,7 +77,7 @@ def _env(history):
     return FrameHistory(env, history) if history > 1 else env
 
 
-@pytest.mark.parametrize("attention, history", [("full", 1), ("pooled", 4)])
+@pytest.mark.parametrize("attention, history", [pytest.param("full", 1, marks=pytest.mark.slow), ("pooled", 4)])
 def test_discrete_sac_coverage_policy_trains_and_reloads(tmp_path, attention, history):
     kwargs = dict(features_extractor_kwargs=dict(attention=attention, history=history), net_arch=[64])
     model = DiscreteSAC("CoveragePolicy", _env(history), learning_starts=440, batch_size=16, buffer_size=1_000,

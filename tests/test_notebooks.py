@@ -20,6 +20,7 @@ def test_every_notebook_is_covered():
     assert {p.stem for p in NOTEBOOKS.glob("*.ipynb")} == set(SMALL)
 
 
+@pytest.mark.slow  # 25-40 s each: every notebook end to end, as the README's snippets
 @pytest.mark.parametrize("name", sorted(SMALL))
 def test_notebook_runs(tmp_path, name):
     notebook = nbformat.read(NOTEBOOKS / f"{name}.ipynb", as_version=4)

@@ -30,7 +30,11 @@ def generated_worlds(n=20):
     return worlds
 
 
-@pytest.mark.parametrize("planner_class", ALL)
+#: every planner; ACO, the slowest, in the slow run only (its determinism test below stays in the default run)
+ALL_ACO_SLOW = [pytest.param(p, marks=pytest.mark.slow) if p is ACOPlanner else p for p in ALL]
+
+
+@pytest.mark.parametrize("planner_class", ALL_ACO_SLOW)
 def test_planner_through_sb3_evaluate_policy_and_ours_with_two_envs(planner_class):
     venv = make_vec_env("sb3_ecpp/EnergyCoverage-Map1-v0", n_envs=2, seed=0)
     planner = planner_class(venv, seed=0)
@@ -42,7 +46,7 @@ def test_planner_through_sb3_evaluate_policy_and_ours_with_two_envs(planner_clas
     assert result.summary["stranded"].mean == 0 and result.summary["violations"].mean == 0
 
 
-@pytest.mark.parametrize("planner_class", ALL)
+@pytest.mark.parametrize("planner_class", ALL_ACO_SLOW)
 @pytest.mark.parametrize("mode", ["energy", "paper"])
 def test_energy_aware_planners_are_safe_on_the_three_maps(planner_class, mode):
     for env_id in MAP_IDS:
@@ -56,7 +60,7 @@ def test_energy_aware_planners_are_safe_on_the_three_maps(planner_class, mode):
                 assert episode["coverage_pct"] == 100.0 and episode["success"] == 1.0
 
 
-@pytest.mark.parametrize("planner_class", [pytest.param(p, marks=pytest.mark.slow) if p is ACOPlanner else p for p in ALL])
+@pytest.mark.parametrize("planner_class", ALL_ACO_SLOW)
 def test_energy_aware_planners_are_safe_on_20_generated_maps(planner_class):
     for world in generated_worlds():
         env = EnergyCoverageEnv(**world)

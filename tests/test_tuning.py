@@ -137,6 +137,7 @@ def test_a_diverging_trial_is_pruned(tmp_path):
     assert study.trials[0].state == optuna.trial.TrialState.PRUNED
 
 
+@pytest.mark.slow  # 17 s: a three-trial two-objective study
 def test_multi_objective_study_reports_a_pareto_set(tmp_path, capsys):
     assert main(tiny_cli(tmp_path, "--study-name", "pareto", "--n-trials", "2", "--multi-objective")) == 0
     assert "Pareto: trial" in capsys.readouterr().out

@@ -19,7 +19,7 @@ FAST = {
 }
 
 
-@pytest.mark.parametrize("algo", list(FAST))
+@pytest.mark.parametrize("algo", [a if a == "discrete_sac" else pytest.param(a, marks=pytest.mark.slow) for a in FAST])
 def test_zoo_trains_and_the_model_loads(tmp_path, algo):
     env_id = "sb3_ecpp/EnergyCoverage-Map1-v0"
     command = [sys.executable, "-m", "sb3_ecpp.zoo", "train", "--algo", algo, "--env", env_id,
@@ -38,6 +38,7 @@ def test_zoo_trains_and_the_model_loads(tmp_path, algo):
     assert model.num_timesteps >= 256
 
 
+@pytest.mark.slow  # 30 s: trains, then enjoys, through the Zoo's command line
 def test_zoo_enjoy_runs_a_trained_agent(tmp_path):
     env_id = "sb3_ecpp/EnergyCoverage-Map1-v0"
     train = [sys.executable, "-m", "sb3_ecpp.zoo", "train", "--algo", "discrete_sac", "--env", env_id,
