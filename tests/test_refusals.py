@@ -112,3 +112,24 @@ def test_a_missing_optional_dependency_names_the_extra_that_installs_it(monkeypa
     with pytest.raises(MissingExtraError, match=r'the tour planner needs elkai, which is not installed: '
                                                 r'pip install "sb3-ecpp\[tour\]"'):
         require("elkai", "tour", "the tour planner")
+
+
+@pytest.mark.parametrize("name", ["rrt", "pso", "aco", "greedy", "boustrophedon", "random_safe", "tour", "learned"])
+def test_every_energy_aware_planner_refuses_a_field_the_reserve_makes_infeasible(name):
+    """Map 1 at E_max 24 (14 moves per charge with the 10-unit reserve): its 6 cells 8 moves from a charger cannot
+    be visited and left."""
+    from sb3_ecpp.envs import EnergyCoverageEnv
+    from sb3_ecpp.planners import PLANNERS, InfeasibleMapError, LearnedPlanner
+    from sb3_ecpp.planners.tour import lower_bound
+    from sb3_ecpp.planners.walks import moves_per_charge
+
+    env = EnergyCoverageEnv(map="map1", max_energy=24.0)
+    planner = LearnedPlanner("learned-planner-v1", env) if name == "learned" else PLANNERS[name](env)
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(InfeasibleMapError, match=r"^6 cells cannot be covered safely with 14 moves per charge") as refused:
+        planner.predict(obs, episode_start=[True])
+    assert "\n" not in str(refused.value)
+    with pytest.raises(InfeasibleMapError, match="14 moves per charge"):
+        lower_bound(env.grid_map, moves_per_charge(24.0, 1.0, 10.0))
+    if name in ("rrt", "pso", "aco", "greedy", "boustrophedon"):  # the paper's unaware baselines still run there
+        PLANNERS[name](env, energy_aware=False).predict(obs, episode_start=[True])

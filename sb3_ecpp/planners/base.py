@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 from sb3_ecpp.envs.grid import MOVES, UNREACHABLE, Cell, bfs_distances, descend
+from sb3_ecpp.planners.walks import check_cells_coverable, moves_per_charge
 from sb3_ecpp.envs.world import CHARGERS, COVERAGE, ENERGY, ENERGY_PARAMETERS, OBSTACLES, ROBOT, check_energy_parameters
 
 
@@ -106,7 +107,8 @@ class Planner:
     With ``energy_aware=True`` every proposed move goes through the shared rule: if the move would leave less
     energy than the way back plus ``min_energy``, the robot retreats along the shortest path to the nearest
     charger, recharges there, and resumes its plan. ``energy_aware=False`` turns the rule off: the behaviour
-    the paper attributes to its heuristic baselines.
+    the paper attributes to its heuristic baselines. An energy-aware planner refuses a field that no safe walk
+    covers at the start of an episode (:class:`~sb3_ecpp.planners.InfeasibleMapError`, naming the cells).
 
     Subclasses implement :meth:`next_action` (and optionally :meth:`start_plan` and :meth:`on_recharged`).
 
@@ -305,6 +307,9 @@ class Planner:
         if plan is None or episode_start:
             plan = self._plans[index] = EnvPlan(energy=self.max_energy)
             view = self._decode(obs, plan)
+            if self.energy_aware:  # a field the reserve makes infeasible is refused, not wandered until the step limit
+                check_cells_coverable(view.free, view.return_distance,
+                                      moves_per_charge(self.max_energy, self.energy_per_move, self.min_energy))
             self.start_plan(plan, view)
         else:
             # paper mode: the step just taken spent energy; a charger refills

@@ -28,8 +28,12 @@ def check_coverable(grid_map: GridMap, moves: int) -> None:
 
     :raises InfeasibleMapError: naming how many cells and the first of them
     """
-    distance = grid_map.return_distance
-    far = np.argwhere(grid_map.free & (2 * distance > moves))
+    check_cells_coverable(grid_map.free, grid_map.return_distance, moves)
+
+
+def check_cells_coverable(free: np.ndarray, distance: np.ndarray, moves: int) -> None:
+    """:func:`check_coverable` on the free cells and their path distances to the nearest charger."""
+    far = np.argwhere(free & (2 * distance > moves))
     if len(far):
         shown = ", ".join(str((int(r), int(c))) for r, c in far[:10])
         raise InfeasibleMapError(
