@@ -351,14 +351,15 @@ def plan(args: argparse.Namespace) -> int:
     GeoJSON fields route.geojson (lon/lat) and route_local.geojson (metres in the field's UTM or projected CRS).
     With no FIELD it plans the example field shipped with the package.
     """
-    from sb3_ecpp.envs import EnergyCoverageEnv, plot_episode
+    from sb3_ecpp.envs import EnergyCoverageEnv
     from sb3_ecpp.files import replace_folder
     from sb3_ecpp.planners import PLANNERS, LearnedPlanner
     from sb3_ecpp.planners.walks import check_coverable, moves_per_charge
+    from sb3_ecpp.route_picture import plot_route
     from sb3_ecpp.routes import plan_route, write_route_geojson, write_waypoints
     from sb3_ecpp.units import charge_rate_for, minutes, step_seconds
 
-    georeference = None
+    georeference, field = None, None
     if args.field is None or _is_geojson(args.field):
         from sb3_ecpp.fields import example_field_path, read_field
 
@@ -432,10 +433,11 @@ def plan(args: argparse.Namespace) -> int:
         if georeference is not None:
             write_route_geojson(route, folder / "route.geojson", georeference, lonlat=True)
             write_route_geojson(route, folder / "route_local.geojson", georeference, lonlat=False)
-        plot_episode(env.grid_map, route.cells, str(folder / "route.png"), covered=env.covered,
-                     recharge_points=env.recharge_points,
-                     title=f"{args.planner} on {env.grid_map.name or label}: {route.moves * args.cell_size:g} m, "
-                           f"{info['recharges']} recharges")
+        plot_route(route, env.grid_map, str(folder / "route.png"), args.cell_size, field,
+                   title=f"{args.planner} on {env.grid_map.name or label}: {route.moves * args.cell_size:g} m, "
+                         f"{info['recharges']} recharges, {info['turns']} turns",
+                   legend=[f"battery {battery.range_m:g} m of driving ({battery.reserve_m:g} m reserve), cells of "
+                           f"{args.cell_size:g} m, {100 * info['coverage']:.1f} % covered"])
         (folder / "summary.txt").write_text("\n".join(summary) + "\n")
 
     out = replace_folder(args.out, write)
