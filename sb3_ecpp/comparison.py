@@ -148,7 +148,7 @@ def compare_methods(
     return rows, recorded
 
 TABLE_METRICS = ("coverage_pct", "violations", "stranded", "success", "path_length", "path_ratio", "recharges",
-                 "energy_efficiency_pct", "mission_time", "return")
+                 "turns", "turns_per_100_moves", "energy_efficiency_pct", "mission_time", "return")
 
 
 def comparison_rows(results: Dict[str, EvaluationResult], map_name: str,
@@ -205,7 +205,8 @@ def write_table(folder: Path, name: str, title: str, provenance: str, rows: List
 def write_comparison(rows: List[Dict[str, Any]], out: Path, title: str, provenance: str) -> None:
     """``comparison.csv`` (every column) and ``comparison.md`` (the readable ones)."""
     shown = ["method", "episodes", "coverage_pct", "violations", "stranded", "success", "path_length",
-             "gap_to_bound_pct", "recharges", "energy_efficiency_pct", "seconds_per_episode", "paper_coverage_violations"]
+             "gap_to_bound_pct", "recharges", "turns", "energy_efficiency_pct", "seconds_per_episode",
+             "paper_coverage_violations"]
     bound = rows[0]["lower_bound"]
     notes = ("Values are mean ± std over the episodes; `comparison.csv` adds 95 % confidence half-widths. "
              f"`gap_to_bound_pct`: how much longer the mean path is than the proven lower bound ({bound} moves; "

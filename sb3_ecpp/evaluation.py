@@ -15,7 +15,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 #: Per-episode metrics, in report order.
 METRICS = (
     "coverage_pct", "violations", "stranded", "success", "energy_used", "energy_efficiency_pct",
-    "path_length", "path_ratio", "recharges", "collisions", "mission_time", "return", "length",
+    "path_length", "path_ratio", "recharges", "collisions", "mission_time", "return", "length", "turns",
+    "turns_per_100_moves",
 )
 
 # Two-sided 95 % Student-t quantiles for 1..30 degrees of freedom (normal beyond).
@@ -159,6 +160,9 @@ def episode_record(info: Dict[str, Any], episode_return: float, length: int) -> 
         "mission_time": float(info["mission_time"]),
         "return": float(episode_return),
         "length": float(length),
+        # 90-degree heading changes (a reversal counts two): what a real machine slows down for
+        "turns": float(info.get("turns", 0)),
+        "turns_per_100_moves": 100.0 * info.get("turns", 0) / max(info["path_length"], 1),
     }
 
 

@@ -88,3 +88,14 @@ def test_a_model_trained_without_masks_is_evaluated_without_them():
     env = EnergyCoverageEnv(map="paper_example", max_energy=30)
     assert takes_action_masks(DiscreteSAC("MlpPolicy", env, use_masking=True))
     assert not takes_action_masks(DiscreteSAC("MlpPolicy", env, use_masking=False))
+
+
+def test_turns_are_a_metric_of_every_evaluation():
+    from sb3_ecpp.envs import EnergyCoverageEnv
+    from sb3_ecpp.planners import GreedyPlanner
+
+    result = evaluate(GreedyPlanner(EnergyCoverageEnv(map="map1")), lambda: EnergyCoverageEnv(map="map1"),
+                      n_episodes=1)
+    episode = result.episodes[0]
+    assert episode["turns"] > 0 and result.summary["turns"].mean == episode["turns"]
+    assert episode["turns_per_100_moves"] == pytest.approx(100 * episode["turns"] / episode["path_length"])
