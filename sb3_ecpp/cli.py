@@ -567,8 +567,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a GeoJSON field (.geojson), a map text file or a built-in map (map1, map2, map3, "
                         "paper_example); default: the example field shipped with the package")
     p.add_argument("--planner", default="tour",
-                   help="tour, tour_quality, greedy, learned (the shipped policy, no training), another planner, or "
-                        "a learned planner's model .zip (default: tour)")
+                   help="tour, tour_quality, greedy, field (straight lanes and U-turns, cut into sorties: for real "
+                        "fields of 1-10 ha), learned (the shipped policy, no training), another planner, or a "
+                        "learned planner's model .zip (default: tour)")
     p.add_argument("--samples", type=SAMPLES, default=0,
                    help="learned planner: walks sampled from the policy besides its first, the shortest kept "
                         "(7 gives shorter paths at about eight times the planning time; default: 0)")

@@ -162,7 +162,7 @@ def plot_route(route: Any, grid_map: GridMap, filename: str, cell_size: float = 
         sx, sy = frame.cells(np.asarray([route.cells[0][0]]), np.asarray([route.cells[0][1]]))
         cx = float(np.clip(sx[0], side / 2, width - side / 2))
         cy = float(np.clip(sy[0], side / 2, height - side / 2))
-        inset = axes.inset_axes((0.62, 0.02, 0.36, 0.36))
+        inset = axes.inset_axes((1.04, 0.0, 0.45, 0.45))  # beside the field, hiding none of it
         _draw_ground(inset, frame)
         _draw_route(inset, frame, route, 1.2)
         inset.set_xlim(cx - side / 2, cx + side / 2)
@@ -175,6 +175,6 @@ def plot_route(route: Any, grid_map: GridMap, filename: str, cell_size: float = 
     if title or legend:
         axes.set_title("\n".join([t for t in (title, *legend) if t]), fontsize=10)
     figure.tight_layout()
-    figure.savefig(filename, dpi=130)
+    figure.savefig(filename, dpi=130, bbox_inches="tight")
     plt.close(figure)
     return figure

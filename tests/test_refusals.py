@@ -114,7 +114,7 @@ def test_a_missing_optional_dependency_names_the_extra_that_installs_it(monkeypa
         require("elkai", "tour", "the tour planner")
 
 
-@pytest.mark.parametrize("name", ["rrt", "pso", "aco", "greedy", "boustrophedon", "random_safe", "tour", "learned"])
+@pytest.mark.parametrize("name", ["rrt", "pso", "aco", "greedy", "boustrophedon", "random_safe", "tour", "field", "learned"])
 def test_every_energy_aware_planner_refuses_a_field_the_reserve_makes_infeasible(name):
     """Map 1 at E_max 24 (14 moves per charge with the 10-unit reserve): its 6 cells 8 moves from a charger cannot
     be visited and left."""

@@ -6,6 +6,7 @@ from typing import Callable, Dict
 from sb3_ecpp.planners.aco import ACOPlanner
 from sb3_ecpp.planners.base import Planner, UnboundPlannerError, View
 from sb3_ecpp.planners.boustrophedon import BoustrophedonPlanner
+from sb3_ecpp.planners.field import FieldPlanner
 from sb3_ecpp.planners.greedy import GreedyPlanner
 from sb3_ecpp.planners.learned import LearnedPlanner
 from sb3_ecpp.planners.pso import PSOPlanner
@@ -23,9 +24,11 @@ PLANNERS: Dict[str, Callable[..., Planner]] = {
     "random_safe": RandomSafePlanner,
     "tour": TourPlanner,
     "tour_quality": partial(TourPlanner, setting="quality", time_limit=20.0),
+    "field": FieldPlanner,
 }
 
 __all__ = [
-    "PLANNERS", "ACOPlanner", "PSOPlanner", "RRTPlanner", "BoustrophedonPlanner", "GreedyPlanner", "InfeasibleMapError",
+    "PLANNERS", "ACOPlanner", "PSOPlanner", "RRTPlanner", "BoustrophedonPlanner", "FieldPlanner", "GreedyPlanner",
+    "InfeasibleMapError",
     "LearnedPlanner", "Planner", "RandomSafePlanner", "TourPlanner", "UnboundPlannerError", "View", "lower_bound",
 ]

@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from sb3_ecpp.envs.grid import Cell, bfs_distances, descend
+from sb3_ecpp.planners.walks import InfeasibleMapError
 
 INF = np.iinfo(np.int64).max // 4
 
@@ -210,7 +211,8 @@ def first_visits(walk: Sequence[Cell], covered: np.ndarray) -> List[int]:
 
 
 def shorten_walk(walk: Sequence[Cell], free: np.ndarray, chargers: np.ndarray, covered: np.ndarray, moves: int,
-                 start_moves: int = 0, charger_fields: Optional[np.ndarray] = None) -> List[Cell]:
+                 start_moves: int = 0, charger_fields: Optional[np.ndarray] = None,
+                 battery_free: bool = False) -> List[Cell]:
     """
     The shortest safe walk that covers the cells in the order ``walk`` first covers them, with its charger
     detours where they cost least (never longer than the safe walk given: the program can take the same legs).
@@ -222,9 +224,12 @@ def shorten_walk(walk: Sequence[Cell], free: np.ndarray, chargers: np.ndarray, c
     :param moves: ``L``, the most moves between two charger visits
     :param start_moves: moves used since the last charge at the start
     :param charger_fields: :func:`charger_fields_of` the field, when the caller re-cuts several walks on it
+    :param battery_free: the walk given ignores the battery (a covering walk to cut into sorties, not a safe walk
+        to shorten): the program's walk is taken even where it is longer
     :return: the new walk (start included), or ``walk`` itself when nothing shorter follows the same order
+    :raises InfeasibleMapError: with ``battery_free``, when no safe walk covers the cells in that order
     """
-    return Recut(walk, free, chargers, covered, moves, start_moves, charger_fields).walk()
+    return Recut(walk, free, chargers, covered, moves, start_moves, charger_fields, battery_free).walk()
 
 
 class Recut:
@@ -235,7 +240,8 @@ class Recut:
     """
 
     def __init__(self, walk: Sequence[Cell], free: np.ndarray, chargers: np.ndarray, covered: np.ndarray,
-                 moves: int, start_moves: int = 0, charger_fields: Optional[np.ndarray] = None) -> None:
+                 moves: int, start_moves: int = 0, charger_fields: Optional[np.ndarray] = None,
+                 battery_free: bool = False) -> None:
         self.free, self.moves = free, moves
         charger_cells = [tuple(int(v) for v in c) for c in np.argwhere(chargers & free)]
         self.fields = charger_fields_of(free, chargers) if charger_fields is None else charger_fields
@@ -251,7 +257,12 @@ class Recut:
         costs = OrderCosts(self.leg, self.fields[:, rows, cols].T.astype(np.int64), chargers[rows, cols],
                            charger_hops(self.charger_distance, moves), moves, start_moves)
         split = split_order(costs)
-        self.split = None if split is None or split.length >= len(self.given) - 1 else split
+        if battery_free:
+            if split is None:
+                raise InfeasibleMapError(f"no safe walk covers the cells in this order with {moves} moves per charge")
+            self.split: Optional[Split] = split
+        else:
+            self.split = None if split is None or split.length >= len(self.given) - 1 else split
         #: moves of the walk :meth:`walk` returns
         self.length = len(self.given) - 1 if self.split is None else self.split.length
 
