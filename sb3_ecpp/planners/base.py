@@ -41,6 +41,9 @@ class EnvPlan:
     energy: float = 0.0
     retreating: bool = False
     data: Dict[str, Any] = field(default_factory=dict)
+    #: the field as decoded at the episode start (free cells, chargers, distances home): an episode's field does
+    #: not change, so later steps decode only the robot, the coverage and the energy
+    field: Optional[Tuple[np.ndarray, np.ndarray, np.ndarray]] = None
 
 
 def neighbors(free: np.ndarray, cell: Cell) -> List[Tuple[int, Cell]]:
@@ -279,17 +282,19 @@ class Planner:
     def _decode(self, obs: np.ndarray, plan: EnvPlan) -> View:
         frame = self._frame_channels(obs.shape[0])
         obs = obs[-frame:]  # the newest frame of a stack
-        free = obs[OBSTACLES] < 0.5
-        chargers = obs[CHARGERS] > 0.5
         position = tuple(int(v) for v in np.unravel_index(int(np.argmax(obs[ROBOT])), obs[ROBOT].shape))
         # the plane holds e / E_max in float32: round the product so that whole energies decode exactly
         energy = round(float(obs[ENERGY, 0, 0]) * self.max_energy, 3) if frame == 5 else plan.energy
-        key = np.packbits(free).tobytes() + np.packbits(chargers).tobytes()
-        distance = self._distance_cache.get(key)
-        if distance is None:
-            distance = bfs_distances(free, [tuple(c) for c in np.argwhere(chargers)])
-            self._distance_cache[key] = distance
-        plan.map_key = key
+        if plan.field is None:
+            free = obs[OBSTACLES] < 0.5
+            chargers = obs[CHARGERS] > 0.5
+            key = np.packbits(free).tobytes() + np.packbits(chargers).tobytes()
+            distance = self._distance_cache.get(key)
+            if distance is None:
+                distance = bfs_distances(free, [tuple(c) for c in np.argwhere(chargers)])
+                self._distance_cache[key] = distance
+            plan.map_key, plan.field = key, (free, chargers, distance)
+        free, chargers, distance = plan.field
         return View(free, chargers, distance, position, obs[COVERAGE] > 0.5, energy)  # type: ignore[arg-type]
 
     def _frame_channels(self, channels: int) -> int:

@@ -1,13 +1,13 @@
 """
 The field planner: straight lanes a farm machine would drive, cut into sorties the battery allows.
 
-Every row (or column) of free cells is split by the obstacles into lane segments. The lanes run along the grid's
-longer sweep direction (the one with fewer segments: on a field read from geodata the grid is already turned along
-the field's long axis). The planner drives them like a boustrophedon: from the end of a lane to the nearest end of a
-lane not yet driven (usually the next lane over, one or two moves away: a U-turn), and drives it to its other end.
-That battery-free covering walk is then cut into sorties by the sortie program
-(:func:`~sb3_ecpp.planners.sorties.shorten_walk`, the cells in the same order, each charger detour where it costs
-least), so every sortie keeps the reserve. The walk is simulated before it is driven.
+Every row (or column) of free cells is split by the obstacles into lane segments (on a field read from geodata the
+grid is already turned along the field's long axis). The planner drives them like a boustrophedon: from the end of a
+lane to the nearest end of a lane not yet driven (usually the next lane over, one or two moves away: a U-turn), and
+drives it to its other end. That battery-free covering walk is then cut into sorties by the sortie program
+(:class:`~sb3_ecpp.planners.sorties.Recut`, the cells in the same order, each charger detour where it costs least),
+so every sortie keeps the reserve. Lanes along the rows and along the columns are both planned and the shorter route
+is kept; it is simulated before it is driven.
 
 It scales to fields of 10 ha at 1 m cells: nothing in it is quadratic in the cells (the lanes are hundreds, the
 sortie program is compiled).
@@ -21,7 +21,7 @@ import numpy as np
 
 from sb3_ecpp.envs.grid import Cell, bfs_distances, descend
 from sb3_ecpp.planners.base import View, WalkPlanner
-from sb3_ecpp.planners.sorties import shorten_walk
+from sb3_ecpp.planners.sorties import Recut, charger_fields_of
 from sb3_ecpp.planners.walks import InfeasibleMapError, moves_per_charge, simulate_walk
 
 #: A lane segment: (line, first, last) -- the row (or column) and the first and last cell along it.
@@ -104,7 +104,8 @@ class FieldPlanner(WalkPlanner):
     farm machine drives, for fields of up to about 10 ha at 1 m cells (see the module's docstring).
 
     :param env: the env (as every planner)
-    :param direction: ``"auto"`` (the lanes that give fewer segments, so fewer turns), ``"rows"`` or ``"columns"``
+    :param direction: ``"auto"`` (lanes along the rows and along the columns both planned, the shorter route
+        kept), ``"rows"`` or ``"columns"``
     :param energy_aware: cut the walk into sorties (False: one battery-free walk, the unsafe baseline)
     :raises InfeasibleMapError: at an episode start, on a field the reserve makes infeasible
     """
@@ -119,23 +120,29 @@ class FieldPlanner(WalkPlanner):
     def __repr__(self) -> str:
         return f"FieldPlanner(direction={self.direction!r}, energy_aware={self.energy_aware})"
 
-    def lanes_along_columns(self, free: np.ndarray) -> bool:
-        """Whether the lanes run along the columns: asked, or (``"auto"``) where that gives fewer segments."""
-        if self.direction != "auto":
-            return self.direction == "columns"
-        return len(lane_segments(free.T)) < len(lane_segments(free))
+    def on_recharged(self, plan, view: View) -> None:
+        """The walk planned at the start already holds every recharge: keep following it (a robot found off it
+        plans again, as every walk planner does)."""
+
+    def directions(self) -> List[bool]:
+        """The lane directions to plan (True: along the columns): both with ``"auto"``."""
+        return [False, True] if self.direction == "auto" else [self.direction == "columns"]
 
     def plan_walk(self, view: View) -> List[Cell]:
         to_cover = view.free & ~view.covered
         to_cover[view.position] = True
         reachable = bfs_distances(view.free, [view.position]) >= 0
         # lanes over the cells still to cover; the way between two lanes may cross covered ground
-        walk = lane_walk(view.free, to_cover & reachable, view.position, self.lanes_along_columns(view.free))
+        walks = [lane_walk(view.free, to_cover & reachable, view.position, along_columns)
+                 for along_columns in self.directions()]
         if not self.energy_aware:
-            return walk
+            return min(walks, key=len)
         moves = moves_per_charge(self.max_energy, self.energy_per_move, self.min_energy)
         start_moves = self.moves_used(view, moves)
-        cut = shorten_walk(walk, view.free, view.chargers, view.covered, moves, start_moves, battery_free=True)
+        fields = charger_fields_of(view.free, view.chargers)
+        cuts = [Recut(walk, view.free, view.chargers, view.covered, moves, start_moves, fields, battery_free=True)
+                for walk in walks]
+        cut = min(cuts, key=lambda c: c.length).walk()
         check = simulate_walk(cut, view.free, view.chargers, view.covered, moves, start_moves)
         if check["violations"] or not check["complete"] or not check["adjacent"]:
             raise InfeasibleMapError(f"the field planner's walk failed its own check ({check}); please report it")
