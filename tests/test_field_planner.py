@@ -57,3 +57,14 @@ def test_it_is_a_named_planner_and_refuses_a_bad_direction():
     assert PLANNERS["field"] is FieldPlanner
     with pytest.raises(ValueError, match="direction must be 'auto', 'rows' or 'columns', got 'diagonal'"):
         FieldPlanner(EnergyCoverageEnv(map="map1"), direction="diagonal")
+
+
+def test_the_walk_is_planned_once_and_followed_through_every_recharge(monkeypatch):
+    env = EnergyCoverageEnv(map="map1", max_energy=40.0)
+    planner = FieldPlanner(env)
+    calls = []
+    plan_walk = planner.plan_walk
+    monkeypatch.setattr(planner, "plan_walk", lambda view: calls.append(1) or plan_walk(view))
+    episode = evaluate(planner, lambda: EnergyCoverageEnv(map="map1", max_energy=40.0), n_episodes=1).episodes[0]
+    assert episode["recharges"] >= 3 and episode["coverage_pct"] == 100.0
+    assert len(calls) == 1
