@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import datetime
 import json
 import math
 import os
@@ -35,6 +36,8 @@ RUNS_FILE = RESULTS / "real_fields_runs.csv"
 PLANNERS = ("field", "greedy", "learned", "boustrophedon", "tour")
 COLUMNS = ["field", "ha", "cells", "planner", "status", "coverage_pct", "violations", "path_m", "path_vs_bound",
            "turns_per_100m", "recharges", "mission_min", "plan_s", "peak_rss_mb", "bound_m"]
+#: The runs file's columns: the table's, and when and at which commit each row was run.
+RUN_COLUMNS = COLUMNS + ["commit", "run_at"]
 BATTERY_M = 500.0
 #: Where the fields lie (a point south of Wageningen, NL) and the UTM zone their metres are in.
 ORIGIN_LONLAT = (5.66, 51.95)
@@ -131,7 +134,8 @@ def run_plan(path: Path, planner: str, time_limit: float) -> Dict:
         summary = out / "summary.txt"
         if not summary.exists():
             lines = [line for line in done.stderr.strip().splitlines() if line.strip()]
-            return dict(status=(lines[-1] if lines else f"exit {done.returncode}")[:160], peak_rss_mb=f"{rss:.0f}")
+            reason = (lines[-1] if lines else f"exit {done.returncode}").replace("sb3-ecpp: error: ", "")
+            return dict(status=reason.split(": plan")[0][:200], peak_rss_mb=f"{rss:.0f}")
         text = summary.read_text()
     length = re.search(r"length\s+([\d.]+) m \((\d+) moves, (\d+) turns\)", text)
     coverage = re.search(r"coverage\s+([\d.]+) %", text)
@@ -158,6 +162,13 @@ def field_facts(path: Path) -> Dict:
 
 
 # ---------------------------------------------------------------- the tables
+def commit() -> str:
+    """The repository's commit the runs are made at (``-`` outside a git checkout)."""
+    done = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=Path(__file__).resolve().parent,
+                          capture_output=True, text=True)
+    return done.stdout.strip() or "-"
+
+
 def read_runs() -> List[Dict]:
     if not RUNS_FILE.exists():
         return []
@@ -200,6 +211,7 @@ def main() -> None:
     parser.add_argument("--time-limit", type=float, default=300.0, help="seconds per run (default 300)")
     parser.add_argument("--make-fields", action="store_true", help="write benchmarks/fields/*.geojson and stop")
     parser.add_argument("--report", action="store_true", help="only write the table from the runs so far")
+    parser.add_argument("--note", default="", help="a line added to the table's notes (e.g. what else ran)")
     args = parser.parse_args()
     if args.make_fields:
         make_fields()
@@ -218,33 +230,35 @@ def main() -> None:
                 if (name, planner) in done:
                     continue
                 print(f"{name} ({facts['ha']} ha, {facts['cells']} cells): {planner} ...", flush=True)
-                row = dict(field=name, planner=planner, **facts, **run_plan(path, planner, args.time_limit))
+                row = dict(field=name, planner=planner, **facts, **run_plan(path, planner, args.time_limit),
+                           commit=commit(), run_at=datetime.datetime.now().strftime("%Y-%m-%d %H:%M"))
                 if row["status"] == "ok":
                     row["path_vs_bound"] = f"{float(row['path_m']) / facts['bound_m']:.3f}"
-                print("  ", {k: row.get(k, "") for k in COLUMNS}, flush=True)
+                print("  ", {k: row.get(k, "") for k in RUN_COLUMNS}, flush=True)
                 new = not RUNS_FILE.exists()
                 with open(RUNS_FILE, "a", newline="") as f:
-                    writer = csv.DictWriter(f, fieldnames=COLUMNS)
+                    writer = csv.DictWriter(f, fieldnames=RUN_COLUMNS)
                     if new:
                         writer.writeheader()
-                    writer.writerow({k: row.get(k, "") for k in COLUMNS})
+                    writer.writerow({k: row.get(k, "") for k in RUN_COLUMNS})
     rows = read_runs()
     if not rows:
         raise SystemExit("no runs yet")
-    order = {name: i for i, name in enumerate(files)}
-    rows.sort(key=lambda r: (order.get(r["field"], 99), PLANNERS.index(r["planner"])))
+    rows.sort(key=lambda r: (float(r["ha"]), PLANNERS.index(r["planner"])))
     notes = f"""
 One `sb3-ecpp plan FIELD --planner P --battery {BATTERY_M:g} --cell-size 1` per row, in a process of its own with one
 thread, stopped at the time limit (`status` says so, or gives the last line of the error). `path_vs_bound`: the path
 against `sb3_ecpp.planners.lower_bound` of the field at that battery (`bound_m`, the same 1 m moves);
 `turns_per_100m`: 90-degree heading changes per 100 m of path; `mission_min`: driving at 1 m/s and charging;
-`plan_s`: the planner's own time as `summary.txt` reports it; `peak_rss_mb`: the whole process's peak memory
+`plan_s`: the mission as `plan` runs it (`summary.txt`'s planning time: the planner's decisions and the env's
+steps, not the process's start); `peak_rss_mb`: the whole process's peak memory
 (Python, numpy, and torch where the planner loads it). Fields: `benchmarks/fields/` (and the package's example
-field). Per-run rows: `real_fields_runs.csv`. Picture: `real_fields.png`.
-"""
+field). Per-run rows, each with the commit and time it was run at: `real_fields_runs.csv`. Picture:
+`real_fields.png`.
+""" + (f"\n{args.note}\n" if args.note else "")
     write_results("real_fields", "Real farm fields of 0.2 to 10 ha, every planner", rows, COLUMNS, notes)
     plot(rows, RESULTS / "real_fields.png")
-    print((RESULTS / "real_fields.md").read_text())
+    print(f"Written: {RESULTS / 'real_fields.md'}, real_fields.csv, real_fields.png")
 
 
 if __name__ == "__main__":
