@@ -60,7 +60,8 @@ def test_energy_aware_planners_are_safe_on_the_three_maps(planner_class, mode):
                 assert episode["coverage_pct"] == 100.0 and episode["success"] == 1.0
 
 
-@pytest.mark.parametrize("planner_class", ALL_ACO_SLOW)
+@pytest.mark.parametrize("planner_class", [pytest.param(p, marks=pytest.mark.slow) if p in (ACOPlanner, PSOPlanner)
+                                           else p for p in ALL])
 def test_energy_aware_planners_are_safe_on_20_generated_maps(planner_class):
     for world in generated_worlds():
         env = EnergyCoverageEnv(**world)

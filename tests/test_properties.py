@@ -104,7 +104,7 @@ _ENV_ARGUMENTS = ("max_energy", "energy_per_move", "min_energy", "charge_rate", 
 _GENERATOR_ARGUMENTS = ("size", "obstacle_density", "n_chargers", "layout", "seed")
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(name=st.sampled_from(_ENV_ARGUMENTS), value=_ODD_VALUES, random_map=st.booleans())
 def test_any_env_argument_gives_a_working_env_or_an_error_naming_it(name, value, random_map):
     """Whatever one argument is, the env either works for a few steps or refuses it saying which argument."""

@@ -22,6 +22,7 @@ def tiny_cli(out, *extra):
             overrides, "--out", str(out), *extra]
 
 
+@pytest.mark.slow  # 16 s: three trials and every output (the other studies here keep the default run's cover)
 def test_three_trial_study_writes_its_outputs(tmp_path):
     study = run_study("three", None, 3, TuningConfig(**TINY), out=tmp_path)
     assert len(study.trials) == 3

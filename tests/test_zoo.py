@@ -56,6 +56,7 @@ def test_zoo_entry_point_explains_itself():
     assert "python -m sb3_ecpp.zoo train" in done.stdout
 
 
+@pytest.mark.slow  # 19 s: the Zoo trains the egocentric recipe
 def test_zoo_runs_the_egocentric_recipe(tmp_path):
     env_id = "sb3_ecpp/EnergyCoverage-Map1-v0"
     command = [sys.executable, "-m", "sb3_ecpp.zoo", "train", "--algo", "discrete_sac", "--env", env_id,
