@@ -184,7 +184,7 @@ def test_train_killed_during_a_checkpoint_resumes_to_the_end(tmp_path, kill_in):
 PLAN_KILLED = textwrap.dedent("""
     import os, signal, sys
     from pathlib import Path
-    import sb3_ecpp.envs as envs
+    import sb3_ecpp.route_picture as route_picture
     import sb3_ecpp.routes as routes
     from sb3_ecpp.cli import main
 
@@ -204,7 +204,7 @@ PLAN_KILLED = textwrap.dedent("""
     elif kill_in == "geojson":
         routes.write_route_geojson = killing(routes.write_route_geojson, "route.geojson")
     elif kill_in == "png":
-        envs.plot_episode = killing(envs.plot_episode, "route.png")
+        route_picture.plot_route = killing(route_picture.plot_route, "route.png")
     elif kill_in == "summary":
         original = Path.write_text
         Path.write_text = lambda self, *a, **k: (killing(original, "summary.txt")(self, *a, **k)
