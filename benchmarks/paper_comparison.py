@@ -114,20 +114,25 @@ def first_reaching(curve: np.ndarray, level: float, window: int) -> str:
     return str(int(hits[0]) + window) if hits.size else "not reached"
 
 
+def read_results_csv(name: str) -> list:
+    """The rows of ``results/<name>.csv``, which this script's runs write (a one-line exit when they have not)."""
+    source = RESULTS / f"{name}.csv"
+    if not source.exists():
+        raise SystemExit(f"{source} is missing: run python benchmarks/paper_comparison.py first")
+    with open(source) as f:
+        return list(csv.DictReader(f))
+
+
 def write_curves(window: int = 10, e_max: str = "100") -> None:
     """Figures 3 and 4: training reward and coverage against training episodes on Maps 1-3, from
     ``paper_curves_data.csv`` (every training episode of this script's runs), as ``paper_curves.png`` (mean over
     seeds, shaded min-max, a ``window``-episode moving average) and a table of when each method's training coverage
     settled: the first episode whose moving average reaches 90 % and 97 %. The paper reports its curves converging
     after 400-600 episodes."""
-    source = RESULTS / "paper_curves_data.csv"
-    if not source.exists():
-        raise SystemExit(f"{source} is missing: run python benchmarks/paper_comparison.py first")
     runs = defaultdict(list)
-    with open(source) as f:
-        for row in csv.DictReader(f):
-            if row["E_max"] == e_max:
-                runs[(row["map"], row["method"], row["seed"])].append(row)
+    for row in read_results_csv("paper_curves_data"):
+        if row["E_max"] == e_max:
+            runs[(row["map"], row["method"], row["seed"])].append(row)
     maps = sorted({key[0] for key in runs})
     methods = sorted({key[1] for key in runs}, key=lambda m: (m != "discrete_sac", m))
 
@@ -180,19 +185,14 @@ episodes sample the policy, so they sit below the evaluated checkpoint; the firs
     print(path.read_text())
 
 
-
 def write_compute() -> None:
     """Table 4 on this machine, from ``paper_comparison_runs.csv``: training time, peak memory and inference time of
     this script's runs. Training time is the wall time of one run (two runs shared the two cores, one torch thread
     each); peak memory is the run's process peak RSS; inference is the median ``predict()`` latency and the time of a
     whole evaluation episode's decisions. The paper's Table 4 (GPUs) stands beside."""
-    source = RESULTS / "paper_comparison_runs.csv"
-    if not source.exists():
-        raise SystemExit(f"{source} is missing: run python benchmarks/paper_comparison.py first")
     groups = defaultdict(list)
-    with open(source) as f:
-        for row in csv.DictReader(f):
-            groups[(row["method"], row["E_max"], row["timesteps"])].append(row)
+    for row in read_results_csv("paper_comparison_runs"):
+        groups[(row["method"], row["E_max"], row["timesteps"])].append(row)
     rows = []
     for (method, max_energy, timesteps), runs in sorted(groups.items()):
         seconds = [float(r["train_seconds"]) for r in runs]

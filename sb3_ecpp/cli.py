@@ -9,11 +9,11 @@ import platform
 import sys
 import time
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional
 
 import numpy as np
 
-from sb3_ecpp.recipe import PRESETS, RANDOM_MAP_DEMONSTRATIONS, TrainConfig, demonstration_kwargs, hyperparameters
+from sb3_ecpp.recipe import PRESETS, RANDOM_MAP_DEMONSTRATIONS, demonstration_kwargs, hyperparameters
 
 RECIPE = PRESETS["recipe"]
 
@@ -168,16 +168,6 @@ def _training_kwargs(args: argparse.Namespace) -> Dict[str, Any]:
                 progress_bar=True)
 
 
-def _train_config(algo: str, env_kwargs: Dict[str, Any], timesteps: int,
-                  training_kwargs: Dict[str, Any]) -> Tuple[TrainConfig, Dict[str, Any]]:
-    """The :class:`~sb3_ecpp.recipe.TrainConfig` of a command's run, and the options of :func:`train_model`."""
-    from sb3_ecpp.training import RUN_OPTIONS
-
-    choices = {k: v for k, v in training_kwargs.items() if k not in RUN_OPTIONS}
-    options = {k: v for k, v in training_kwargs.items() if k in RUN_OPTIONS}
-    return TrainConfig.bare(algo, env=env_kwargs, timesteps=timesteps, **choices), options
-
-
 def _map_label(args: argparse.Namespace) -> str:
     return Path(args.map).stem if args.map not in ("random",) else "random"
 
@@ -234,7 +224,7 @@ def train(args: argparse.Namespace) -> int:
     from sb3_ecpp.envs import plot_episode
     from sb3_ecpp.evaluation import evaluate
     from sb3_ecpp.evaluation import record_episode
-    from sb3_ecpp.training import TrainedPolicy, train_model
+    from sb3_ecpp.training import TrainedPolicy, bare_run, train_model
 
     out = Path(args.out)
     _tensorboard_hint(args.tensorboard_log)
@@ -252,7 +242,7 @@ def train(args: argparse.Namespace) -> int:
         if not args.demonstrations and args.algo not in ("ppo", "maskable_ppo") and args.timesteps <= starts:
             raise ValueError(f"--timesteps {args.timesteps} trains nothing: {args.algo} learns only after "
                              f"learning_starts={starts} steps")
-        run, options = _train_config(args.algo, _env_kwargs(args), args.timesteps, _training_kwargs(args))
+        run, options = bare_run(args.algo, _env_kwargs(args), args.timesteps, _training_kwargs(args))
         model, config = train_model(run, out, **options)
         env_kwargs = _env_kwargs(args)
     trained = TrainedPolicy(model, config)

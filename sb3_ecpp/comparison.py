@@ -31,8 +31,7 @@ def _train_or_resume(env_kwargs: Dict[str, Any], timesteps: int, run: Path, trai
                      log: Callable[[str], None], trusted: bool = True):
     """DiscreteSAC for the comparison: the finished run in ``run`` if there is one, resumed if interrupted."""
     from sb3_ecpp.files import latest_checkpoint_set
-    from sb3_ecpp.recipe import TrainConfig
-    from sb3_ecpp.training import CHECKPOINTS, RUN_OPTIONS, TrainedPolicy, resume_training, train_model
+    from sb3_ecpp.training import CHECKPOINTS, TrainedPolicy, bare_run, resume_training, train_model
 
     config_file = run / "config.yaml"
     status = (yaml.safe_load(config_file.read_text()) or {}).get("status") if config_file.exists() else None
@@ -45,9 +44,8 @@ def _train_or_resume(env_kwargs: Dict[str, Any], timesteps: int, run: Path, trai
                                         progress_bar=training_kwargs.get("progress_bar", False),
                                         tensorboard_log=training_kwargs.get("tensorboard_log"), trusted=trusted)
     else:
-        choices = {k: v for k, v in training_kwargs.items() if k not in RUN_OPTIONS}
-        config = TrainConfig.bare("discrete_sac", env=env_kwargs, timesteps=timesteps, **choices)
-        model, config = train_model(config, run, **{k: v for k, v in training_kwargs.items() if k in RUN_OPTIONS})
+        config, options = bare_run("discrete_sac", env_kwargs, timesteps, training_kwargs)
+        model, config = train_model(config, run, **options)
     return TrainedPolicy(model, config)
 
 

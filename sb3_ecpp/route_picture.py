@@ -19,6 +19,8 @@ from sb3_ecpp.envs.grid import GridMap
 
 #: Above this many waypoints the picture adds a zoomed inset: the whole route alone is a smear of lanes.
 INSET_FROM = 20_000
+#: How an obstacle (or a hole in the field) is drawn.
+OBSTACLE_STYLE = dict(closed=True, facecolor="#9a9a9a", edgecolor="#555555", linewidth=0.6, zorder=1)
 
 
 def _nice_length(span: float) -> float:
@@ -74,12 +76,10 @@ def _draw_ground(axes: Any, frame: _Frame) -> None:
             axes.add_patch(Patch(exterior, closed=True, facecolor="#f4f1e6", edgecolor="#5b4a2f", linewidth=1.2,
                                  zorder=0))
             for hole in holes:  # an obstacle cut out of the field itself
-                axes.add_patch(Patch(hole, closed=True, facecolor="#9a9a9a", edgecolor="#555555", linewidth=0.6,
-                                     zorder=1))
+                axes.add_patch(Patch(hole, **OBSTACLE_STYLE))
         for polygon in _polygons(frame.field.obstacles):
             exterior, *_ = frame.polygon(polygon)
-            axes.add_patch(Patch(exterior, closed=True, facecolor="#9a9a9a", edgecolor="#555555", linewidth=0.6,
-                                 zorder=1))
+            axes.add_patch(Patch(exterior, **OBSTACLE_STYLE))
         return
     rows, cols = frame.grid_map.shape
     blocked = np.where(frame.grid_map.free, np.nan, 1.0)
@@ -87,13 +87,11 @@ def _draw_ground(axes: Any, frame: _Frame) -> None:
                 extent=(0.0, cols * frame.cell_size, 0.0, rows * frame.cell_size))
 
 
-def _draw_route(axes: Any, frame: _Frame, route: Any, linewidth: float) -> None:
-    """Each sortie in its colour, the chargers, the recharge stops and the start."""
+def _draw_route(axes: Any, frame: _Frame, route: Any, x: np.ndarray, y: np.ndarray, linewidth: float) -> None:
+    """Each sortie in its colour, the chargers, the recharge stops and the start (the waypoints at ``x, y``)."""
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
 
-    cells = np.asarray(route.cells)
-    x, y = frame.cells(cells[:, 0], cells[:, 1])
     colours = plt.get_cmap("tab10")
     for k, indices in enumerate(route.sorties()):
         points = np.column_stack([x[indices], y[indices]])
@@ -148,8 +146,10 @@ def plot_route(route: Any, grid_map: GridMap, filename: str, cell_size: float = 
     linewidth = float(np.clip(200.0 / math.sqrt(max(waypoints, 1)), 0.3, 1.5))
     aspect = height / max(width, 1e-9)
     figure, axes = plt.subplots(figsize=(10, float(np.clip(10 * aspect, 4, 14))))
+    cells = np.asarray(route.cells)
+    x, y = frame.cells(cells[:, 0], cells[:, 1])
     _draw_ground(axes, frame)
-    _draw_route(axes, frame, route, linewidth)
+    _draw_route(axes, frame, route, x, y, linewidth)
     _scale_bar(axes, frame, north=field is not None)
     axes.set_xlim(-0.02 * width, 1.06 * width)
     axes.set_ylim(-0.12 * height, 1.02 * height)
@@ -159,12 +159,11 @@ def plot_route(route: Any, grid_map: GridMap, filename: str, cell_size: float = 
     axes.legend(loc="upper left", fontsize=8, framealpha=0.9)
     if waypoints > INSET_FROM:  # the lanes of a large field: a window around the start, drawn thicker
         side = 0.15 * max(width, height)
-        sx, sy = frame.cells(np.asarray([route.cells[0][0]]), np.asarray([route.cells[0][1]]))
-        cx = float(np.clip(sx[0], side / 2, width - side / 2))
-        cy = float(np.clip(sy[0], side / 2, height - side / 2))
+        cx = float(np.clip(x[0], side / 2, width - side / 2))
+        cy = float(np.clip(y[0], side / 2, height - side / 2))
         inset = axes.inset_axes((1.04, 0.0, 0.45, 0.45))  # beside the field, hiding none of it
         _draw_ground(inset, frame)
-        _draw_route(inset, frame, route, 1.2)
+        _draw_route(inset, frame, route, x, y, 1.2)
         inset.set_xlim(cx - side / 2, cx + side / 2)
         inset.set_ylim(cy - side / 2, cy + side / 2)
         inset.set_aspect("equal")

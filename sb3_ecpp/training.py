@@ -34,6 +34,18 @@ ALGORITHMS = {
 RUN_OPTIONS = ("tensorboard_log", "device", "progress_bar", "verbose")
 
 
+def bare_run(algo: str, env_kwargs: Dict[str, Any], timesteps: int,
+             training_kwargs: Dict[str, Any]) -> Tuple[TrainConfig, Dict[str, Any]]:
+    """
+    A run of ``TrainConfig.bare(algo)`` from one dict that mixes its choices and how to carry it out (what
+    ``sb3-ecpp train`` builds from its flags and ``compare.yaml`` keeps): the config, and the options of
+    :func:`train_model` (:data:`RUN_OPTIONS`).
+    """
+    choices = {k: v for k, v in training_kwargs.items() if k not in RUN_OPTIONS}
+    options = {k: v for k, v in training_kwargs.items() if k in RUN_OPTIONS}
+    return TrainConfig.bare(algo, env=env_kwargs, timesteps=timesteps, **choices), options
+
+
 def train_model(
     config: TrainConfig,
     out: Optional[Path] = None,
@@ -78,9 +90,7 @@ def train_model(
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(out / "config.yaml", yaml.safe_dump(dict(status="running", arguments=_arguments(config),
-                                                                  train_config=_plain(config.to_dict())),
-                                                             sort_keys=False))
+        atomic_write_text(out / "config.yaml", yaml.safe_dump(_record(config, "running"), sort_keys=False))
     factory = config.make_env()
     settings = config.hyperparameters()
     model = ALGORITHMS[config.algo](settings.pop("policy"), make_vec_env(factory, n_envs=1, seed=config.seed),
@@ -92,6 +102,11 @@ def train_model(
 def _deterministic_eval(config: TrainConfig) -> bool:
     """Checkpoints of DiscreteSAC are selected on its sampled policy, the others' on their greedy action."""
     return config.algo != "discrete_sac" if config.deterministic_eval is None else bool(config.deterministic_eval)
+
+
+def _record(config: TrainConfig, status: str, **more: Any) -> Dict[str, Any]:
+    """What ``config.yaml`` holds of a run at ``status``: the arguments, the config, and ``more``."""
+    return dict(status=status, arguments=_arguments(config), train_config=_plain(config.to_dict()), **more)
 
 
 def _arguments(config: TrainConfig) -> Dict[str, Any]:
@@ -146,9 +161,8 @@ def _run(model: BaseAlgorithm, config: TrainConfig, factory: Callable[[], Any], 
         if latest is None or out is None:
             raise
         latest.save(time.time() - start)
-        atomic_write_text(out / "config.yaml", yaml.safe_dump(dict(
-            status="interrupted", step=int(model.num_timesteps), arguments=_arguments(config),
-            train_config=_plain(config.to_dict())), sort_keys=False))
+        atomic_write_text(out / "config.yaml", yaml.safe_dump(
+            _record(config, "interrupted", step=int(model.num_timesteps)), sort_keys=False))
         raise TrainingInterrupted(out, int(model.num_timesteps), config.timesteps) from None
     train_seconds = round(time.time() - start, 1)
     if selection is not None and selection.best_parameters is not None:
@@ -156,11 +170,11 @@ def _run(model: BaseAlgorithm, config: TrainConfig, factory: Callable[[], Any], 
             write_signed(out / "last_model.zip", model.save)  # the final weights, before the best checkpoint replaces them
         model.set_parameters(selection.best_parameters, exact_match=True)
     settings = config.hyperparameters()
-    summary = dict(status="complete", arguments=_arguments(config), train_config=_plain(config.to_dict()),
-                   algo=config.algo, env_kwargs=_plain(config.env), timesteps=config.timesteps, seed=config.seed,
-                   extractor=config.extractor, history=config.history, paper=config.paper, shield=config.shielded,
-                   view=config.view, train_seconds=train_seconds, deterministic_eval=config.deterministic_eval,
-                   demonstrations=demo_summary, hyperparameters=_plain(settings))
+    summary = _record(config, "complete", algo=config.algo, env_kwargs=_plain(config.env), timesteps=config.timesteps,
+                      seed=config.seed, extractor=config.extractor, history=config.history, paper=config.paper,
+                      shield=config.shielded, view=config.view, train_seconds=train_seconds,
+                      deterministic_eval=config.deterministic_eval, demonstrations=demo_summary,
+                      hyperparameters=_plain(settings))
     if selection is not None:
         summary["checkpoint"] = dict(eval_freq=config.eval_freq, eval_episodes=config.eval_episodes,
                                      best_step=selection.best_timestep,

@@ -37,7 +37,6 @@ class View:
 class EnvPlan:
     """Per-env memory of a planner: its own plan (``data``), the retreat flag, the tracked energy."""
 
-    map_key: bytes = b""
     energy: float = 0.0
     retreating: bool = False
     data: Dict[str, Any] = field(default_factory=dict)
@@ -293,7 +292,7 @@ class Planner:
             if distance is None:
                 distance = bfs_distances(free, [tuple(c) for c in np.argwhere(chargers)])
                 self._distance_cache[key] = distance
-            plan.map_key, plan.field = key, (free, chargers, distance)
+            plan.field = (free, chargers, distance)
         free, chargers, distance = plan.field
         return View(free, chargers, distance, position, obs[COVERAGE] > 0.5, energy)  # type: ignore[arg-type]
 

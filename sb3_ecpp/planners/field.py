@@ -19,8 +19,8 @@ from typing import List, Optional, Tuple
 
 import numpy as np
 
-from sb3_ecpp.envs.grid import Cell, bfs_distances, descend
-from sb3_ecpp.planners.base import View, WalkPlanner
+from sb3_ecpp.envs.grid import Cell, bfs_distances
+from sb3_ecpp.planners.base import View, WalkPlanner, shortest_path
 from sb3_ecpp.planners.sorties import Recut, charger_fields_of
 from sb3_ecpp.planners.walks import InfeasibleMapError, moves_per_charge, simulate_walk
 
@@ -61,9 +61,7 @@ def _path(free: np.ndarray, a: Cell, b: Cell) -> List[Cell]:
     if a == b:
         return []
     straight = _straight_path(free, a, b)
-    if straight is not None:
-        return straight
-    return descend(free, bfs_distances(free, [b]), a)
+    return straight if straight is not None else shortest_path(free, a, b)
 
 
 def lane_walk(free: np.ndarray, to_cover: np.ndarray, start: Cell, transpose: bool = False) -> List[Cell]:
