@@ -6,7 +6,8 @@ ones a pond) as obstacles, the base at a corner and chargers on the edge. Every 
 `sb3-ecpp plan FIELD --planner P --battery 500 --cell-size 1` in a process of its own, on one core, stopped after
 `--time-limit` seconds; its row says the path in metres, path / the lower bound, turns per 100 m, recharges, the
 mission time at 1 m/s, the planning time, the process's peak memory, or why it did not finish. Rows are appended to
-`results/real_fields_runs.csv` as they finish; a run started again skips the pairs already there.
+`results/real_fields_runs.csv` as they finish; a run started again skips the pairs already there
+(`--again` runs them anew; the table shows each pair's latest run).
 
 Usage: python benchmarks/real_fields.py [--planners field greedy learned boustrophedon tour] [--time-limit 300]
        python benchmarks/real_fields.py --make-fields   # write the field files again (same seeds, same files)
@@ -212,6 +213,9 @@ def main() -> None:
     parser.add_argument("--make-fields", action="store_true", help="write benchmarks/fields/*.geojson and stop")
     parser.add_argument("--report", action="store_true", help="only write the table from the runs so far")
     parser.add_argument("--note", default="", help="a line added to the table's notes (e.g. what else ran)")
+    parser.add_argument("--again", action="store_true",
+                        help="run the pairs asked for even where a run is on record (the table shows each pair's "
+                             "latest run; the runs file keeps them all)")
     args = parser.parse_args()
     if args.make_fields:
         make_fields()
@@ -221,7 +225,7 @@ def main() -> None:
     if unknown:
         parser.error(f"--fields {' '.join(unknown)}: not among {', '.join(files)}")
     if not args.report:
-        done = {(r["field"], r["planner"]) for r in read_runs()}
+        done = set() if args.again else {(r["field"], r["planner"]) for r in read_runs()}
         for name, path in files.items():
             if args.fields and name not in args.fields:
                 continue
@@ -241,7 +245,7 @@ def main() -> None:
                     if new:
                         writer.writeheader()
                     writer.writerow({k: row.get(k, "") for k in RUN_COLUMNS})
-    rows = read_runs()
+    rows = list({(r["field"], r["planner"]): r for r in read_runs()}.values())  # each pair's latest run
     if not rows:
         raise SystemExit("no runs yet")
     rows.sort(key=lambda r: (float(r["ha"]), PLANNERS.index(r["planner"])))

@@ -6,7 +6,9 @@ import pytest
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.planners import PLANNERS, BoustrophedonPlanner, FieldPlanner, GreedyPlanner
-from sb3_ecpp.planners.field import lane_segments, lane_walk
+from sb3_ecpp.planners.field import lane_pieces, lane_segments, lane_walk, routed_lane_order, walk_turns
+from sb3_ecpp.planners.sorties import Recut, charger_fields_of
+from sb3_ecpp.planners.walks import simulate_walk
 
 
 def test_lanes_are_the_runs_of_free_cells_of_each_row():
@@ -68,3 +70,67 @@ def test_the_walk_is_planned_once_and_followed_through_every_recharge(monkeypatc
     episode = evaluate(planner, lambda: EnergyCoverageEnv(map="map1", max_energy=40.0), n_episodes=1).episodes[0]
     assert episode["recharges"] >= 3 and episode["coverage_pct"] == 100.0
     assert len(calls) == 1
+
+
+def test_lane_pieces_cut_each_segment_into_near_equal_pieces():
+    pieces = lane_pieces(np.array([(0, 0, 9), (2, 3, 4)]), 4)
+    assert pieces.tolist() == [[0, 0, 2], [0, 3, 5], [0, 6, 9], [2, 3, 4]]
+
+
+@pytest.mark.parametrize("walk, turns", [
+    ([(0, 0), (0, 1), (0, 2)], 0),
+    ([(0, 0), (0, 1), (0, 0)], 2),  # a reversal
+    ([(0, 0), (0, 1), (1, 1), (1, 0)], 2),  # a U-turn
+    ([(0, 0), (0, 1), (1, 1), (2, 1)], 1),
+])
+def test_walk_turns_counts_as_the_env_does(walk, turns):
+    assert walk_turns(walk) == turns
+
+
+def _binding_field():
+    free = np.ones((20, 30), dtype=bool)
+    free[9:11, 10:13] = False
+    chargers = np.zeros_like(free)
+    chargers[0, 0] = chargers[19, 29] = chargers[0, 29] = True
+    covered = np.zeros_like(free)
+    covered[0, 0] = True
+    return free, chargers, covered
+
+
+def test_routed_lanes_are_driven_straight_and_cut_into_safe_sorties_shorter_than_the_plain_lanes():
+    free, chargers, covered = _binding_field()
+    moves = 60  # the far corner is 25 moves from the nearest charger: the battery binds
+    fields = charger_fields_of(free, chargers)
+    order = routed_lane_order(free, free, chargers, (0, 0), moves, time_limit=3.0)
+    assert order[0] == (0, 0) and sorted(set(order)) == sorted(map(tuple, np.argwhere(free)))
+    rows_changes = sum(a[0] != b[0] for a, b in zip(order[1:], order[2:]))
+    assert rows_changes < len(order) / 5  # pieces of a lane, not single cells
+    routed = Recut(order, free, chargers, covered, moves, 0, fields, battery_free=True, adjacent=False).walk()
+    check = simulate_walk(routed, free, chargers, covered, moves)
+    assert check["violations"] == 0 and check["complete"] and check["adjacent"] and check["ends_on_charger"]
+    lanes = Recut(lane_walk(free, free, (0, 0)), free, chargers, covered, moves, 0, fields, battery_free=True)
+    assert len(routed) - 1 < 0.97 * lanes.length
+
+
+def test_the_planner_keeps_the_routed_walk_only_where_moves_and_priced_turns_cost_less():
+    free, chargers, _ = _binding_field()
+    text = "\n".join("".join("B" if (r, c) == (0, 0) else "C" if chargers[r, c] else "." if free[r, c] else "#"
+                             for c in range(free.shape[1])) for r in range(free.shape[0]))
+
+    def factory():
+        return EnergyCoverageEnv(map=text, max_energy=70.0)
+
+    episodes = {seconds: evaluate(FieldPlanner(factory(), routing_time=seconds), factory, n_episodes=1).episodes[0]
+                for seconds in (0.0, 3.0)}
+    for episode in episodes.values():
+        assert episode["coverage_pct"] == 100.0 and episode["violations"] == 0 and episode["success"] == 1.0
+    cost = {s: e["path_length"] + e["turns"] for s, e in episodes.items()}
+    assert cost[3.0] < cost[0.0]
+
+
+def test_it_refuses_a_bad_routing_time_or_turn_weight():
+    env = EnergyCoverageEnv(map="map1")
+    with pytest.raises(ValueError, match="routing_time must be >= 0 seconds, got -1"):
+        FieldPlanner(env, routing_time=-1)
+    with pytest.raises(ValueError, match="turn_weight must be a whole number of moves >= 0, got 0.5"):
+        FieldPlanner(env, turn_weight=0.5)

@@ -7,25 +7,47 @@ lane to the nearest end of a lane not yet driven (usually the next lane over, on
 drives it to its other end. That battery-free covering walk is then cut into sorties by the sortie program
 (:class:`~sb3_ecpp.planners.sorties.Recut`, the cells in the same order, each charger detour where it costs least),
 so every sortie keeps the reserve. Lanes along the rows and along the columns are both planned and the shorter route
-is kept; it is simulated before it is driven.
+is kept.
+
+Where the battery binds, the order of the lanes matters more than the U-turns: far lanes cost a transit each way.
+On fields of up to :data:`ROUTED_CELLS` cells the lanes are therefore also cut into pieces and routed into sorties
+as a vehicle-routing problem (:func:`routed_lane_order`, PyVRP), each piece driven one way or the other and a turn
+priced; the sortie program cuts that order too, and the shorter walk is kept. Either is simulated before it is
+driven.
 
 It scales to fields of 10 ha at 1 m cells: nothing in it is quadratic in the cells (the lanes are hundreds, the
-sortie program is compiled).
+sortie program is compiled, the routing is bounded in pieces and seconds).
 """
 
 from __future__ import annotations
 
-from typing import List, Optional, Tuple
+import importlib.util
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
+from numba import njit
 
 from sb3_ecpp.envs.grid import Cell, bfs_distances
+from sb3_ecpp.extras import require
 from sb3_ecpp.planners.base import View, WalkPlanner, shortest_path
 from sb3_ecpp.planners.sorties import Recut, charger_fields_of
 from sb3_ecpp.planners.walks import InfeasibleMapError, moves_per_charge, simulate_walk
 
 #: A lane segment: (line, first, last) -- the row (or column) and the first and last cell along it.
 Segment = Tuple[int, int, int]
+
+#: About how many lane pieces :func:`routed_lane_order` routes: fewer, longer pieces on larger fields keep the
+#: routing problem small enough for PyVRP to improve it in seconds.
+ROUTED_PIECES = 300
+
+#: The most cells to cover for which the field planner routes its lane pieces: beyond, the pieces grow too long
+#: for one charge to reach and drive the far ones, and the lanes are cut into sorties as they are.
+ROUTED_CELLS = 40_000
+
+#: The routing's default seconds where PyVRP is installed: this many per cell to cover, at most
+#: ``DEFAULT_ROUTING_TIME`` (see :class:`FieldPlanner`).
+ROUTING_SECONDS_PER_CELL = 0.004
+DEFAULT_ROUTING_TIME = 40.0
 
 
 def lane_segments(free: np.ndarray) -> List[Segment]:
@@ -96,6 +118,152 @@ def lane_walk(free: np.ndarray, to_cover: np.ndarray, start: Cell, transpose: bo
     return [(c, r) for r, c in walk] if transpose else walk
 
 
+def walk_turns(walk: Sequence[Cell]) -> int:
+    """The 90-degree heading changes of a walk, a reversal counting two (as the env counts ``info["turns"]``)."""
+    steps = np.diff(np.asarray(walk, dtype=np.int64).reshape(-1, 2), axis=0)
+    if len(steps) < 2:
+        return 0
+    before, after = steps[:-1], steps[1:]
+    same = (before == after).all(axis=1)
+    reverse = (before == -after).all(axis=1)
+    return int((~same & ~reverse).sum() + 2 * reverse.sum())
+
+
+def lane_pieces(segments: np.ndarray, piece_length: int) -> np.ndarray:
+    """Each ``(line, first, last)`` segment cut into pieces of at most ``piece_length`` cells, as equal as may be."""
+    pieces = []
+    for line, first, last in segments:
+        n = int(last - first + 1)
+        k = -(-n // piece_length)
+        bounds = first + (np.arange(k + 1) * n) // k
+        pieces += [(int(line), int(bounds[i]), int(bounds[i + 1] - 1)) for i in range(k)]
+    return np.array(pieces, dtype=np.int64).reshape(-1, 3)
+
+
+@njit(cache=True)
+def _point_distances(free, n_cols, points, limit):  # pragma: no cover - compiled
+    """Path distances between the flat cells ``points`` over ``free``; -1 where farther than ``limit`` or cut off."""
+    n_cells = free.shape[0]
+    n_rows = n_cells // n_cols
+    out = np.full((points.shape[0], points.shape[0]), -1, dtype=np.int64)
+    dist = np.full(n_cells, -1, dtype=np.int64)
+    queue = np.empty(n_cells, dtype=np.int64)
+    for i in range(points.shape[0]):
+        dist[:] = -1
+        dist[points[i]], queue[0] = 0, points[i]
+        head, tail = 0, 1
+        while head < tail:
+            cell = queue[head]
+            head += 1
+            if dist[cell] >= limit:
+                break
+            r, c = cell // n_cols, cell % n_cols
+            for nxt in (cell - n_cols, cell + n_cols, cell - 1, cell + 1):
+                if ((nxt == cell - n_cols and r == 0) or (nxt == cell + n_cols and r == n_rows - 1)
+                        or (nxt == cell - 1 and c == 0) or (nxt == cell + 1 and c == n_cols - 1)):
+                    continue
+                if free[nxt] and dist[nxt] < 0:
+                    dist[nxt] = dist[cell] + 1
+                    queue[tail] = nxt
+                    tail += 1
+        for j in range(points.shape[0]):
+            out[i, j] = dist[points[j]]
+    return out
+
+
+def lane_tasks(pieces: np.ndarray) -> Tuple[List[List[Cell]], List[List[int]]]:
+    """
+    The ways to drive the lane pieces ``(line, first, last)``: each one way or the other.
+
+    :return: the tasks (cells in driving order) and the groups of tasks of which exactly one is driven
+    """
+    tasks: List[List[Cell]] = []
+    groups: List[List[int]] = []
+    for line, first, last in pieces:
+        forward = [(int(line), c) for c in range(int(first), int(last) + 1)]
+        ways = [forward, forward[::-1]] if last > first else [forward]
+        groups.append(list(range(len(tasks), len(tasks) + len(ways))))
+        tasks += ways
+    return tasks, groups
+
+
+def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarray, start: Cell, moves: int,
+                      transpose: bool = False, piece_length: Optional[int] = None, time_limit: float = 10.0,
+                      turn_weight: int = 1, seed: int = 0) -> Optional[List[Cell]]:
+    """
+    The lanes of ``to_cover`` cut into pieces and routed into sorties as a vehicle-routing problem: the chargers are
+    depots, each piece is a client driven one way or the other (a client group, :func:`lane_tasks`), a route is at most ``moves`` long from a charger to a charger, and a
+    turn between two tasks (anything but driving on along the same lane) costs ``turn_weight`` moves per
+    90-degree turn in the objective, not in the battery (:func:`~sb3_ecpp.planners.sortie_routing.route_sorties`,
+    PyVRP).
+
+    :param start: the robot's cell, a charger
+    :param transpose: lanes along the columns instead of the rows
+    :param piece_length: the most cells of a piece (default: a tenth of a charge, or more on large fields so that
+        there are at most :data:`ROUTED_PIECES` pieces)
+    :param time_limit: seconds for PyVRP
+    :return: the cells to cover in the order the routes drive them (``start`` first), for the sortie program to cut;
+        None when PyVRP found no feasible routes
+    """
+    from sb3_ecpp.planners.sortie_routing import charger_sequence, route_sorties
+
+    grid, cover, charger_grid = (free.T, to_cover.T, chargers.T) if transpose else (free, to_cover, chargers)
+    here = (start[1], start[0]) if transpose else start
+    if piece_length is None:
+        piece_length = max(4, moves // 10, -(-int(cover.sum()) // ROUTED_PIECES))
+    pieces = lane_pieces(np.array(lane_segments(cover), dtype=np.int64).reshape(-1, 3), piece_length)
+    tasks, groups = lane_tasks(pieces)
+    charger_cells = [tuple(int(v) for v in c) for c in np.argwhere(charger_grid & grid)]
+    m, n = len(charger_cells), len(tasks)
+    n_cols = grid.shape[1]
+    # points: the chargers, then each task's first cell, then each task's last cell
+    cells = charger_cells + [t[0] for t in tasks] + [t[-1] for t in tasks]
+    points = np.array([r * n_cols + c for r, c in cells], dtype=np.int64)
+    between = _point_distances(np.ascontiguousarray(grid, dtype=np.bool_).ravel(), n_cols, points, moves)
+    entry = np.concatenate([np.arange(m), m + np.arange(n)])
+    leave = np.concatenate([np.arange(m), m + n + np.arange(n)])
+    service = np.array([0] * m + [len(t) - 1 for t in tasks], dtype=np.int64)
+    gap = between[np.ix_(leave, entry)]
+    distance = np.where(gap < 0, 10**7, gap + service[None, :])
+    np.fill_diagonal(distance, 0)
+    # driving on: the next task starts one cell further along the heading the last one ended on
+    def heading(a: Cell, b: Cell) -> Tuple[int, int]:
+        return b[0] - a[0], b[1] - a[1]
+    out_heading = [heading(t[-2], t[-1]) if len(t) > 1 else None for t in tasks]
+    in_heading = [heading(t[0], t[1]) if len(t) > 1 else None for t in tasks]
+    penalty = np.full((m + n, m + n), 2 * turn_weight, dtype=np.int64)
+    penalty[:m, :] = 0
+    penalty[:, :m] = 0
+    for u, task in enumerate(tasks):
+        if out_heading[u] is None:
+            continue
+        ahead = (task[-1][0] + out_heading[u][0], task[-1][1] + out_heading[u][1])
+        for v, other in enumerate(tasks):
+            if other[0] == ahead and in_heading[v] in (None, out_heading[u]):
+                penalty[m + u, m + v] = 0
+    np.fill_diagonal(penalty, 0)
+    robot = charger_cells.index(here)
+    routes = route_sorties(distance, m, moves, time_limit, seed, links=True, first=robot, groups=groups,
+                           penalty=penalty)
+    if routes is None:
+        return None
+    closed: dict = {}
+    links = {}
+    for a, b, visits in routes:
+        if a != b:
+            links[a] = visits
+        elif visits:
+            closed.setdefault(a, []).append(visits)
+    chain = []
+    for charger in charger_sequence(distance[:m, :m], moves, robot):
+        chain += closed.pop(charger, [])
+        if charger in links:
+            chain.append(links[charger])
+    chain += [visits for left in closed.values() for visits in left]
+    order: List[Cell] = [here] + [cell for visits in chain for task in visits for cell in tasks[task]]
+    return [(c, r) for r, c in order] if transpose else order
+
+
 class FieldPlanner(WalkPlanner):
     """
     Straight lanes, U-turns between neighbouring lanes, and sorties cut where the battery needs them: the route a
@@ -104,23 +272,43 @@ class FieldPlanner(WalkPlanner):
     :param env: the env (as every planner)
     :param direction: ``"auto"`` (lanes along the rows and along the columns both planned, the shorter route
         kept), ``"rows"`` or ``"columns"``
+    :param routing_time: seconds for routing the lane pieces into sorties with PyVRP (:func:`routed_lane_order`)
+        at a mission's start on a charger, on fields of up to :data:`ROUTED_CELLS` cells to cover; the routed walk
+        is kept where it is shorter. ``None`` (default): where PyVRP is installed (``pip install "sb3-ecpp[tour]"``),
+        4 ms per cell to cover up to :data:`DEFAULT_ROUTING_TIME`, else none; 0: no routing
+    :param turn_weight: what one 90-degree turn costs in moves in the routing's objective (not in the battery)
     :param energy_aware: cut the walk into sorties (False: one battery-free walk, the unsafe baseline)
     :raises InfeasibleMapError: at an episode start, on a field the reserve makes infeasible
     """
 
-    def __init__(self, env=None, direction: str = "auto", energy_aware: bool = True, seed: Optional[int] = None,
-                 **kwargs) -> None:
+    def __init__(self, env=None, direction: str = "auto", routing_time: Optional[float] = None, turn_weight: int = 1,
+                 energy_aware: bool = True, seed: Optional[int] = None, **kwargs) -> None:
         if direction not in ("auto", "rows", "columns"):
             raise ValueError(f"direction must be 'auto', 'rows' or 'columns', got {direction!r}")
+        if routing_time is None and importlib.util.find_spec("pyvrp") is None:
+            routing_time = 0.0
+        if routing_time is not None and not (np.isfinite(routing_time) and routing_time >= 0):
+            raise ValueError(f"routing_time must be >= 0 seconds, got {routing_time}")
+        if int(turn_weight) != turn_weight or turn_weight < 0:
+            raise ValueError(f"turn_weight must be a whole number of moves >= 0, got {turn_weight}")
+        if routing_time is None or routing_time > 0:
+            require("pyvrp", "tour", "routing the field planner's lanes (routing_time > 0)")
         super().__init__(env, energy_aware=energy_aware, seed=seed, **kwargs)
         self.direction = direction
+        self.routing_time = None if routing_time is None else float(routing_time)
+        self.turn_weight = int(turn_weight)
 
     def __repr__(self) -> str:
-        return f"FieldPlanner(direction={self.direction!r}, energy_aware={self.energy_aware})"
+        return (f"FieldPlanner(direction={self.direction!r}, routing_time={self.routing_time}, "
+                f"turn_weight={self.turn_weight}, energy_aware={self.energy_aware})")
 
     def on_recharged(self, plan, view: View) -> None:
         """The walk planned at the start already holds every recharge: keep following it (a robot found off it
         plans again, as every walk planner does)."""
+
+    def walk_cost(self, walk: List[Cell]) -> int:
+        """A walk's moves plus its turns priced at ``turn_weight`` moves each."""
+        return len(walk) - 1 + self.turn_weight * walk_turns(walk)
 
     def directions(self) -> List[bool]:
         """The lane directions to plan (True: along the columns): both with ``"auto"``."""
@@ -140,8 +328,23 @@ class FieldPlanner(WalkPlanner):
         fields = charger_fields_of(view.free, view.chargers)
         cuts = [Recut(walk, view.free, view.chargers, view.covered, moves, start_moves, fields, battery_free=True)
                 for walk in walks]
-        cut = min(cuts, key=lambda c: c.length).walk()
-        check = simulate_walk(cut, view.free, view.chargers, view.covered, moves, start_moves)
+        best = int(np.argmin([c.length for c in cuts]))
+        cut = cuts[best]
+        lanes = to_cover & reachable
+        n_lanes = int(lanes.sum())
+        seconds = (min(DEFAULT_ROUTING_TIME, ROUTING_SECONDS_PER_CELL * n_lanes) if self.routing_time is None
+                   else self.routing_time)
+        walk = cut.walk()
+        if seconds > 0 and view.chargers[view.position] and start_moves == 0 and 1 < n_lanes <= ROUTED_CELLS:
+            order = routed_lane_order(view.free, lanes, view.chargers, view.position, moves, self.directions()[best],
+                                      time_limit=seconds, turn_weight=self.turn_weight,
+                                      seed=0 if self.seed is None else self.seed)
+            if order is not None:  # kept where its moves and priced turns cost less
+                routed = Recut(order, view.free, view.chargers, view.covered, moves, start_moves, fields,
+                               battery_free=True, adjacent=False).walk()
+                if self.walk_cost(routed) < self.walk_cost(walk):
+                    walk = routed
+        check = simulate_walk(walk, view.free, view.chargers, view.covered, moves, start_moves)
         if check["violations"] or not check["complete"] or not check["adjacent"]:
             raise InfeasibleMapError(f"the field planner's walk failed its own check ({check}); please report it")
-        return cut
+        return walk

@@ -29,47 +29,53 @@ if TYPE_CHECKING:  # pragma: no cover
 _NEVER = 10**7
 
 
-def charger_sequence(problem: "Problem") -> List[int]:
-    """The chargers in the order the walk visits them: from the robot's, each time the nearest one not yet visited
-    that one charge reaches."""
-    chargers = [int(c) for c in problem.charger_nodes]
-    order, left = [0], [c for c in chargers if c != 0]
+def charger_sequence(charger_distance: np.ndarray, moves: int, first: int = 0) -> List[int]:
+    """The chargers (indices into ``charger_distance``) in the order the walk visits them: from ``first``, each time
+    the nearest one not yet visited that one charge of ``moves`` reaches."""
+    order, left = [first], [c for c in range(len(charger_distance)) if c != first]
     while left:
         here = order[-1]
-        reachable = [c for c in left if problem.distance[here, c] <= problem.moves]
+        reachable = [c for c in left if charger_distance[here, c] <= moves]
         if not reachable:
             break
-        nxt = min(reachable, key=lambda c: problem.distance[here, c])
+        nxt = min(reachable, key=lambda c: charger_distance[here, c])
         order.append(nxt)
         left.remove(nxt)
     return order
 
 
-def solve_sorties(problem: "Problem", time_limit: float, seed: int = 0,
-                  links: bool = True) -> Optional[List[Tuple[int, int, List[int]]]]:
-    """
-    The sorties of ``problem`` as routes of at most ``L`` moves, found by PyVRP within ``time_limit`` seconds (or
-    once the search stops improving): closed routes at every charger and, with ``links``, one route from each
-    charger of :func:`charger_sequence` to the next, so that moving on to the next charger covers cells too (each
-    link vehicle must serve a dummy client that is a copy of its start and that no other vehicle can reach, so the
-    link is always driven).
+#: One sortie of :func:`route_sorties`: (start charger, end charger, [clients in order]), all as indices.
+Route = Tuple[int, int, List[int]]
 
-    :return: ``(start charger node, end charger node, [target nodes in order])`` per route, or None where routing
-        does not apply (the robot is not on a charger with a full battery) or PyVRP found no feasible solution
+
+def route_sorties(distance: np.ndarray, n_chargers: int, moves: int, time_limit: float, seed: int = 0,
+                  links: bool = True, first: int = 0, groups: Optional[Sequence[Sequence[int]]] = None,
+                  penalty: Optional[np.ndarray] = None) -> Optional[List[Route]]:
     """
-    pyvrp = require("pyvrp", "tour", "routing the tour planner's sorties")
+    Sorties as routes of at most ``moves`` from a charger to a charger, found by PyVRP within ``time_limit`` seconds
+    (or once the search stops improving): closed routes at every charger and, with ``links``, one route from each
+    charger of :func:`charger_sequence` (from charger ``first``, the robot's) to the next, so that moving on to the next
+    charger covers cells too (each link vehicle must serve a dummy client that is a copy of its start and that no
+    other vehicle can reach, so the link is always driven).
+
+    :param distance: (n, n) moves from node to node, not necessarily symmetric; nodes ``0 .. n_chargers - 1`` are
+        the chargers, the others the clients
+    :param groups: lists of clients (indices counted from the first client) of which exactly one is served
+        (e.g. one lane piece driven either way); every client not in a group is served
+    :param penalty: (n, n) extra cost of going from node to node, counted in the objective but not in the
+        ``moves`` limit (e.g. turns)
+    :return: the routes, clients counted from the first client, or None where PyVRP found no feasible solution
+    """
+    pyvrp = require("pyvrp", "tour", "routing sorties")
     from pyvrp.stop import MaxRuntime, MultipleCriteria, NoImprovement
 
-    if not problem.is_charger[0] or problem.start_moves or problem.n_targets == 0:
-        return None
-    chargers = [int(c) for c in problem.charger_nodes]
-    depot_of = {node: k for k, node in enumerate(chargers)}
-    targets = list(range(1, problem.n_targets + 1))
-    sequence = charger_sequence(problem) if links else [0]
+    n_clients = len(distance) - n_chargers
+    charger_distance = distance[:n_chargers, :n_chargers]
+    sequence = charger_sequence(charger_distance, moves, first) if links else [first]
     legs = list(zip(sequence[:-1], sequence[1:]))
-    nodes = chargers + targets + [a for a, _ in legs]  # the dummies are copies of their link's start
-    base = np.ascontiguousarray(problem.distance[np.ix_(nodes, nodes)], dtype=np.int64)
-    n_depots, n_real = len(chargers), len(chargers) + len(targets)
+    nodes = list(range(len(distance))) + [a for a, _ in legs]  # the dummies are copies of their link's start
+    base = np.ascontiguousarray(distance[np.ix_(nodes, nodes)], dtype=np.int64)
+    n_real = len(distance)
     matrices = []
     for profile in range(len(legs) + 1):  # profile 0: the closed sorties; profile k: link k - 1 alone
         matrix = base.copy()
@@ -79,28 +85,54 @@ def solve_sorties(problem: "Problem", time_limit: float, seed: int = 0,
                 matrix[:, n_real + j] = _NEVER
                 matrix[n_real + j, n_real + j] = 0
         matrices.append(matrix)
-    vehicle_types = [pyvrp.VehicleType(num_available=len(targets), start_depot=k, end_depot=k,
-                                       max_distance=int(problem.moves), profile=0) for k in range(n_depots)]
-    vehicle_types += [pyvrp.VehicleType(num_available=1, start_depot=depot_of[a], end_depot=depot_of[b],
-                                        max_distance=int(problem.moves), profile=j + 1)
+    extra = (np.zeros_like(base) if penalty is None
+             else np.ascontiguousarray(penalty[np.ix_(nodes, nodes)], dtype=np.int64))
+    vehicle_types = [pyvrp.VehicleType(num_available=max(n_clients, 1), start_depot=k, end_depot=k,
+                                       max_distance=int(moves), unit_duration_cost=int(penalty is not None),
+                                       profile=0) for k in range(n_chargers)]
+    vehicle_types += [pyvrp.VehicleType(num_available=1, start_depot=a, end_depot=b, max_distance=int(moves),
+                                        unit_duration_cost=int(penalty is not None), profile=j + 1)
                       for j, (a, b) in enumerate(legs)]
+    group_of = {client: g for g, members in enumerate(groups or []) for client in members}
+    clients = [pyvrp.Client(location=n_chargers + i, required=i not in group_of, group=group_of.get(i))
+               for i in range(n_clients)]
+    clients += [pyvrp.Client(location=n_real + j) for j in range(len(legs))]
     data = pyvrp.ProblemData(
         locations=[pyvrp.Location(0, 0) for _ in nodes],
-        clients=[pyvrp.Client(location=n_depots + i) for i in range(len(nodes) - n_depots)],
-        depots=[pyvrp.Depot(location=k) for k in range(n_depots)],
+        clients=clients,
+        depots=[pyvrp.Depot(location=k) for k in range(n_chargers)],
         vehicle_types=vehicle_types,
         distance_matrices=matrices,
-        duration_matrices=[np.zeros_like(base) for _ in matrices],
+        duration_matrices=[extra for _ in matrices],
+        groups=[pyvrp.ClientGroup(list(members)) for members in (groups or [])],
     )
     stop = MultipleCriteria([MaxRuntime(float(time_limit)), NoImprovement(200_000)])
     result = pyvrp.solve(data, stop=stop, seed=int(seed), display=False)
     if not result.is_feasible():
         return None
-    routes = []
-    for route in result.best.routes():
-        visits = [targets[a.idx] for a in route.schedule() if a.is_client() and a.idx < len(targets)]
-        routes.append((chargers[route.start_depot()], chargers[route.end_depot()], visits))
-    return routes
+    return [(route.start_depot(), route.end_depot(),
+             [a.idx for a in route.schedule() if a.is_client() and a.idx < n_clients])
+            for route in result.best.routes()]
+
+
+def solve_sorties(problem: "Problem", time_limit: float, seed: int = 0,
+                  links: bool = True) -> Optional[List[Tuple[int, int, List[int]]]]:
+    """
+    :func:`route_sorties` on the tour planner's problem: the chargers are depots, the cells to cover clients.
+
+    :return: ``(start charger node, end charger node, [target nodes in order])`` per route, or None where routing
+        does not apply (the robot is not on a charger with a full battery) or PyVRP found no feasible solution
+    """
+    if not problem.is_charger[0] or problem.start_moves or problem.n_targets == 0:
+        return None
+    chargers = [int(c) for c in problem.charger_nodes]
+    targets = list(range(1, problem.n_targets + 1))
+    nodes = chargers + targets
+    routes = route_sorties(problem.distance[np.ix_(nodes, nodes)], len(chargers), int(problem.moves), time_limit,
+                           seed, links, first=chargers.index(0))
+    if routes is None:
+        return None
+    return [(chargers[a], chargers[b], [targets[i] for i in visits]) for a, b, visits in routes]
 
 
 def chain_routes(problem: "Problem", routes: Sequence[Tuple[int, int, List[int]]]) -> List[int]:

@@ -236,12 +236,13 @@ class Recut:
     """
     :func:`shorten_walk` in two steps: the constructor runs the sortie program (``length``: the new walk's
     moves), :meth:`walk` lays out the cells. A search that re-cuts many walks lays out only the one it keeps.
-    The parameters are :func:`shorten_walk`'s.
+    The parameters are :func:`shorten_walk`'s; with ``adjacent=False``, ``walk`` is the cells to cover in order, not
+    necessarily one move apart, and the ways between them are the program's to find (use it with ``battery_free``).
     """
 
     def __init__(self, walk: Sequence[Cell], free: np.ndarray, chargers: np.ndarray, covered: np.ndarray,
                  moves: int, start_moves: int = 0, charger_fields: Optional[np.ndarray] = None,
-                 battery_free: bool = False) -> None:
+                 battery_free: bool = False, adjacent: bool = True) -> None:
         self.free, self.moves = free, moves
         charger_cells = [tuple(int(v) for v in c) for c in np.argwhere(chargers & free)]
         self.fields = charger_fields_of(free, chargers) if charger_fields is None else charger_fields
@@ -249,7 +250,10 @@ class Recut:
         indices = first_visits(self.given, covered)
         self.order = [self.given[i] for i in indices]
         rows, cols = np.array([c[0] for c in self.order]), np.array([c[1] for c in self.order])
-        stretch = np.diff(indices)  # the walk's own way between two first visits bounds the leg: search no further
+        if adjacent:  # the walk's own way between two first visits bounds the leg: search no further
+            stretch = np.diff(indices)
+        else:
+            stretch = np.full(len(indices) - 1, free.size, dtype=np.int64)
         self.leg = _leg_lengths(np.ascontiguousarray(free, dtype=np.bool_).ravel(), free.shape[1],
                                 rows * free.shape[1] + cols, stretch.astype(np.int64))
         self.charger_distance = self.fields[:, [c[0] for c in charger_cells],
