@@ -6,7 +6,8 @@ import pytest
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.planners import PLANNERS, BoustrophedonPlanner, FieldPlanner, GreedyPlanner
-from sb3_ecpp.planners.field import lane_pieces, lane_segments, lane_walk, routed_lane_order, walk_turns
+from sb3_ecpp.planners.field import (lane_pieces, lane_segments, lane_walk, routed_lane_order,
+                                     split_into_closed_routes, walk_turns)
 from sb3_ecpp.planners.sorties import Recut, charger_fields_of
 from sb3_ecpp.planners.walks import simulate_walk
 
@@ -134,3 +135,21 @@ def test_it_refuses_a_bad_routing_time_or_turn_weight():
         FieldPlanner(env, routing_time=-1)
     with pytest.raises(ValueError, match="turn_weight must be a whole number of moves >= 0, got 0.5"):
         FieldPlanner(env, turn_weight=0.5)
+
+
+def test_split_into_closed_routes_takes_the_fewest_moves_and_leaves_out_what_no_route_reaches():
+    x = np.array([0, 1, 2, 3, 4])  # a charger at 0, four clients along a line
+    distance = np.abs(x[:, None] - x[None, :])
+    assert split_into_closed_routes([0, 1, 2, 3], distance, 1, 8) == [(0, 0, [0, 1, 2, 3])]
+    assert split_into_closed_routes([0, 1, 2, 3], distance, 1, 6) == [(0, 0, [0, 1, 2])]
+    assert split_into_closed_routes([0, 1, 2, 3], distance, 1, 4) == [(0, 0, [0, 1])]  # not [0] and [1]: 6 moves
+
+
+def test_routing_started_from_the_lane_walk_is_safe_and_covering():
+    free, chargers, covered = _binding_field()
+    walk = lane_walk(free, free, (0, 0))
+    order = routed_lane_order(free, free, chargers, (0, 0), 60, time_limit=1.0, walk=walk)
+    routed = Recut(order, free, chargers, covered, 60, 0, charger_fields_of(free, chargers), battery_free=True,
+                   adjacent=False).walk()
+    check = simulate_walk(routed, free, chargers, covered, 60)
+    assert check["violations"] == 0 and check["complete"] and check["adjacent"]

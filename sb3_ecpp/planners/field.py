@@ -187,9 +187,64 @@ def lane_tasks(pieces: np.ndarray) -> Tuple[List[List[Cell]], List[List[int]]]:
     return tasks, groups
 
 
+def _tasks_in_walk_order(tasks: List[List[Cell]], groups: List[List[int]], walk: Sequence[Cell]) -> List[int]:
+    """Of each group, the task that drives its piece the way ``walk`` first reaches its ends, in that order."""
+    first_seen = {}
+    for i, cell in enumerate(walk):
+        first_seen.setdefault(cell, i)
+    chosen = []
+    for group in groups:
+        ways = [tasks[t] for t in group]
+        a, b = first_seen.get(ways[0][0], len(walk)), first_seen.get(ways[0][-1], len(walk))
+        chosen.append((min(a, b), group[0] if a <= b or len(group) == 1 else group[1]))
+    return [task for _, task in sorted(chosen)]
+
+
+def split_into_closed_routes(sequence: Sequence[int], distance: np.ndarray, n_chargers: int,
+                             moves: int) -> List[Tuple[int, int, List[int]]]:
+    """
+    The fewest-moves split of a sequence of clients into closed routes of at most ``moves``, each at the charger
+    that serves its stretch best (a dynamic program over where the routes end).
+
+    :param distance: (n, n) moves between nodes, the chargers first (as for
+        :func:`~sb3_ecpp.planners.sortie_routing.route_sorties`)
+    :return: ``(charger, charger, [clients])`` routes, clients counted from the first client; a client no route
+        reaches is left out (the search will place it)
+    """
+    nodes = [n_chargers + t for t in sequence]
+    n = len(nodes)
+    skip = 10 * moves  # leaving a client out costs more than any route
+    best = np.full(n + 1, np.iinfo(np.int64).max // 4, dtype=np.int64)
+    best[0] = 0
+    came = [(-1, -1)] * (n + 1)
+    for i in range(n):
+        if best[i] + skip < best[i + 1]:
+            best[i + 1], came[i + 1] = best[i] + skip, (i, -1)
+        out = distance[:n_chargers, nodes[i]].astype(np.int64)
+        inner = 0
+        for j in range(i, n):
+            if j > i:
+                inner += int(distance[nodes[j - 1], nodes[j]])
+            if inner + int(out.min()) > moves:
+                break
+            total = out + inner + distance[nodes[j], :n_chargers]
+            charger = int(np.argmin(total))
+            if total[charger] <= moves and best[i] + total[charger] < best[j + 1]:
+                best[j + 1], came[j + 1] = best[i] + total[charger], (i, charger)
+    routes = []
+    j = n
+    while j > 0:
+        i, charger = came[j]
+        if charger >= 0:
+            routes.append((charger, charger, list(sequence[i:j])))
+        j = i
+    return routes[::-1]
+
+
 def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarray, start: Cell, moves: int,
                       transpose: bool = False, piece_length: Optional[int] = None, time_limit: float = 10.0,
-                      turn_weight: int = 1, seed: int = 0) -> Optional[List[Cell]]:
+                      turn_weight: int = 1, seed: int = 0, walk: Optional[Sequence[Cell]] = None
+                      ) -> Optional[List[Cell]]:
     """
     The lanes of ``to_cover`` cut into pieces and routed into sorties as a vehicle-routing problem: the chargers are
     depots, each piece is a client driven one way or the other (a client group, :func:`lane_tasks`), a route is at most ``moves`` long from a charger to a charger, and a
@@ -202,6 +257,8 @@ def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarr
     :param piece_length: the most cells of a piece (default: a tenth of a charge, or more on large fields so that
         there are at most :data:`ROUTED_PIECES` pieces)
     :param time_limit: seconds for PyVRP
+    :param walk: a covering walk of these lanes (:func:`lane_walk`'s) whose order of the pieces, split into
+        sorties, the search starts from
     :return: the cells to cover in the order the routes drive them (``start`` first), for the sortie program to cut;
         None when PyVRP found no feasible routes
     """
@@ -243,8 +300,12 @@ def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarr
                 penalty[m + u, m + v] = 0
     np.fill_diagonal(penalty, 0)
     robot = charger_cells.index(here)
+    initial = None
+    if walk is not None:
+        sequence = _tasks_in_walk_order(tasks, groups, [(c, r) for r, c in walk] if transpose else walk)
+        initial = split_into_closed_routes(sequence, distance, m, moves)
     routes = route_sorties(distance, m, moves, time_limit, seed, links=True, first=robot, groups=groups,
-                           penalty=penalty)
+                           penalty=penalty, initial=initial)
     if routes is None:
         return None
     closed: dict = {}
@@ -338,7 +399,7 @@ class FieldPlanner(WalkPlanner):
         if seconds > 0 and view.chargers[view.position] and start_moves == 0 and 1 < n_lanes <= ROUTED_CELLS:
             order = routed_lane_order(view.free, lanes, view.chargers, view.position, moves, self.directions()[best],
                                       time_limit=seconds, turn_weight=self.turn_weight,
-                                      seed=0 if self.seed is None else self.seed)
+                                      seed=0 if self.seed is None else self.seed, walk=walks[best])
             if order is not None:  # kept where its moves and priced turns cost less
                 routed = Recut(order, view.free, view.chargers, view.covered, moves, start_moves, fields,
                                battery_free=True, adjacent=False).walk()

@@ -50,7 +50,8 @@ Route = Tuple[int, int, List[int]]
 
 def route_sorties(distance: np.ndarray, n_chargers: int, moves: int, time_limit: float, seed: int = 0,
                   links: bool = True, first: int = 0, groups: Optional[Sequence[Sequence[int]]] = None,
-                  penalty: Optional[np.ndarray] = None) -> Optional[List[Route]]:
+                  penalty: Optional[np.ndarray] = None,
+                  initial: Optional[Sequence[Route]] = None) -> Optional[List[Route]]:
     """
     Sorties as routes of at most ``moves`` from a charger to a charger, found by PyVRP within ``time_limit`` seconds
     (or once the search stops improving): closed routes at every charger and, with ``links``, one route from each
@@ -64,6 +65,8 @@ def route_sorties(distance: np.ndarray, n_chargers: int, moves: int, time_limit:
         (e.g. one lane piece driven either way); every client not in a group is served
     :param penalty: (n, n) extra cost of going from node to node, counted in the objective but not in the
         ``moves`` limit (e.g. turns)
+    :param initial: closed routes to start the search from (e.g. a walk the caller has, split into sorties); the
+        search starts from random solutions as well
     :return: the routes, clients counted from the first client, or None where PyVRP found no feasible solution
     """
     pyvrp = require("pyvrp", "tour", "routing sorties")
@@ -107,7 +110,12 @@ def route_sorties(distance: np.ndarray, n_chargers: int, moves: int, time_limit:
         groups=[pyvrp.ClientGroup(list(members)) for members in (groups or [])],
     )
     stop = MultipleCriteria([MaxRuntime(float(time_limit)), NoImprovement(200_000)])
-    result = pyvrp.solve(data, stop=stop, seed=int(seed), display=False)
+    start = None
+    if initial is not None:
+        routes = [pyvrp.Route(data, list(visits), a) for a, b, visits in initial if visits]
+        routes += [pyvrp.Route(data, [n_clients + j], n_chargers + j) for j in range(len(legs))]
+        start = pyvrp.Solution(data, routes)
+    result = pyvrp.solve(data, stop=stop, seed=int(seed), display=False, initial_solution=start)
     if not result.is_feasible():
         return None
     return [(route.start_depot(), route.end_depot(),
