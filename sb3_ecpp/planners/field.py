@@ -36,10 +36,6 @@ from sb3_ecpp.planners.walks import InfeasibleMapError, moves_per_charge, simula
 #: A lane segment: (line, first, last) -- the row (or column) and the first and last cell along it.
 Segment = Tuple[int, int, int]
 
-#: About how many lane pieces :func:`routed_lane_order` routes: fewer, longer pieces on larger fields keep the
-#: routing problem small enough for PyVRP to improve it in seconds.
-ROUTED_PIECES = 300
-
 #: The most cells to cover for which the field planner routes its lane pieces: beyond, the pieces grow too long
 #: for one charge to reach and drive the far ones, and the lanes are cut into sorties as they are.
 ROUTED_CELLS = 40_000
@@ -129,12 +125,16 @@ def walk_turns(walk: Sequence[Cell]) -> int:
     return int((~same & ~reverse).sum() + 2 * reverse.sum())
 
 
-def lane_pieces(segments: np.ndarray, piece_length: int) -> np.ndarray:
-    """Each ``(line, first, last)`` segment cut into pieces of at most ``piece_length`` cells, as equal as may be."""
+def lane_pieces(segments: np.ndarray, piece_length) -> np.ndarray:
+    """
+    Each ``(line, first, last)`` segment cut into pieces of at most ``piece_length`` cells (one number, or one per
+    segment), as equal as may be.
+    """
     pieces = []
-    for line, first, last in segments:
+    limits = np.broadcast_to(np.asarray(piece_length, dtype=np.int64), (len(segments),))
+    for (line, first, last), limit in zip(segments, limits):
         n = int(last - first + 1)
-        k = -(-n // piece_length)
+        k = -(-n // int(limit))
         bounds = first + (np.arange(k + 1) * n) // k
         pieces += [(int(line), int(bounds[i]), int(bounds[i + 1] - 1)) for i in range(k)]
     return np.array(pieces, dtype=np.int64).reshape(-1, 3)
@@ -254,8 +254,9 @@ def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarr
 
     :param start: the robot's cell, a charger
     :param transpose: lanes along the columns instead of the rows
-    :param piece_length: the most cells of a piece (default: a tenth of a charge, or more on large fields so that
-        there are at most :data:`ROUTED_PIECES` pieces)
+    :param piece_length: the most cells of a piece (default: per lane segment, the longest piece a sortie from
+        the nearest charger drives with half its charge left over -- ``(moves - 2 * farthest way home) / 2`` --
+        at least a tenth of a charge: whole lanes where the chargers are near, shorter pieces far from them)
     :param time_limit: seconds for PyVRP
     :param walk: a covering walk of these lanes (:func:`lane_walk`'s) whose order of the pieces, split into
         sorties, the search starts from
@@ -266,9 +267,12 @@ def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarr
 
     grid, cover, charger_grid = (free.T, to_cover.T, chargers.T) if transpose else (free, to_cover, chargers)
     here = (start[1], start[0]) if transpose else start
+    segments = np.array(lane_segments(cover), dtype=np.int64).reshape(-1, 3)
     if piece_length is None:
-        piece_length = max(4, moves // 10, -(-int(cover.sum()) // ROUTED_PIECES))
-    pieces = lane_pieces(np.array(lane_segments(cover), dtype=np.int64).reshape(-1, 3), piece_length)
+        home = bfs_distances(grid, [tuple(int(v) for v in c) for c in np.argwhere(charger_grid & grid)])
+        farthest = np.array([home[line, first:last + 1].max() for line, first, last in segments], dtype=np.int64)
+        piece_length = np.maximum(max(4, moves // 10), (moves - 2 * farthest) // 2)
+    pieces = lane_pieces(segments, piece_length)
     tasks, groups = lane_tasks(pieces)
     charger_cells = [tuple(int(v) for v in c) for c in np.argwhere(charger_grid & grid)]
     m, n = len(charger_cells), len(tasks)
