@@ -6,8 +6,8 @@ import pytest
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.planners import PLANNERS, BoustrophedonPlanner, FieldPlanner, GreedyPlanner
-from sb3_ecpp.planners.field import (lane_pieces, lane_segments, lane_walk, routed_lane_order,
-                                     split_into_closed_routes, walk_turns)
+from sb3_ecpp.planners.field import lane_pieces, lane_segments, lane_walk, routed_lane_order, walk_turns
+from sb3_ecpp.planners.sortie_routing import split_into_closed_routes
 from sb3_ecpp.planners.sorties import Recut, charger_fields_of
 from sb3_ecpp.planners.walks import simulate_walk
 

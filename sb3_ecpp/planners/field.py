@@ -200,47 +200,6 @@ def _tasks_in_walk_order(tasks: List[List[Cell]], groups: List[List[int]], walk:
     return [task for _, task in sorted(chosen)]
 
 
-def split_into_closed_routes(sequence: Sequence[int], distance: np.ndarray, n_chargers: int,
-                             moves: int) -> List[Tuple[int, int, List[int]]]:
-    """
-    The fewest-moves split of a sequence of clients into closed routes of at most ``moves``, each at the charger
-    that serves its stretch best (a dynamic program over where the routes end).
-
-    :param distance: (n, n) moves between nodes, the chargers first (as for
-        :func:`~sb3_ecpp.planners.sortie_routing.route_sorties`)
-    :return: ``(charger, charger, [clients])`` routes, clients counted from the first client; a client no route
-        reaches is left out (the search will place it)
-    """
-    nodes = [n_chargers + t for t in sequence]
-    n = len(nodes)
-    skip = 10 * moves  # leaving a client out costs more than any route
-    best = np.full(n + 1, np.iinfo(np.int64).max // 4, dtype=np.int64)
-    best[0] = 0
-    came = [(-1, -1)] * (n + 1)
-    for i in range(n):
-        if best[i] + skip < best[i + 1]:
-            best[i + 1], came[i + 1] = best[i] + skip, (i, -1)
-        out = distance[:n_chargers, nodes[i]].astype(np.int64)
-        inner = 0
-        for j in range(i, n):
-            if j > i:
-                inner += int(distance[nodes[j - 1], nodes[j]])
-            if inner + int(out.min()) > moves:
-                break
-            total = out + inner + distance[nodes[j], :n_chargers]
-            charger = int(np.argmin(total))
-            if total[charger] <= moves and best[i] + total[charger] < best[j + 1]:
-                best[j + 1], came[j + 1] = best[i] + total[charger], (i, charger)
-    routes = []
-    j = n
-    while j > 0:
-        i, charger = came[j]
-        if charger >= 0:
-            routes.append((charger, charger, list(sequence[i:j])))
-        j = i
-    return routes[::-1]
-
-
 def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarray, start: Cell, moves: int,
                       transpose: bool = False, piece_length: Optional[int] = None, time_limit: float = 10.0,
                       turn_weight: int = 1, seed: int = 0, walk: Optional[Sequence[Cell]] = None
@@ -263,7 +222,7 @@ def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarr
     :return: the cells to cover in the order the routes drive them (``start`` first), for the sortie program to cut;
         None when PyVRP found no feasible routes
     """
-    from sb3_ecpp.planners.sortie_routing import charger_sequence, route_sorties
+    from sb3_ecpp.planners.sortie_routing import charger_sequence, route_sorties, split_into_closed_routes
 
     grid, cover, charger_grid = (free.T, to_cover.T, chargers.T) if transpose else (free, to_cover, chargers)
     here = (start[1], start[0]) if transpose else start

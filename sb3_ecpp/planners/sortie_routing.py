@@ -123,10 +123,52 @@ def route_sorties(distance: np.ndarray, n_chargers: int, moves: int, time_limit:
             for route in result.best.routes()]
 
 
-def solve_sorties(problem: "Problem", time_limit: float, seed: int = 0,
-                  links: bool = True) -> Optional[List[Tuple[int, int, List[int]]]]:
+def split_into_closed_routes(sequence: Sequence[int], distance: np.ndarray, n_chargers: int,
+                             moves: int) -> List[Tuple[int, int, List[int]]]:
+    """
+    The fewest-moves split of a sequence of clients into closed routes of at most ``moves``, each at the charger
+    that serves its stretch best (a dynamic program over where the routes end).
+
+    :param distance: (n, n) moves between nodes, the chargers first (as for :func:`route_sorties`)
+    :return: ``(charger, charger, [clients])`` routes, clients counted from the first client; a client no route
+        reaches is left out (the search will place it)
+    """
+    nodes = [n_chargers + t for t in sequence]
+    n = len(nodes)
+    skip = 10 * moves  # leaving a client out costs more than any route
+    best = np.full(n + 1, np.iinfo(np.int64).max // 4, dtype=np.int64)
+    best[0] = 0
+    came = [(-1, -1)] * (n + 1)
+    for i in range(n):
+        if best[i] + skip < best[i + 1]:
+            best[i + 1], came[i + 1] = best[i] + skip, (i, -1)
+        out = distance[:n_chargers, nodes[i]].astype(np.int64)
+        inner = 0
+        for j in range(i, n):
+            if j > i:
+                inner += int(distance[nodes[j - 1], nodes[j]])
+            if inner + int(out.min()) > moves:
+                break
+            total = out + inner + distance[nodes[j], :n_chargers]
+            charger = int(np.argmin(total))
+            if total[charger] <= moves and best[i] + total[charger] < best[j + 1]:
+                best[j + 1], came[j + 1] = best[i] + total[charger], (i, charger)
+    routes = []
+    j = n
+    while j > 0:
+        i, charger = came[j]
+        if charger >= 0:
+            routes.append((charger, charger, list(sequence[i:j])))
+        j = i
+    return routes[::-1]
+
+
+def solve_sorties(problem: "Problem", time_limit: float, seed: int = 0, links: bool = True,
+                  start_from: Optional[Sequence[int]] = None) -> Optional[List[Tuple[int, int, List[int]]]]:
     """
     :func:`route_sorties` on the tour planner's problem: the chargers are depots, the cells to cover clients.
+
+    :param start_from: a covering order (nodes) whose fewest-moves split into closed routes the search starts from
 
     :return: ``(start charger node, end charger node, [target nodes in order])`` per route, or None where routing
         does not apply (the robot is not on a charger with a full battery) or PyVRP found no feasible solution
@@ -136,8 +178,14 @@ def solve_sorties(problem: "Problem", time_limit: float, seed: int = 0,
     chargers = [int(c) for c in problem.charger_nodes]
     targets = list(range(1, problem.n_targets + 1))
     nodes = chargers + targets
-    routes = route_sorties(problem.distance[np.ix_(nodes, nodes)], len(chargers), int(problem.moves), time_limit,
-                           seed, links, first=chargers.index(0))
+    distance = problem.distance[np.ix_(nodes, nodes)]
+    initial = None
+    if start_from is not None:
+        client_of = {node: i for i, node in enumerate(targets)}
+        sequence = [client_of[node] for node in start_from if node in client_of]
+        initial = split_into_closed_routes(sequence, distance, len(chargers), int(problem.moves))
+    routes = route_sorties(distance, len(chargers), int(problem.moves), time_limit, seed, links,
+                           first=chargers.index(0), initial=initial)
     if routes is None:
         return None
     return [(chargers[a], chargers[b], [targets[i] for i in visits]) for a, b, visits in routes]

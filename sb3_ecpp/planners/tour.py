@@ -368,7 +368,8 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     :param seed: seed of the restarts' relabelling (and of the routing search)
     :param routing_time: seconds for solving the sorties as a vehicle-routing problem
         (:mod:`sb3_ecpp.planners.sortie_routing`, PyVRP) when the robot starts on a charger with a full battery; its
-        walk is kept where it is shorter (0: no routing). It pays where the battery binds hard.
+        walk is kept where it is shorter (0: no routing). The search starts from the covering walk's sorties as well
+        as from random ones. It pays where the battery binds hard.
     :raises InfeasibleMapError: a cell out of the battery's reach
     """
     if setting not in SETTINGS:
@@ -395,7 +396,7 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     if routing_time > 0 and not no_battery:
         from sb3_ecpp.planners.sortie_routing import chain_routes, solve_sorties
 
-        routes = solve_sorties(problem, routing_time, seed)
+        routes = solve_sorties(problem, routing_time, seed, start_from=order)
         if routes is not None:
             routed = chain_routes(problem, routes)
             routed_split = split_into_sorties(problem, routed)
