@@ -364,7 +364,8 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     :param start_moves: moves already used since the last charge
     :param setting: ``"fast"`` (one covering walk, cut into sorties) or ``"quality"`` (polished until
         ``time_limit``)
-    :param time_limit: seconds the quality setting may spend (default 30)
+    :param time_limit: seconds the quality setting may spend in all, routing included (default 30): the routing
+        gets what is left of it, and no restart of the polish begins that would likely end past it
     :param seed: seed of the restarts' relabelling (and of the routing search)
     :param routing_time: seconds for solving the sorties as a vehicle-routing problem
         (:mod:`sb3_ecpp.planners.sortie_routing`, PyVRP) when the robot starts on a charger with a full battery; its
@@ -375,6 +376,7 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     if setting not in SETTINGS:
         raise ValueError(f"setting must be one of {SETTINGS}, got {setting!r}")
     begin = time.perf_counter()
+    deadline = begin + (30.0 if time_limit is None else float(time_limit)) if setting == "quality" else np.inf
     no_battery = moves is None
     problem = build_problem(free, chargers, start, covered, 10**9 if no_battery else moves, start_moves)
     far = out_of_reach(problem)
@@ -396,7 +398,8 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     if routing_time > 0 and not no_battery:
         from sb3_ecpp.planners.sortie_routing import chain_routes, solve_sorties
 
-        routes = solve_sorties(problem, routing_time, seed, start_from=order)
+        seconds = min(routing_time, deadline - time.perf_counter())
+        routes = solve_sorties(problem, seconds, seed, start_from=order) if seconds > 0 else None
         if routes is not None:
             routed = chain_routes(problem, routes)
             routed_split = split_into_sorties(problem, routed)
@@ -406,7 +409,6 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
         raise InfeasibleMapError(f"no safe walk from {start} with {moves - start_moves} moves of charge left")
     restarts = 0
     if setting == "quality":
-        deadline = begin + (30.0 if time_limit is None else float(time_limit))
         # from the mission's start a walk as long as the lower bound is optimal: no polishing can shorten it
         at_start = bool(chargers[start]) and int(covered[free].sum()) <= int(covered[start])
         bound = lower_bound(GridMap(~free, chargers & free, start)) if at_start else 0
@@ -421,18 +423,21 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
 def polish(problem: Problem, order: List[int], split: Split, deadline: float, rng: np.random.Generator,
            bound: int = 0) -> Tuple[List[int], Split, int]:
     """
-    Restarts of LKH on relabelled cells, keeping the order whose split is shortest, until ``deadline`` or until
-    a walk as short as ``bound``. Grid graphs have many covering walks of the same length; the restarts find
-    the ones whose turns pass the chargers when the battery needs them.
+    Restarts of LKH on relabelled cells, keeping the order whose split is shortest, until ``deadline`` (no restart
+    begins that would end past it, judged by the last one's time) or until a walk as short as ``bound``. Grid graphs
+    have many covering walks of the same length; the restarts find the ones whose turns pass the chargers when the
+    battery needs them.
     """
     best_order, best = order, split
-    restarts = 0
-    while time.perf_counter() < deadline and best.length > bound:
+    restarts, last = 0, 0.0
+    while time.perf_counter() + last < deadline and best.length > bound:
+        began = time.perf_counter()
         candidate = covering_order(problem, relabel=rng)
         restarts += 1
         found = split_into_sorties(problem, candidate)
         if found is not None and found.length < best.length:
             best_order, best = candidate, found
+        last = time.perf_counter() - began
     return best_order, best, restarts
 
 
