@@ -350,6 +350,11 @@ class TourPlan:
     planning_time_s: float
 
 
+#: What the quality setting keeps of its time limit for what follows the routing (chaining, cutting, laying out
+#: and checking the walk).
+_LAYOUT_SECONDS = 1.0
+
+
 def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.ndarray, moves: Optional[int],
               start_moves: int = 0, setting: str = "fast", time_limit: Optional[float] = None,
               seed: int = 0, routing_time: float = 0.0) -> TourPlan:
@@ -398,7 +403,7 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     if routing_time > 0 and not no_battery:
         from sb3_ecpp.planners.sortie_routing import chain_routes, solve_sorties
 
-        seconds = min(routing_time, deadline - time.perf_counter())
+        seconds = min(routing_time, deadline - time.perf_counter() - _LAYOUT_SECONDS)
         routes = solve_sorties(problem, seconds, seed, start_from=order) if seconds > 0 else None
         if routes is not None:
             routed = chain_routes(problem, routes)
