@@ -7,7 +7,7 @@ from the base on one core and replayed under the env's rules (`simulate_walk`) b
 `results/sortie_routing.csv` as each field finishes, and a field already there is skipped: the script resumes.
 
 Usage: python benchmarks/sortie_routing.py [--fields 0 1 ... 9] [--fast-routing 5] [--quality-seconds 60]
-       [--quality-routing 30]
+       [--quality-routing 60]
 """
 
 from __future__ import annotations
@@ -67,7 +67,10 @@ def main() -> None:
     parser.add_argument("--fields", type=int, nargs="+", default=list(range(10)), choices=range(10))
     parser.add_argument("--fast-routing", type=float, default=5.0, help="routing seconds of the fast setting")
     parser.add_argument("--quality-seconds", type=float, default=60.0, help="time limit of the quality setting")
-    parser.add_argument("--quality-routing", type=float, default=30.0, help="routing seconds within it")
+    parser.add_argument("--quality-routing", type=float, default=60.0,
+                        help="most routing seconds within it (the routing gets at most what is left of the limit)")
+    parser.add_argument("--report", action="store_true", help="only write the table from the rows on disk")
+    parser.add_argument("--note", default="", help="a line added to the table's notes (e.g. how the rows were run)")
     args = parser.parse_args()
 
     raw = RESULTS / "sortie_routing.csv"
@@ -75,16 +78,22 @@ def main() -> None:
     if raw.exists():
         with open(raw, newline="") as f:
             done = list(csv.DictReader(f))
-    for i in args.fields:
+    for i in [] if args.report else args.fields:
         if any(int(row["field"]) == i for row in done):
             continue
         rows = rows_for(i, args.fast_routing, args.quality_seconds, args.quality_routing)
         done += rows
         for row in rows:
             print(row, flush=True)
-        write_results("sortie_routing", "The tour planner with its sorties routed, on ten 30x30 fields where the "
-                      "battery binds", sorted(done, key=lambda r: (int(r["field"]), r["method"])), COLUMNS,
-                      notes=summary(done))
+        report(done, args.note)
+    if args.report:
+        report(done, args.note)
+
+
+def report(rows, note: str = "") -> None:
+    write_results("sortie_routing", "The tour planner with its sorties routed, on ten 30x30 fields where the "
+                  "battery binds", sorted(rows, key=lambda r: (int(r["field"]), r["method"])), COLUMNS,
+                  notes=summary(rows) + (f"\n\n{note}" if note else ""))
 
 
 def summary(rows) -> str:
@@ -94,7 +103,9 @@ def summary(rows) -> str:
         times = [float(r["seconds"]) for r in rows if r["method"] == method]
         lines.append(f"- {method}: {np.mean(ratios):.3f}x (worst {max(ratios):.3f}x) over {len(ratios)} fields, "
                      f"{np.mean(times):.1f} s mean, {max(times):.1f} s max")
-    lines += ["", f"One core per plan; the machine ({machine()}) ran a training job on its second core and, at times, tests and other benchmarks besides: the times are upper bounds."]
+    lines += ["", f"One core per plan; the machine ({machine()}) ran a training job on its second core and, at times, "
+              "tests and other benchmarks besides: the times are upper bounds. The routing's search starts from the "
+              "covering walk's sorties (split into closed routes) as well as from random ones."]
     return "\n".join(lines)
 
 
