@@ -391,7 +391,9 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
             f"{len(far)} cells cannot be covered safely with {moves} moves per charge: visiting one and getting back "
             f"to a charger takes more (e.g. {shown}); raise max_energy or add chargers"
         )
+    lkh_began = time.perf_counter()
     order = covering_order(problem)
+    lkh_seconds = time.perf_counter() - lkh_began
     covering = int(problem.distance[order[:-1], order[1:]].sum() + problem.home[order[-1]])
     if no_battery:  # the walk so far never exceeds the covering walk: the DP needs no larger state
         problem.moves = covering
@@ -417,7 +419,8 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
         # from the mission's start a walk as long as the lower bound is optimal: no polishing can shorten it
         at_start = bool(chargers[start]) and int(covered[free].sum()) <= int(covered[start])
         bound = lower_bound(GridMap(~free, chargers & free, start)) if at_start else 0
-        order, split, restarts = polish(problem, order, split, deadline, np.random.default_rng(seed), bound)
+        order, split, restarts = polish(problem, order, split, deadline, np.random.default_rng(seed), bound,
+                                        lkh_seconds)
     walk = expand_walk(problem, free, order, split)
     check = simulate_walk(walk, free, chargers, covered, problem.moves, start_moves)
     if not (check["violations"] == 0 and check["complete"] and check["ends_on_charger"] and check["adjacent"]):
@@ -426,15 +429,15 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
 
 
 def polish(problem: Problem, order: List[int], split: Split, deadline: float, rng: np.random.Generator,
-           bound: int = 0) -> Tuple[List[int], Split, int]:
+           bound: int = 0, restart_seconds: float = 0.0) -> Tuple[List[int], Split, int]:
     """
     Restarts of LKH on relabelled cells, keeping the order whose split is shortest, until ``deadline`` (no restart
-    begins that would end past it, judged by the last one's time) or until a walk as short as ``bound``. Grid graphs
-    have many covering walks of the same length; the restarts find the ones whose turns pass the chargers when the
-    battery needs them.
+    begins that would end past it, judged by the last one's time, at first by ``restart_seconds``) or until a walk
+    as short as ``bound``. Grid graphs have many covering walks of the same length; the restarts find the ones
+    whose turns pass the chargers when the battery needs them.
     """
     best_order, best = order, split
-    restarts, last = 0, 0.0
+    restarts, last = 0, restart_seconds
     while time.perf_counter() + last < deadline and best.length > bound:
         began = time.perf_counter()
         candidate = covering_order(problem, relabel=rng)
