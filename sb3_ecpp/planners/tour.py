@@ -402,7 +402,12 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     greedy_split = split_into_sorties(problem, greedy) if len(greedy) == problem.n_targets + 1 else None
     if greedy_split is not None and (split is None or greedy_split.length < split.length):
         order, split = greedy, greedy_split
-    if routing_time > 0 and not no_battery:
+    bound = 0
+    if setting == "quality" or routing_time > 0:
+        # from the mission's start a walk as long as the lower bound is optimal: nothing can shorten it
+        at_start = bool(chargers[start]) and int(covered[free].sum()) <= int(covered[start])
+        bound = lower_bound(GridMap(~free, chargers & free, start)) if at_start else 0
+    if routing_time > 0 and not no_battery and (split is None or split.length > bound):
         from sb3_ecpp.planners.sortie_routing import chain_routes, solve_sorties
 
         seconds = min(routing_time, deadline - time.perf_counter() - _LAYOUT_SECONDS)
@@ -416,9 +421,6 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
         raise InfeasibleMapError(f"no safe walk from {start} with {moves - start_moves} moves of charge left")
     restarts = 0
     if setting == "quality":
-        # from the mission's start a walk as long as the lower bound is optimal: no polishing can shorten it
-        at_start = bool(chargers[start]) and int(covered[free].sum()) <= int(covered[start])
-        bound = lower_bound(GridMap(~free, chargers & free, start)) if at_start else 0
         order, split, restarts = polish(problem, order, split, deadline, np.random.default_rng(seed), bound,
                                         lkh_seconds)
     walk = expand_walk(problem, free, order, split)
