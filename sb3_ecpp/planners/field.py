@@ -202,8 +202,8 @@ def _tasks_in_walk_order(tasks: List[List[Cell]], groups: List[List[int]], walk:
 
 def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarray, start: Cell, moves: int,
                       transpose: bool = False, piece_length: Optional[int] = None, time_limit: float = 10.0,
-                      turn_weight: int = 1, seed: int = 0, walk: Optional[Sequence[Cell]] = None
-                      ) -> Optional[List[Cell]]:
+                      turn_weight: int = 1, seed: int = 0, walk: Optional[Sequence[Cell]] = None,
+                      max_iterations: Optional[int] = None) -> Optional[List[Cell]]:
     """
     The lanes of ``to_cover`` cut into pieces and routed into sorties as a vehicle-routing problem: the chargers are
     depots, each piece is a client driven one way or the other (a client group, :func:`lane_tasks`), a route is at most ``moves`` long from a charger to a charger, and a
@@ -219,6 +219,8 @@ def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarr
     :param time_limit: seconds for PyVRP
     :param walk: a covering walk of these lanes (:func:`lane_walk`'s) whose order of the pieces, split into
         sorties, the search starts from
+    :param max_iterations: PyVRP's iterations at most, besides the time limit (see
+        :func:`~sb3_ecpp.planners.sortie_routing.route_sorties`)
     :return: the cells to cover in the order the routes drive them (``start`` first), for the sortie program to cut;
         None when PyVRP found no feasible routes
     """
@@ -268,7 +270,7 @@ def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarr
         sequence = _tasks_in_walk_order(tasks, groups, [(c, r) for r, c in walk] if transpose else walk)
         initial = split_into_closed_routes(sequence, distance, m, moves)
     routes = route_sorties(distance, m, moves, time_limit, seed, links=True, first=robot, groups=groups,
-                           penalty=penalty, initial=initial)
+                           penalty=penalty, initial=initial, max_iterations=max_iterations)
     if routes is None:
         return None
     closed: dict = {}

@@ -51,7 +51,8 @@ Route = Tuple[int, int, List[int]]
 def route_sorties(distance: np.ndarray, n_chargers: int, moves: int, time_limit: float, seed: int = 0,
                   links: bool = True, first: int = 0, groups: Optional[Sequence[Sequence[int]]] = None,
                   penalty: Optional[np.ndarray] = None,
-                  initial: Optional[Sequence[Route]] = None) -> Optional[List[Route]]:
+                  initial: Optional[Sequence[Route]] = None,
+                  max_iterations: Optional[int] = None) -> Optional[List[Route]]:
     """
     Sorties as routes of at most ``moves`` from a charger to a charger, found by PyVRP within ``time_limit`` seconds
     (or once the search stops improving): closed routes at every charger and, with ``links``, one route from each
@@ -67,10 +68,12 @@ def route_sorties(distance: np.ndarray, n_chargers: int, moves: int, time_limit:
         ``moves`` limit (e.g. turns)
     :param initial: closed routes to start the search from (e.g. a walk the caller has, split into sorties); the
         search starts from random solutions as well
+    :param max_iterations: stop after this many iterations too (a search that does not depend on the machine's
+        speed, e.g. in tests)
     :return: the routes, clients counted from the first client, or None where PyVRP found no feasible solution
     """
     pyvrp = require("pyvrp", "tour", "routing sorties")
-    from pyvrp.stop import MaxRuntime, MultipleCriteria, NoImprovement
+    from pyvrp.stop import MaxIterations, MaxRuntime, MultipleCriteria, NoImprovement
 
     n_clients = len(distance) - n_chargers
     charger_distance = distance[:n_chargers, :n_chargers]
@@ -109,7 +112,8 @@ def route_sorties(distance: np.ndarray, n_chargers: int, moves: int, time_limit:
         duration_matrices=[extra for _ in matrices],
         groups=[pyvrp.ClientGroup(list(members)) for members in (groups or [])],
     )
-    stop = MultipleCriteria([MaxRuntime(float(time_limit)), NoImprovement(200_000)])
+    criteria = [MaxRuntime(float(time_limit)), NoImprovement(200_000)]
+    stop = MultipleCriteria(criteria + ([MaxIterations(int(max_iterations))] if max_iterations else []))
     start = None
     if initial is not None:
         routes = [pyvrp.Route(data, list(visits), a) for a, b, visits in initial if visits]
