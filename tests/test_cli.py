@@ -268,8 +268,11 @@ def test_train_interrupted_after_its_first_checkpoint_keeps_it_and_resumes(tmp_p
     out = tmp_path / "run"
     command = [sys.executable, "-m", "sb3_ecpp.cli", "train", "--map", "paper_example", "--timesteps", "3000",
                "--eval-freq", "300", "--eval-episodes", "1", "--out", str(out)]
+    # a shell that starts the tests in the background ignores SIGINT, and Python then has no Ctrl-C handler: give
+    # the worker the default disposition a terminal gives
     worker = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                              env={**os.environ, "OMP_NUM_THREADS": "1"})
+                              env={**os.environ, "OMP_NUM_THREADS": "1"},
+                              preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     latest = out / "checkpoints" / "LATEST"
     deadline = time.time() + 240
     while not latest.exists() and worker.poll() is None and time.time() < deadline:

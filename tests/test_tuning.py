@@ -194,8 +194,10 @@ def test_best_trial_is_the_best_feasible_one():
 def _start_long_trial(tmp_path, name, storage):
     """A CLI worker on a trial long enough to be stopped in; returns it once its trial is RUNNING with its params."""
     long_trial = [a if a != "200" else "4000" for a in tiny_cli(tmp_path, "--study-name", name, "--n-trials", "1")]
+    # SIGINT's default disposition, as a terminal gives it (a shell starting the tests in the background ignores it)
     worker = subprocess.Popen([sys.executable, "-m", "sb3_ecpp.cli", *long_trial, "--storage", storage],
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while time.time() < deadline and worker.poll() is None:
         time.sleep(0.5)
