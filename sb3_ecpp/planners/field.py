@@ -30,7 +30,7 @@ from numba import njit
 from sb3_ecpp.envs.grid import Cell, bfs_distances
 from sb3_ecpp.extras import require
 from sb3_ecpp.planners.base import View, WalkPlanner, shortest_path
-from sb3_ecpp.planners.sorties import Recut, charger_fields_of
+from sb3_ecpp.planners.sorties import Recut, charger_fields_of, grid_neighbours
 from sb3_ecpp.planners.walks import InfeasibleMapError, moves_per_charge, simulate_walk
 
 #: A lane segment: (line, first, last) -- the row (or column) and the first and last cell along it.
@@ -157,12 +157,8 @@ def _point_distances(free, n_cols, points, limit):  # pragma: no cover - compile
             head += 1
             if dist[cell] >= limit:
                 break
-            r, c = cell // n_cols, cell % n_cols
-            for nxt in (cell - n_cols, cell + n_cols, cell - 1, cell + 1):
-                if ((nxt == cell - n_cols and r == 0) or (nxt == cell + n_cols and r == n_rows - 1)
-                        or (nxt == cell - 1 and c == 0) or (nxt == cell + 1 and c == n_cols - 1)):
-                    continue
-                if free[nxt] and dist[nxt] < 0:
+            for nxt in grid_neighbours(cell, n_rows, n_cols):
+                if nxt >= 0 and free[nxt] and dist[nxt] < 0:
                     dist[nxt] = dist[cell] + 1
                     queue[tail] = nxt
                     tail += 1

@@ -295,6 +295,15 @@ def charger_fields_of(free: np.ndarray, chargers: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def grid_neighbours(cell, n_rows, n_cols):  # pragma: no cover - compiled
+    """The flat cells above, below, left and right of the flat ``cell`` of an ``n_rows`` x ``n_cols`` grid, -1 for
+    one off the grid."""
+    r, c = cell // n_cols, cell % n_cols
+    return (cell - n_cols if r > 0 else -1, cell + n_cols if r < n_rows - 1 else -1,
+            cell - 1 if c > 0 else -1, cell + 1 if c < n_cols - 1 else -1)
+
+
+@njit(cache=True)
 def _leg_lengths(free, n_cols, order, stretch):  # pragma: no cover - compiled
     """Path distance between consecutive cells of ``order`` (flat), each found within its ``stretch`` moves."""
     n_cells = free.shape[0]
@@ -316,12 +325,8 @@ def _leg_lengths(free, n_cols, order, stretch):  # pragma: no cover - compiled
             head += 1
             if dist[cell] >= stretch[i]:
                 break
-            r, c = cell // n_cols, cell % n_cols
-            for nxt in (cell - n_cols, cell + n_cols, cell - 1, cell + 1):
-                if ((nxt == cell - n_cols and r == 0) or (nxt == cell + n_cols and r == n_rows - 1)
-                        or (nxt == cell - 1 and c == 0) or (nxt == cell + 1 and c == n_cols - 1)):
-                    continue
-                if free[nxt] and stamp[nxt] != i + 1:
+            for nxt in grid_neighbours(cell, n_rows, n_cols):
+                if nxt >= 0 and free[nxt] and stamp[nxt] != i + 1:
                     stamp[nxt], dist[nxt] = i + 1, dist[cell] + 1
                     if nxt == a:
                         legs[i] = dist[nxt]
