@@ -370,7 +370,9 @@ class Planner:
         """
         path: List[Cell] = plan.data.get("_path", [])
         if plan.data.get("_goal") != goal or plan.data.get("_at") != view.position or not path:
-            path = shortest_path(view.free, view.position, goal, distance)
+            # a goal next to the robot (a sweep's next cell, most steps) needs no search of the whole grid
+            adjacent = abs(goal[0] - view.position[0]) + abs(goal[1] - view.position[1]) == 1 and view.free[goal]
+            path = [goal] if adjacent else shortest_path(view.free, view.position, goal, distance)
             plan.data["_goal"] = goal
         if not path:
             return None
