@@ -156,7 +156,8 @@ def plot_route(route: Any, grid_map: GridMap, filename: str, cell_size: float = 
     axes.set_aspect("equal")
     axes.set_xlabel("metres east of the field's south-west corner" if field is not None else "metres along the grid")
     axes.set_ylabel("metres north" if field is not None else "metres across the grid")
-    axes.legend(loc="upper left", fontsize=8, framealpha=0.9)
+    # beside the field, above the inset: inside, it would hide the chargers in a corner
+    axes.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, framealpha=0.9)
     if waypoints > INSET_FROM:  # the lanes of a large field: a window around the start, drawn thicker
         side = 0.15 * max(width, height)
         cx = float(np.clip(x[0], side / 2, width - side / 2))
