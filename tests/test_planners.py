@@ -82,6 +82,15 @@ def test_greedy_in_a_tight_30x30_field_with_three_chargers():
     assert episode["coverage_pct"] == 100.0 and episode["violations"] == 0 and episode["recharges"] > 5
 
 
+def test_a_sweep_hops_chargers_to_a_cell_out_of_range_from_where_it_recharged():
+    # on this field at E_max 30 the sweep's next cell after a recharge lies out of range from that charger: going for
+    # it turned back to the same charger for ever (39 % coverage at the step limit) until the planner hopped
+    grid_map = generate_map(15, seed=10_022)
+    env_factory = lambda: EnergyCoverageEnv(map=grid_map, max_energy=30.0)  # noqa: E731
+    episode = evaluate(BoustrophedonPlanner(env_factory()), env_factory, n_episodes=1).episodes[0]
+    assert episode["coverage_pct"] == 100.0 and episode["success"] == 1.0 and episode["violations"] == 0
+
+
 def test_energy_unaware_planner_runs_out():
     env_factory = lambda: EnergyCoverageEnv(map="map2", max_energy=40)  # noqa: E731
     aware = evaluate(BoustrophedonPlanner(env_factory()), env_factory, n_episodes=1).episodes[0]

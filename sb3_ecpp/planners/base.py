@@ -393,6 +393,39 @@ class Planner:
         left = int(np.floor((view.energy - self.min_energy) / self.energy_per_move + 1e-9))
         return int(np.clip(moves - left, 0, moves))
 
+    def hop_charger(self, view: View, targets: np.ndarray) -> Optional[Cell]:
+        """
+        From the charger the robot stands on, the next charger toward the nearest one (by the chargers' way there)
+        from which a ``targets`` cell is in range on a full battery -- there and back to a charger with the reserve
+        -- over chargers one battery apart; None when no other charger is nearer to one.
+        """
+        chargers: List[Cell] = [tuple(c) for c in np.argwhere(view.chargers)]  # type: ignore[misc]
+        if len(chargers) < 2:
+            return None
+        hop_range = (self.max_energy - self.min_energy) / self.energy_per_move
+        best_score, best_first = None, None
+        # Breadth-first over chargers one battery apart, remembering the first hop of each route
+        first_hop: Dict[Cell, Optional[Cell]] = {view.position: None}
+        frontier = [view.position]
+        travelled = {view.position: 0}
+        while frontier:
+            nxt_frontier = []
+            for charger in frontier:
+                dist = bfs_distances(view.free, [charger])
+                slack = self.max_energy - self.energy_per_move * (dist + view.return_distance) - self.min_energy
+                in_range = targets & (dist != UNREACHABLE) & (slack >= 0)
+                if in_range.any() and charger != view.position:
+                    score = travelled[charger] + int(dist[in_range].min())
+                    if best_score is None or score < best_score:
+                        best_score, best_first = score, first_hop[charger]
+                for other in chargers:
+                    if other not in first_hop and 0 < dist[other] <= hop_range:
+                        first_hop[other] = first_hop[charger] or other
+                        travelled[other] = travelled[charger] + int(dist[other])
+                        nxt_frontier.append(other)
+            frontier = nxt_frontier
+        return best_first
+
     def finish_action(self, plan: EnvPlan, view: View) -> int:
         """Everything covered: go back to the nearest charger (success needs the return)."""
         return self.retreat_action(view)

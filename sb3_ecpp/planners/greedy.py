@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from typing import List, Optional, Tuple
+from typing import Optional, Tuple
 
-import numpy as np
 
 from sb3_ecpp.planners.base import EnvPlan, Planner, View
-from sb3_ecpp.envs.grid import UNREACHABLE, Cell, bfs_distances, nearest_by_path
+from sb3_ecpp.envs.grid import Cell, nearest_by_path
 
 
 
@@ -28,16 +27,10 @@ class GreedyPlanner(Planner):
     See :class:`~sb3_ecpp.planners.base.Planner` for the parameters.
     """
 
-    def _reachable_targets(self, view: View, distance_from_here: np.ndarray) -> np.ndarray:
-        if not self.energy_aware:
-            return view.uncovered & (distance_from_here != UNREACHABLE)
-        eta = self.energy_per_move
-        slack = view.energy - eta * (distance_from_here + view.return_distance) - self.min_energy
-        return view.uncovered & (distance_from_here != UNREACHABLE) & (slack >= 0)
-
     def _nearest_target(self, view: View) -> Optional[Tuple[Cell, int]]:
         """
-        The nearest cell of :meth:`_reachable_targets` (ties: row-major order) and its distance, searched outward.
+        The nearest uncovered cell in range -- there and home to a charger with the reserve (any uncovered cell
+        when not energy-aware) -- and its distance, searched outward (ties: row-major order).
 
         The search stops growing where the trip there and home already breaks the reserve: ``d + D(c)`` never
         decreases along a shortest path from here, so no cell in range lies beyond such a cell.
@@ -67,36 +60,6 @@ class GreedyPlanner(Planner):
                 return action
         if not view.chargers[view.position]:
             return self.retreat_action(view)
-        hop = plan.data["hop"] = self._hop_charger(view)
+        hop = plan.data["hop"] = self.hop_charger(view, view.uncovered)
         action = self.path_action(plan, view, hop) if hop is not None else None
         return action if action is not None else self.retreat_action(view)
-
-    def _hop_charger(self, view: View) -> Optional[Cell]:
-        """Next charger toward one from which an uncovered cell is in range on a full battery."""
-        chargers: List[Cell] = [tuple(c) for c in np.argwhere(view.chargers)]  # type: ignore[misc]
-        if len(chargers) < 2:
-            return None
-        hop_range = (self.max_energy - self.min_energy) / self.energy_per_move
-        full = View(view.free, view.chargers, view.return_distance, view.position, view.covered, self.max_energy)
-        best_score, best_first = None, None
-        # Breadth-first over chargers one battery apart, remembering the first hop of each route
-        first_hop = {view.position: None}
-        frontier = [view.position]
-        travelled = {view.position: 0}
-        while frontier:
-            nxt_frontier = []
-            for charger in frontier:
-                dist = bfs_distances(view.free, [charger])
-                in_range = self._reachable_targets(full, dist)
-                if in_range.any() and charger != view.position:
-                    score = travelled[charger] + int(dist[in_range].min())
-                    if best_score is None or score < best_score:
-                        best_score, best_first = score, first_hop[charger]
-                for other in chargers:
-                    if other not in first_hop and 0 < dist[other] <= hop_range:
-                        first_hop[other] = first_hop[charger] or other
-                        travelled[other] = travelled[charger] + int(dist[other])
-                        nxt_frontier.append(other)
-            frontier = nxt_frontier
-        return best_first
-

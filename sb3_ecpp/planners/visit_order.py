@@ -59,7 +59,22 @@ class OrderPlanner(Planner):
                 return self.finish_action(plan, view)
         else:
             goal = order[index]
+        hop = plan.data.get("hop")
+        if hop is not None and hop != view.position:  # on the way to a charger nearer the goal
+            action = self.path_action(plan, view, hop)
+            if action is not None:
+                return action
+        plan.data["hop"] = None
         action = self.path_action(plan, view, goal)
+        if self.energy_aware and action is not None and view.chargers[view.position]:
+            # a goal out of range even on a full battery from this charger: going for it would turn back here
+            # for ever; hop over the chargers to one from which it is in range
+            there = len(plan.data["_path"]) + 1
+            if self.max_energy - self.energy_per_move * (there + view.return_distance[goal]) < self.min_energy:
+                target = np.zeros_like(view.free)
+                target[goal] = True
+                hop = plan.data["hop"] = self.hop_charger(view, target)
+                action = self.path_action(plan, view, hop) if hop is not None else action
         return action if action is not None else self.retreat_action(view)
 
     def leg_tables(self, view: View, cells: List[Cell]):
