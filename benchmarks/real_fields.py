@@ -7,7 +7,7 @@ ones a pond) as obstacles, the base at a corner and chargers on the edge. Every 
 `--time-limit` seconds; its row says the path in metres, path / the lower bound, turns per 100 m, recharges, the
 mission time at 1 m/s, the planning time, the process's peak memory, or why it did not finish. Rows are appended to
 `results/real_fields_runs.csv` as they finish; a run started again skips the pairs already there
-(`--again` runs them anew; the table shows each pair's latest run).
+(`--again` runs them anew; the table shows each pair's latest run that finished, else its latest run).
 
 Usage: python benchmarks/real_fields.py [--planners field greedy learned boustrophedon tour] [--time-limit 300]
        python benchmarks/real_fields.py --make-fields   # write the field files again (same seeds, same files)
@@ -215,7 +215,7 @@ def main() -> None:
     parser.add_argument("--note", default="", help="a line added to the table's notes (e.g. what else ran)")
     parser.add_argument("--again", action="store_true",
                         help="run the pairs asked for even where a run is on record (the table shows each pair's "
-                             "latest run; the runs file keeps them all)")
+                             "latest finished run, else its latest; the runs file keeps them all)")
     args = parser.parse_args()
     if args.make_fields:
         make_fields()
@@ -245,7 +245,10 @@ def main() -> None:
                     if new:
                         writer.writeheader()
                     writer.writerow({k: row.get(k, "") for k in RUN_COLUMNS})
-    rows = list({(r["field"], r["planner"]): r for r in read_runs()}.values())  # each pair's latest run
+    # each pair's latest run that finished (a later one stopped by a shorter limit does not hide it), else its latest
+    latest = {(r["field"], r["planner"]): r for r in read_runs()}
+    latest.update({(r["field"], r["planner"]): r for r in read_runs() if r["status"] == "ok"})
+    rows = list(latest.values())
     if not rows:
         raise SystemExit("no runs yet")
     rows.sort(key=lambda r: (float(r["ha"]), PLANNERS.index(r["planner"])))

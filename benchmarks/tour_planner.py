@@ -1,91 +1,221 @@
-"""The tour planner's two settings against greedy and the lower bound: Maps 1-3 at E_max 100 and 40, and larger fields.
+"""The tour planner's settings against greedy, the learned planner, reference walks and the lower bound.
 
-Each row plans one walk from the base (the walk is replayed under the env's rules before it counts), on one core.
-Larger fields are generated with 3 chargers (30x30) or 6 (50x50) and a battery scaled so that it binds:
-E_max = 2 * (largest return distance) + 10 + 8.
+Fields: Maps 1-3 at E_max 100 and 40 (reference: the best verified walks of the issue that asked for the tour
+planner), the ten 30x30 fields of `beat_greedy.py` (`generate_map(30, n_chargers=3, seed=20000 + i)`; reference: the
+multi-trip routing walks of the issue "Sorties as vehicle routes", PyVRP with 90 s per field) and `beat_greedy.py`'s
+50x50 fields (6 chargers, no reference known). Where the battery binds, E_max = 2 * (largest return distance) + 18.
 
-Usage: python benchmarks/tour_planner.py [--quality-seconds 60] [--sizes 30 50] [--fields 3]
+Methods: greedy; the tour planner's fast setting, with and without its sorties routed (`routing_time`), and its
+quality setting (routing within its time limit); the shipped learned planner with its sampling search. Each row is
+one mission from the base planned and driven in the package's env (it counts only if it covers every cell with 0
+violations), in a process of its own on one core, so `peak_rss_mb` is that row's. Rows are appended to
+`results/tour_planner_runs.csv` as they finish, and a row already there is skipped: the script resumes.
+
+Usage: python benchmarks/tour_planner.py [--sets maps 30 50] [--methods greedy fast ...] [--quality-seconds 60]
+       [--fast-routing 5] [--report] [--note TEXT]
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import os
 import resource
-import time
+from concurrent.futures import ProcessPoolExecutor
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from _common import write_results
-from sb3_ecpp.envs import EnergyCoverageEnv, builtin_map, generate_map
-from sb3_ecpp.evaluation import evaluate
-from sb3_ecpp.planners import GreedyPlanner, lower_bound
-from sb3_ecpp.planners.tour import plan_tour
-from sb3_ecpp.planners.walks import moves_per_charge
+from _common import RESULTS, machine, write_results
 
-#: The issue's best verified walks (LKH-3 + sorties + OR-Tools polishing), for the 2 % / 8 % targets.
+#: The best verified walks of the issue that asked for the tour planner (LKH-3 + sorties + OR-Tools polishing).
 BEST_KNOWN = {("map1", 100): 201, ("map2", 100): 182, ("map3", 100): 192,
               ("map1", 40): 209, ("map2", 40): 194, ("map3", 40): 200}
-CHARGERS = {30: 3, 50: 6, 100: 12}
+#: The multi-trip routing walks of the issue "Sorties as vehicle routes" on the ten 30x30 fields (re-simulated there
+#: by two simulators, 0 violations).
+ROUTING_WALKS = [881, 951, 947, 1013, 941, 969, 968, 994, 912, 1015]
+#: Search samples of the learned planner's rows (its walk plus this many sampled ones), as in that issue's table.
+LEARNED_SAMPLES = 63
+LARGE_FIELDS = 2  # beat_greedy.py's default 50x50 fields
+METHODS = ("greedy", "tour fast", "tour fast + routing", "tour quality", "learned")
+COLUMNS = ["set", "field", "cells", "E_max", "method", "path", "reference", "x_reference", "bound", "x_bound",
+           "x_greedy", "plan_s", "peak_rss_mb"]
+RUNS_FILE = RESULTS / "tour_planner_runs.csv"
 
 
-def greedy_length(grid_map, max_energy: float):
-    factory = lambda: EnergyCoverageEnv(map=grid_map, max_energy=max_energy)  # noqa: E731
-    result = evaluate(GreedyPlanner(factory()), factory, n_episodes=1)
-    return result.episodes[0]["path_length"], result.wall_time_s
+def fields(sets: List[str], only: Optional[str] = None) -> List[Tuple[str, str, object, float, Optional[int]]]:
+    """(set, label, grid_map, E_max, reference walk or None) of every field of the chosen sets (only the field
+    labelled ``only``, when given: the others are not generated)."""
+    from sb3_ecpp.envs import builtin_map, generate_map
+
+    specs = []
+    if "maps" in sets:
+        for max_energy in (100.0, 40.0):
+            for name in ("map1", "map2", "map3"):
+                specs.append(("Maps 1-3", name, lambda n=name: builtin_map(n), max_energy,
+                              BEST_KNOWN[(name, int(max_energy))]))
+    if "30" in sets:
+        for i in range(10):
+            specs.append(("30x30", f"30x30 #{i}", lambda i=i: generate_map(30, n_chargers=3, seed=20_000 + i), None,
+                          ROUTING_WALKS[i]))
+    if "50" in sets:
+        for i in range(LARGE_FIELDS):
+            specs.append(("50x50", f"50x50 #{i}",
+                          lambda i=i: generate_map(50, n_chargers=6, seed=30_000 + 100 * 50 + i), None, None))
+    out = []
+    for set_name, label, make, max_energy, reference in specs:
+        if only is None or label == only:
+            grid_map = make()
+            out.append((set_name, label, grid_map, max_energy or binding(grid_map), reference))
+    return out
 
 
-def tour_row(label: str, grid_map, max_energy: float, setting: str, seconds: float) -> dict:
-    covered = np.zeros_like(grid_map.free)
-    covered[grid_map.base] = True
-    begin = time.perf_counter()
-    plan = plan_tour(grid_map.free, grid_map.chargers, grid_map.base, covered,
-                     moves_per_charge(max_energy, 1.0, 10.0), setting=setting, time_limit=seconds)
-    wall = time.perf_counter() - begin
-    greedy, greedy_s = greedy_length(grid_map, max_energy)
-    bound = lower_bound(grid_map)
-    best = BEST_KNOWN.get((label, int(max_energy)))
-    return {
-        "field": label, "cells": grid_map.n_free, "E_max": f"{max_energy:g}", "setting": setting,
-        "path": plan.length, "lower_bound": bound, "gap_to_bound_pct": f"{100 * (plan.length / bound - 1):.1f}",
-        "best_known": best or "", "vs_best_known": f"{plan.length / best:.3f}" if best else "",
-        "greedy": int(greedy), "vs_greedy": f"{plan.length / greedy:.3f}", "plan_s": f"{wall:.2f}",
-        "greedy_s": f"{greedy_s:.2f}", "restarts": plan.restarts,
-        "peak_rss_gb": f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6:.2f}",
-    }
+def binding(grid_map) -> float:
+    return float(2 * grid_map.return_distance.max() + 10 + 8)
+
+
+def make_planner(method: str, env, quality_seconds: float, fast_routing: float):
+    from sb3_ecpp.planners import GreedyPlanner, LearnedPlanner, TourPlanner
+
+    if method == "greedy":
+        return GreedyPlanner(env)
+    if method == "tour fast":
+        return TourPlanner(env, setting="fast")
+    if method == "tour fast + routing":
+        return TourPlanner(env, setting="fast", routing_time=fast_routing)
+    if method == "tour quality":
+        return TourPlanner(env, setting="quality", time_limit=quality_seconds, routing_time=quality_seconds)
+    if method == "learned":
+        return LearnedPlanner("learned-planner-v1", env, samples=LEARNED_SAMPLES, seed=0)
+    raise ValueError(f"unknown method {method!r}")
+
+
+def run_row(set_name: str, label: str, e_max: float, method: str, quality_seconds: float,
+            fast_routing: float) -> Dict:
+    """One mission in this (child) process: the row, with this process's peak memory."""
+    import torch
+
+    from sb3_ecpp.envs import EnergyCoverageEnv
+    from sb3_ecpp.planners import lower_bound
+    from sb3_ecpp.planners.walks import moves_per_charge
+    from sb3_ecpp.routes import plan_route
+
+    torch.set_num_threads(1)
+    _, _, grid_map, max_energy, reference = next(f for f in fields([SET_KEYS[set_name]], label)
+                                                 if f[3] == e_max)
+    env = EnergyCoverageEnv(map=grid_map, max_energy=max_energy)
+    route = plan_route(make_planner(method, env, quality_seconds, fast_routing), env)
+    info = route.info
+    if not info["success"] or info["violations"]:
+        raise RuntimeError(f"{method} on {label}: success {info['success']}, {info['violations']} violations")
+    bound = lower_bound(grid_map, moves_per_charge(max_energy, 1.0, 10.0))
+    return dict(set=set_name, field=label, cells=grid_map.n_free, E_max=f"{max_energy:g}", method=method,
+                path=route.moves, reference=reference or "",
+                x_reference=f"{route.moves / reference:.3f}" if reference else "", bound=bound,
+                x_bound=f"{route.moves / bound:.3f}", plan_s=f"{route.planning_seconds:.2f}",
+                peak_rss_mb=f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f}")
+
+
+SET_KEYS = {"Maps 1-3": "maps", "30x30": "30", "50x50": "50"}
+
+
+def read_runs() -> List[Dict]:
+    if not RUNS_FILE.exists():
+        return []
+    with open(RUNS_FILE, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def append_run(row: Dict) -> None:
+    new = not RUNS_FILE.exists()
+    with open(RUNS_FILE, "a", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=[c for c in COLUMNS if c != "x_greedy"])
+        if new:
+            writer.writeheader()
+        writer.writerow({k: row[k] for k in writer.fieldnames})
+
+
+def with_greedy(rows: List[Dict]) -> List[Dict]:
+    """The rows with ``x_greedy`` (path / greedy's path on the same field), in field then method order."""
+    greedy = {(r["field"], r["E_max"]): int(r["path"]) for r in rows if r["method"] == "greedy"}
+    order = {m: i for i, m in enumerate(METHODS)}
+    out = []
+    for r in rows:
+        g = greedy.get((r["field"], r["E_max"]))
+        out.append({**r, "x_greedy": f"{int(r['path']) / g:.3f}" if g else ""})
+    sets = list(SET_KEYS)
+    return sorted(out, key=lambda r: (sets.index(r["set"]), -float(r["E_max"]) if r["set"] == "Maps 1-3" else 0,
+                                      r["field"], order.get(r["method"], 99)))
+
+
+def summary(rows: List[Dict]) -> str:
+    lines = ["Means per field set and method (over the fields done so far):", "",
+             "| set | method | fields | path / reference | worst | path / bound | path / greedy | plan_s mean | plan_s max |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for set_name in SET_KEYS:
+        for method in METHODS:
+            own = [r for r in rows if r["set"] == set_name and r["method"] == method]
+            if not own:
+                continue
+            ref = [float(r["x_reference"]) for r in own if r["x_reference"]]
+            grd = [float(r["x_greedy"]) for r in own if r["x_greedy"]]
+            times = [float(r["plan_s"]) for r in own]
+            lines.append(f"| {set_name} | {method} | {len(own)} | {f'{np.mean(ref):.3f}' if ref else ''} | "
+                         f"{f'{max(ref):.3f}' if ref else ''} | {np.mean([float(r['x_bound']) for r in own]):.3f} | "
+                         f"{f'{np.mean(grd):.3f}' if grd else ''} | {np.mean(times):.1f} | {max(times):.1f} |")
+    return "\n".join(lines)
+
+
+def report(rows: List[Dict], quality_seconds: float, fast_routing: float, note: str) -> None:
+    rows = with_greedy(rows)
+    notes = f"""
+{summary(rows)}
+
+`path`: moves of the mission, planned and driven in the package's env (every cell covered, 0 violations, back on a
+charger). `reference`: a verified walk known on that field (Maps 1-3: the best walks of the issue that asked for
+the tour planner; 30x30: the multi-trip routing walks of the issue "Sorties as vehicle routes", PyVRP with 90 s per
+field); `x_reference` = path / reference. `bound`: `sb3_ecpp.planners.lower_bound` at the field's battery (it counts
+the sorties' ways out and back); `x_greedy` = path / greedy's path. `plan_s`: the whole mission as `sb3-ecpp plan`
+runs it (the planner's decisions and the env's steps); `peak_rss_mb`: that row's process (each row runs in its own).
+Settings: tour quality with `time_limit` {quality_seconds:g} s and its routing within it, tour fast + routing with
+`routing_time` {fast_routing:g} s, learned: `LearnedPlanner("learned-planner-v1", samples={LEARNED_SAMPLES})`.
+Per-row file: `tour_planner_runs.csv`. Machine: {machine()}.{f'''
+
+{note}''' if note else ''}
+"""
+    write_results("tour_planner", "Tour planner: its settings against greedy, the learned planner, reference walks "
+                  "and the bound", rows, COLUMNS, notes)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--quality-seconds", type=float, default=60.0, help="time limit of the quality setting")
-    parser.add_argument("--sizes", type=int, nargs="*", default=[30, 50], help="larger generated fields")
-    parser.add_argument("--fields", type=int, default=3, help="generated fields per size")
+    parser.add_argument("--sets", nargs="+", default=["maps", "30", "50"], choices=["maps", "30", "50"],
+                        help="field sets: Maps 1-3, the ten 30x30 fields, the 50x50 fields (default: all)")
+    parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS, metavar="METHOD",
+                        help=f"methods (default: all of {', '.join(METHODS)})")
+    parser.add_argument("--quality-seconds", type=float, default=60.0, help="the quality setting's time limit")
+    parser.add_argument("--fast-routing", type=float, default=5.0, help="routing seconds of 'tour fast + routing'")
+    parser.add_argument("--report", action="store_true", help="only write the table from the rows on disk")
+    parser.add_argument("--note", default="", help="a line added to the table's notes (e.g. how the rows were run)")
     args = parser.parse_args()
-    rows = []
-    for max_energy in (100.0, 40.0):
-        for name in ("map1", "map2", "map3"):
-            for setting in ("fast", "quality"):
-                rows.append(tour_row(name, builtin_map(name), max_energy, setting, args.quality_seconds))
-                print(rows[-1], flush=True)
-    for size in args.sizes:
-        for i in range(args.fields):
-            grid_map = generate_map(size, n_chargers=CHARGERS.get(size, 3), seed=20_000 + i)
-            max_energy = float(2 * grid_map.return_distance.max() + 10 + 8)
-            rows.append(tour_row(f"{size}x{size} #{i}", grid_map, max_energy, "fast", args.quality_seconds))
-            print(rows[-1], flush=True)
-    columns = list(rows[0])
-    notes = f"""
-`path`: moves of the planned walk, replayed under the env's rules (0 violations, every cell covered, ends on a
-charger). `lower_bound`: `sb3_ecpp.planners.lower_bound` (cells - 1, chessboard parity, dead ends); it ignores the
-battery, so where the battery binds the gap is partly the bound's. `best_known`: the best verified walks of the
-issue that asked for this planner. `plan_s`: wall time of one plan on one core; `greedy_s`: the greedy planner's
-whole episode. `peak_rss_gb`: the process's peak memory so far (cumulative over the rows above it). Quality
-setting: LKH restarts on relabelled cells for at most {args.quality_seconds:g} s, or until the lower bound.
-Not run on 100x100 fields (about 8 000 free cells): the all-pairs distances alone hold 64 million entries and
-LKH reads them as a text matrix; at 50x50 one fast plan already takes 0.5-1 minute.
-"""
-    path = write_results("tour_planner", "Tour planner: fast and quality settings against greedy and the bound",
-                         rows, columns, notes)
-    print(f"written {path}")
+    os.environ.update(OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", NUMBA_NUM_THREADS="1")  # the children's threads
+    rows = read_runs()
+    if not args.report:
+        done = {(r["field"], r["E_max"], r["method"]) for r in rows}
+        for set_name, label, _, max_energy, _ in fields(args.sets):
+            for method in args.methods:
+                if (label, f"{max_energy:g}", method) in done:
+                    continue
+                # a process per row: its peak memory is its own, and nothing of one row's solvers leaks into the next
+                with ProcessPoolExecutor(max_workers=1) as pool:
+                    row = pool.submit(run_row, set_name, label, max_energy, method, args.quality_seconds,
+                                      args.fast_routing).result()
+                print(row, flush=True)
+                append_run(row)
+                rows.append(row)
+                report(rows, args.quality_seconds, args.fast_routing, args.note)
+    report(rows, args.quality_seconds, args.fast_routing, args.note)
+    print(f"written {RESULTS / 'tour_planner.md'}")
 
 
 if __name__ == "__main__":
