@@ -101,6 +101,9 @@ def run_row(set_name: str, label: str, e_max: float, method: str, quality_second
     from sb3_ecpp.routes import plan_route
 
     torch.set_num_threads(1)
+    # a warm-up mission on Map 1 first: the compiled kernels load (or compile) once per process, not in the timing
+    warm = EnergyCoverageEnv(map="map1", max_energy=40.0)
+    plan_route(make_planner(method, warm, min(quality_seconds, 1.0), min(fast_routing, 1.0)), warm)
     _, _, grid_map, max_energy, reference = next(f for f in fields([SET_KEYS[set_name]], label)
                                                  if f[3] == e_max)
     env = EnergyCoverageEnv(map=grid_map, max_energy=max_energy)
@@ -176,7 +179,8 @@ charger). `reference`: a verified walk known on that field (Maps 1-3: the best w
 the tour planner; 30x30: the multi-trip routing walks of the issue "Sorties as vehicle routes", PyVRP with 90 s per
 field); `x_reference` = path / reference. `bound`: `sb3_ecpp.planners.lower_bound` at the field's battery (it counts
 the sorties' ways out and back); `x_greedy` = path / greedy's path. `plan_s`: the whole mission as `sb3-ecpp plan`
-runs it (the planner's decisions and the env's steps); `peak_rss_mb`: that row's process (each row runs in its own).
+runs it (the planner's decisions and the env's steps), after a warm-up mission on Map 1 in the same process (so
+that loading the compiled kernels is not counted); `peak_rss_mb`: that row's process (each row runs in its own).
 Settings: tour quality with `time_limit` {quality_seconds:g} s and its routing within it, tour fast + routing with
 `routing_time` {fast_routing:g} s, learned: `LearnedPlanner("learned-planner-v1", samples={LEARNED_SAMPLES})`.
 Per-row file: `tour_planner_runs.csv`. Machine: {machine()}.{f'''
