@@ -11,7 +11,8 @@ from typing import Any, Dict, List, Optional, Tuple, Union
 import gymnasium as gym
 import numpy as np
 
-from sb3_ecpp.envs.grid import MOVES, UNREACHABLE, Cell, bfs_distances, descend
+from sb3_ecpp.envs.grid import MOVES, UNREACHABLE, Cell, bfs_distances
+from sb3_ecpp.planners.grid_paths import shortest_path
 from sb3_ecpp.planners.walks import check_cells_coverable, moves_per_charge
 from sb3_ecpp.envs.world import CHARGERS, COVERAGE, ENERGY, ENERGY_PARAMETERS, OBSTACLES, ROBOT, check_energy_parameters
 
@@ -59,15 +60,6 @@ def neighbors(free: np.ndarray, cell: Cell) -> List[Tuple[int, Cell]]:
 def action_between(cell: Cell, nxt: Cell) -> int:
     """The action that moves from ``cell`` to the adjacent ``nxt``."""
     return MOVES.index((nxt[0] - cell[0], nxt[1] - cell[1]))
-
-
-def shortest_path(free: np.ndarray, start: Cell, goal: Cell, distance: Optional[int] = None) -> List[Cell]:
-    """
-    Cells after ``start`` up to ``goal`` on a shortest 4-connected path over free cells (empty if none).
-
-    :param distance: the path length when known: the search from ``goal`` then stops there
-    """
-    return descend(free, bfs_distances(free, [goal], max_distance=distance), start)
 
 
 def argmin_cell(values: np.ndarray) -> Cell:

@@ -29,8 +29,9 @@ from numba import njit
 
 from sb3_ecpp.envs.grid import Cell, bfs_distances
 from sb3_ecpp.extras import require
-from sb3_ecpp.planners.base import View, WalkPlanner, shortest_path
-from sb3_ecpp.planners.sorties import Recut, charger_fields_of, grid_neighbours
+from sb3_ecpp.planners.base import View, WalkPlanner
+from sb3_ecpp.planners.grid_paths import grid_neighbours, shortest_path
+from sb3_ecpp.planners.sorties import Recut, charger_fields_of
 from sb3_ecpp.planners.walks import InfeasibleMapError, moves_per_charge, simulate_walk
 
 #: A lane segment: (line, first, last) -- the row (or column) and the first and last cell along it.

@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from sb3_ecpp.envs.grid import Cell, bfs_distances, descend
+from sb3_ecpp.planners.grid_paths import grid_neighbours
 from sb3_ecpp.planners.walks import InfeasibleMapError
 
 INF = np.iinfo(np.int64).max // 4
@@ -292,15 +293,6 @@ class Recut:
 def charger_fields_of(free: np.ndarray, chargers: np.ndarray) -> np.ndarray:
     """(m, rows, cols): the path distance of every cell from each charger, chargers in row-major order."""
     return np.stack([bfs_distances(free, [tuple(int(v) for v in c)]) for c in np.argwhere(chargers & free)])
-
-
-@njit(cache=True)
-def grid_neighbours(cell, n_rows, n_cols):  # pragma: no cover - compiled
-    """The flat cells above, below, left and right of the flat ``cell`` of an ``n_rows`` x ``n_cols`` grid, -1 for
-    one off the grid."""
-    r, c = cell // n_cols, cell % n_cols
-    return (cell - n_cols if r > 0 else -1, cell + n_cols if r < n_rows - 1 else -1,
-            cell - 1 if c > 0 else -1, cell + 1 if c < n_cols - 1 else -1)
 
 
 @njit(cache=True)
