@@ -200,3 +200,21 @@ def test_a_planner_given_all_three_energy_parameters_needs_no_env():
     planner = GreedyPlanner(max_energy=40.0, energy_per_move=1.0, min_energy=10.0)
     result = evaluate(planner, lambda: EnergyCoverageEnv(map="map2", max_energy=40.0), n_episodes=1)
     assert result.episodes[0]["coverage_pct"] == 100.0 and result.episodes[0]["violations"] == 0
+
+
+def test_the_compiled_path_search_takes_the_path_of_the_distance_field():
+    from sb3_ecpp.envs.grid import bfs_distances, descend
+    from sb3_ecpp.planners.grid_paths import shortest_path
+
+    rng = np.random.default_rng(0)
+    found = 0
+    for trial in range(300):
+        n_rows, n_cols = (int(v) for v in rng.integers(1, 12, 2))
+        free = rng.random((n_rows, n_cols)) > 0.3
+        start = (int(rng.integers(n_rows)), int(rng.integers(n_cols)))
+        goal = (int(rng.integers(n_rows)), int(rng.integers(n_cols)))
+        limit = None if trial % 3 else int(rng.integers(0, 10))
+        expected = descend(free, bfs_distances(free, [goal], max_distance=limit), start)
+        assert shortest_path(free, start, goal, limit) == expected
+        found += bool(expected)
+    assert found > 50  # most trials have a path to compare, not only empty ones
