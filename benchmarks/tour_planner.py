@@ -9,10 +9,11 @@ Methods: greedy; the tour planner's fast setting, with and without its sorties r
 quality setting (routing within its time limit); the shipped learned planner with its sampling search. Each row is
 one mission from the base planned and driven in the package's env (it counts only if it covers every cell with 0
 violations), in a process of its own on one core, so `peak_rss_mb` is that row's. Rows are appended to
-`results/tour_planner_runs.csv` as they finish, and a row already there is skipped: the script resumes.
+`results/tour_planner_runs.csv` as they finish, and a row already there is skipped: the script resumes (`--again`
+runs such rows anew; the table shows each row's latest run).
 
-Usage: python benchmarks/tour_planner.py [--sets maps 30 50] [--methods greedy fast ...] [--quality-seconds 60]
-       [--fast-routing 5] [--report] [--note TEXT]
+Usage: python benchmarks/tour_planner.py [--sets maps 30 50] [--methods greedy "tour fast" ...] [--quality-seconds 60]
+       [--fast-routing 5] [--again] [--report] [--note TEXT]
 """
 
 from __future__ import annotations
@@ -170,7 +171,7 @@ def summary(rows: List[Dict]) -> str:
 
 
 def report(rows: List[Dict], quality_seconds: float, fast_routing: float, note: str) -> None:
-    rows = with_greedy(rows)
+    rows = with_greedy(list({(r["field"], r["E_max"], r["method"]): r for r in rows}.values()))  # each row's latest
     notes = f"""
 {summary(rows)}
 
@@ -199,13 +200,16 @@ def main() -> None:
                         help=f"methods (default: all of {', '.join(METHODS)})")
     parser.add_argument("--quality-seconds", type=float, default=60.0, help="the quality setting's time limit")
     parser.add_argument("--fast-routing", type=float, default=5.0, help="routing seconds of 'tour fast + routing'")
+    parser.add_argument("--again", action="store_true",
+                        help="run the rows asked for even where one is on record (the table shows each row's latest "
+                             "run; the runs file keeps them all)")
     parser.add_argument("--report", action="store_true", help="only write the table from the rows on disk")
     parser.add_argument("--note", default="", help="a line added to the table's notes (e.g. how the rows were run)")
     args = parser.parse_args()
     os.environ.update(OMP_NUM_THREADS="1", MKL_NUM_THREADS="1", NUMBA_NUM_THREADS="1")  # the children's threads
     rows = read_runs()
     if not args.report:
-        done = {(r["field"], r["E_max"], r["method"]) for r in rows}
+        done = set() if args.again else {(r["field"], r["E_max"], r["method"]) for r in rows}
         for set_name, label, _, max_energy, _ in fields(args.sets):
             for method in args.methods:
                 if (label, f"{max_energy:g}", method) in done:

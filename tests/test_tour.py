@@ -189,3 +189,20 @@ def test_a_field_too_large_for_the_memory_is_refused_before_any_is_asked_for():
     with pytest.raises(FieldTooLargeError, match=r"for 9810 cells to cover on a 110 x 110 grid .*\(--planner greedy"):
         check_memory(9_811, (110, 110), available=2 * 2**30)
     check_memory(226, (15, 15), available=2 * 2**30)  # a 15 x 15 map fits easily
+
+
+def test_lkh_with_a_time_limit_finds_the_tour_of_lkh_without():
+    import elkai
+
+    from sb3_ecpp.planners.tour import _lkh_tour
+
+    rng = np.random.default_rng(3)
+    points = rng.integers(0, 50, size=(12, 2))
+    matrix = np.abs(points[:, None, :] - points[None, :, :]).sum(axis=2)
+
+    def length(tour):
+        return sum(int(matrix[a, b]) for a, b in zip(tour, tour[1:] + tour[:1]))
+
+    bounded, unbounded = _lkh_tour(elkai, matrix, 1, 2.0), _lkh_tour(elkai, matrix, 1, None)
+    assert sorted(bounded) == list(range(12)) and sorted(unbounded) == list(range(12))
+    assert length(bounded) == length(unbounded)  # 12 cities: both optimal

@@ -155,13 +155,32 @@ def out_of_reach(problem: Problem) -> List[Cell]:
 
 
 # ---------------------------------------------------------------------- 1. the covering walk
-def covering_order(problem: Problem, runs: int = 1, relabel: Optional[np.random.Generator] = None) -> List[int]:
+def _lkh_tour(elkai, matrix: np.ndarray, runs: int, seconds: Optional[float]) -> List[int]:
+    """
+    LKH's closed tour (0-based, without the return) over the symmetric integer ``matrix``, through elkai.
+
+    With ``seconds``, LKH's own ``TIME_LIMIT`` bounds each run: elkai's public ``solve_tsp`` sets only ``RUNS``, so
+    the parameters and the problem, written as it writes them, go to the solver entry point it wraps.
+    """
+    if seconds is None:
+        return elkai.DistanceMatrix(matrix.tolist()).solve_tsp(runs=runs)[:-1]
+    from elkai import _elkai
+
+    params = f"RUNS = {runs}\nTIME_LIMIT = {max(seconds, 0.01):.3f}\nPROBLEM_FILE = :stdin:\n"
+    problem = (f"TYPE : TSP\nDIMENSION : {len(matrix)}\nEDGE_WEIGHT_TYPE : EXPLICIT\nEDGE_WEIGHT_FORMAT : FULL_MATRIX\n"
+               "EDGE_WEIGHT_SECTION\n" + "\n".join(" ".join(map(str, row)) for row in matrix.tolist()) + "\n")
+    return [int(i) - 1 for i in _elkai.solve_problem(params, problem)]
+
+
+def covering_order(problem: Problem, runs: int = 1, relabel: Optional[np.random.Generator] = None,
+                   seconds: Optional[float] = None) -> List[int]:
     """
     A shortest Hamiltonian path over the targets from the robot, ending where the way to a charger is short.
 
     LKH solves a closed tour; a dummy node tied to the robot at cost 0 and to every other node at cost
     ``W + D(node)`` (``W`` larger than any walk) makes the cheapest tour the path from the robot through every
-    target plus the way home from its last one. ``relabel`` shuffles the node order LKH sees, for restarts.
+    target plus the way home from its last one. ``relabel`` shuffles the node order LKH sees, for restarts;
+    ``seconds`` bounds LKH's search (None: LKH's default trials, which grow with the cells).
     """
     elkai = require("elkai", "tour", "the tour planner (its LKH solver)")  # only here: the package imports without it
 
@@ -178,7 +197,7 @@ def covering_order(problem: Problem, runs: int = 1, relabel: Optional[np.random.
     matrix[:n, :n] = sub
     matrix[n, :n] = matrix[:n, n] = big + problem.home[perm]
     matrix[n, 0] = matrix[0, n] = 0
-    tour = elkai.DistanceMatrix(matrix.tolist()).solve_tsp(runs=runs)[:-1]
+    tour = _lkh_tour(elkai, matrix, runs, seconds)
     cut = tour.index(n)
     path = tour[cut + 1 :] + tour[:cut]
     if path[0] != 0:
@@ -353,6 +372,8 @@ class TourPlan:
 #: What the quality setting keeps of its time limit for what follows the routing (chaining, cutting, laying out
 #: and checking the walk).
 _LAYOUT_SECONDS = 1.0
+#: The share of the quality setting's time limit its first LKH search may take.
+_LKH_SHARE = 0.25
 
 
 def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.ndarray, moves: Optional[int],
@@ -392,7 +413,9 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
             f"to a charger takes more (e.g. {shown}); raise max_energy or add chargers"
         )
     lkh_began = time.perf_counter()
-    order = covering_order(problem)
+    # the quality setting's first covering order gets a share of its limit: on a few thousand cells LKH's default
+    # search alone would outlast it (and leave the routing nothing)
+    order = covering_order(problem, seconds=None if setting == "fast" else _LKH_SHARE * (deadline - lkh_began))
     lkh_seconds = time.perf_counter() - lkh_began
     covering = int(problem.distance[order[:-1], order[1:]].sum() + problem.home[order[-1]])
     if no_battery:  # the walk so far never exceeds the covering walk: the DP needs no larger state
