@@ -390,8 +390,9 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     :param start_moves: moves already used since the last charge
     :param setting: ``"fast"`` (one covering walk, cut into sorties) or ``"quality"`` (polished until
         ``time_limit``)
-    :param time_limit: seconds the quality setting may spend in all, routing included (default 30): the routing
-        gets what is left of it, and no restart of the polish begins that would likely end past it
+    :param time_limit: seconds the quality setting may spend in all, routing included (default 30): its first LKH
+        search gets at most a quarter of it, the routing what is left, and no restart of the polish begins that
+        would likely end past it
     :param seed: seed of the restarts' relabelling (and of the routing search)
     :param routing_time: seconds for solving the sorties as a vehicle-routing problem
         (:mod:`sb3_ecpp.planners.sortie_routing`, PyVRP) when the robot starts on a charger with a full battery; its
