@@ -30,7 +30,7 @@ from numba import njit
 from sb3_ecpp.envs.grid import Cell, bfs_distances
 from sb3_ecpp.extras import require
 from sb3_ecpp.planners.base import View, WalkPlanner
-from sb3_ecpp.planners.grid_paths import grid_neighbours, shortest_path
+from sb3_ecpp.planners.grid_paths import breadth_first, shortest_path
 from sb3_ecpp.planners.sorties import Recut, charger_fields_of
 from sb3_ecpp.planners.walks import InfeasibleMapError, moves_per_charge, simulate_walk
 
@@ -145,24 +145,12 @@ def lane_pieces(segments: np.ndarray, piece_length) -> np.ndarray:
 def _point_distances(free, n_cols, points, limit):  # pragma: no cover - compiled
     """Path distances between the flat cells ``points`` over ``free``; -1 where farther than ``limit`` or cut off."""
     n_cells = free.shape[0]
-    n_rows = n_cells // n_cols
     out = np.full((points.shape[0], points.shape[0]), -1, dtype=np.int64)
     dist = np.full(n_cells, -1, dtype=np.int64)
     queue = np.empty(n_cells, dtype=np.int64)
     for i in range(points.shape[0]):
         dist[:] = -1
-        dist[points[i]], queue[0] = 0, points[i]
-        head, tail = 0, 1
-        while head < tail:
-            cell = queue[head]
-            head += 1
-            if dist[cell] >= limit:
-                break
-            for nxt in grid_neighbours(cell, n_rows, n_cols):
-                if nxt >= 0 and free[nxt] and dist[nxt] < 0:
-                    dist[nxt] = dist[cell] + 1
-                    queue[tail] = nxt
-                    tail += 1
+        breadth_first(free, n_cols, points[i], limit, -1, dist, queue)
         for j in range(points.shape[0]):
             out[i, j] = dist[points[j]]
     return out

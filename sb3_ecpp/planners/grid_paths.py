@@ -20,18 +20,16 @@ def grid_neighbours(cell, n_rows, n_cols):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def _path_between(free, n_cols, start, goal, limit):  # pragma: no cover - compiled
-    """Flat cells after ``start`` up to ``goal``: a breadth-first search from ``goal`` that stops once it reaches
-    ``start`` (or passes ``limit``), then the walk down its distances taking the first move in ``MOVES`` order."""
-    n_cells = free.shape[0]
-    n_rows = n_cells // n_cols
-    if start == goal or not free[goal] or not free[start]:
-        return np.empty(0, dtype=np.int64)
-    dist = np.full(n_cells, -1, dtype=np.int64)
-    queue = np.empty(n_cells, dtype=np.int64)
-    dist[goal], queue[0] = 0, goal
+def breadth_first(free, n_cols, source, limit, stop_at, dist, queue):  # pragma: no cover - compiled
+    """
+    Fill ``dist`` (-1 everywhere on entry; ``queue`` as long) with the path distances from the flat cell ``source``
+    over the flat ``free`` grid, up to ``limit``, and stop once the flat cell ``stop_at`` has its distance (-1: go on
+    to the limit). Cells left at -1 are farther, cut off, or beyond ``stop_at``'s distance.
+    """
+    n_rows = free.shape[0] // n_cols
+    dist[source], queue[0] = 0, source
     head, tail = 0, 1
-    while head < tail and dist[start] < 0:
+    while head < tail and (stop_at < 0 or dist[stop_at] < 0):
         cell = queue[head]
         head += 1
         if dist[cell] >= limit:
@@ -41,6 +39,18 @@ def _path_between(free, n_cols, start, goal, limit):  # pragma: no cover - compi
                 dist[nxt] = dist[cell] + 1
                 queue[tail] = nxt
                 tail += 1
+
+
+@njit(cache=True)
+def _path_between(free, n_cols, start, goal, limit):  # pragma: no cover - compiled
+    """Flat cells after ``start`` up to ``goal``: a breadth-first search from ``goal`` that stops once it reaches
+    ``start`` (or passes ``limit``), then the walk down its distances taking the first move in ``MOVES`` order."""
+    n_cells = free.shape[0]
+    n_rows = n_cells // n_cols
+    if start == goal or not free[goal] or not free[start]:
+        return np.empty(0, dtype=np.int64)
+    dist = np.full(n_cells, -1, dtype=np.int64)
+    breadth_first(free, n_cols, goal, limit, start, dist, np.empty(n_cells, dtype=np.int64))
     if dist[start] < 0:
         return np.empty(0, dtype=np.int64)
     path = np.empty(dist[start], dtype=np.int64)
