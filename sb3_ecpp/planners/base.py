@@ -385,6 +385,17 @@ class Planner:
         left = int(np.floor((view.energy - self.min_energy) / self.energy_per_move + 1e-9))
         return int(np.clip(moves - left, 0, moves))
 
+    def hop_action(self, plan: EnvPlan, view: View) -> Optional[int]:
+        """The next move toward the charger of a hop under way (``plan.data["hop"]``, from :meth:`hop_charger`);
+        None, and the hop forgotten, when none is under way or it has arrived."""
+        hop = plan.data.get("hop")
+        if hop is not None and hop != view.position:
+            action = self.path_action(plan, view, hop)
+            if action is not None:
+                return action
+        plan.data["hop"] = None
+        return None
+
     def hop_charger(self, view: View, targets: np.ndarray) -> Optional[Cell]:
         """
         From the charger the robot stands on, the next charger toward the nearest one (by the chargers' way there)

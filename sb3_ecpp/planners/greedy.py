@@ -46,13 +46,9 @@ class GreedyPlanner(Planner):
     def next_action(self, plan: EnvPlan, view: View) -> int:
         if not view.uncovered.any():
             return self.finish_action(plan, view)
-        hop = plan.data.get("hop")
-        if hop is not None:
-            if hop != view.position:
-                action = self.path_action(plan, view, hop)
-                if action is not None:
-                    return action
-            plan.data["hop"] = None
+        action = self.hop_action(plan, view)
+        if action is not None:
+            return action
         found = self._nearest_target(view)
         if found is not None:
             action = self.path_action(plan, view, *found)

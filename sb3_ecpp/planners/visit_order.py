@@ -59,12 +59,9 @@ class OrderPlanner(Planner):
                 return self.finish_action(plan, view)
         else:
             goal = order[index]
-        hop = plan.data.get("hop")
-        if hop is not None and hop != view.position:  # on the way to a charger nearer the goal
-            action = self.path_action(plan, view, hop)
-            if action is not None:
-                return action
-        plan.data["hop"] = None
+        action = self.hop_action(plan, view)  # on the way to a charger nearer the goal
+        if action is not None:
+            return action
         action = self.path_action(plan, view, goal)
         if self.energy_aware and action is not None and view.chargers[view.position]:
             # a goal out of range even on a full battery from this charger: going for it would turn back here
