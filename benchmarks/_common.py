@@ -11,6 +11,16 @@ from typing import Dict, List, Sequence
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
+#: The multi-trip routing walks of the issue "Sorties as vehicle routes" on the ten 30x30 fields of `beat_greedy.py`
+#: (`generate_map(30, n_chargers=3, seed=20000 + i)` at `binding_battery`; PyVRP, 90 s per field; re-simulated
+#: there by two simulators, 0 violations): the reference those fields' tables read paths against.
+ROUTING_WALKS = [881, 951, 947, 1013, 941, 969, 968, 994, 912, 1015]
+
+
+def binding_battery(grid_map) -> float:
+    """E_max at which the battery binds hard on ``grid_map``: twice the largest way home, the reserve of 10, and 8."""
+    return float(2 * grid_map.return_distance.max() + 10 + 8)
+
 
 def machine() -> str:
     import torch

@@ -39,7 +39,7 @@ from typing import Dict, List
 import numpy as np
 from tqdm import tqdm
 
-from _common import RESULTS, write_results
+from _common import RESULTS, binding_battery, write_results
 from sb3_ecpp.envs import EnergyCoverageEnv, builtin_map, generate_map
 from sb3_ecpp.evaluation import evaluate, record_episode
 from sb3_ecpp.planners import PLANNERS, GreedyPlanner, LearnedPlanner, lower_bound
@@ -59,10 +59,6 @@ TIME_SHARE = 0.1
 BUDGET_SAMPLES = 255
 #: Where the tour's all-pairs distances stop fitting this machine's time: no tour rows above this many cells.
 TOUR_MAX_CELLS = 3_000
-
-
-def binding_battery(grid_map) -> float:
-    return float(2 * grid_map.return_distance.max() + 10 + 8)
 
 
 def field_sets(n_maps: int, n_large: int, sizes: List[int], n_fields: int) -> Dict[str, list]:

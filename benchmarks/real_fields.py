@@ -246,8 +246,9 @@ def main() -> None:
                         writer.writeheader()
                     writer.writerow({k: row.get(k, "") for k in RUN_COLUMNS})
     # each pair's latest run that finished (a later one stopped by a shorter limit does not hide it), else its latest
-    latest = {(r["field"], r["planner"]): r for r in read_runs()}
-    latest.update({(r["field"], r["planner"]): r for r in read_runs() if r["status"] == "ok"})
+    runs = read_runs()
+    latest = {(r["field"], r["planner"]): r for r in runs}
+    latest.update({(r["field"], r["planner"]): r for r in runs if r["status"] == "ok"})
     rows = list(latest.values())
     if not rows:
         raise SystemExit("no runs yet")

@@ -19,21 +19,19 @@ import time
 
 import numpy as np
 
-from _common import RESULTS, machine, write_results
+from _common import RESULTS, ROUTING_WALKS, binding_battery, machine, write_results
 from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.planners import GreedyPlanner, lower_bound
 from sb3_ecpp.planners.tour import plan_tour
 from sb3_ecpp.planners.walks import moves_per_charge, simulate_walk
 
-#: The routing walks of the issue's study on fields 0-9 (re-simulated there by two simulators, 0 violations).
-REFERENCE = [881, 951, 947, 1013, 941, 969, 968, 994, 912, 1015]
 COLUMNS = ["field", "E_max", "method", "path", "x_reference", "x_bound", "seconds", "peak_rss_mb"]
 
 
 def field(i: int):
     grid_map = generate_map(30, n_chargers=3, seed=20_000 + i)
-    return grid_map, float(2 * grid_map.return_distance.max() + 10 + 8)
+    return grid_map, binding_battery(grid_map)
 
 
 def rows_for(i: int, fast_routing: float, quality_seconds: float, quality_routing: float):
@@ -58,7 +56,7 @@ def rows_for(i: int, fast_routing: float, quality_seconds: float, quality_routin
         measured.append((method, plan.length, seconds))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return [dict(field=i, E_max=f"{max_energy:g}", method=method, path=length,
-                 x_reference=f"{length / REFERENCE[i]:.3f}", x_bound=f"{length / bound:.3f}",
+                 x_reference=f"{length / ROUTING_WALKS[i]:.3f}", x_bound=f"{length / bound:.3f}",
                  seconds=f"{seconds:.1f}", peak_rss_mb=f"{peak:.0f}") for method, length, seconds in measured]
 
 

@@ -27,14 +27,11 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from _common import RESULTS, machine, write_results
+from _common import RESULTS, ROUTING_WALKS, binding_battery, machine, write_results
 
 #: The best verified walks of the issue that asked for the tour planner (LKH-3 + sorties + OR-Tools polishing).
 BEST_KNOWN = {("map1", 100): 201, ("map2", 100): 182, ("map3", 100): 192,
               ("map1", 40): 209, ("map2", 40): 194, ("map3", 40): 200}
-#: The multi-trip routing walks of the issue "Sorties as vehicle routes" on the ten 30x30 fields (re-simulated there
-#: by two simulators, 0 violations).
-ROUTING_WALKS = [881, 951, 947, 1013, 941, 969, 968, 994, 912, 1015]
 #: Search samples of the learned planner's rows (its walk plus this many sampled ones), as in that issue's table.
 LEARNED_SAMPLES = 63
 LARGE_FIELDS = 2  # beat_greedy.py's default 50x50 fields
@@ -42,6 +39,7 @@ METHODS = ("greedy", "tour fast", "tour fast + routing", "tour quality", "learne
 COLUMNS = ["set", "field", "cells", "E_max", "method", "path", "reference", "x_reference", "bound", "x_bound",
            "x_greedy", "plan_s", "peak_rss_mb"]
 RUNS_FILE = RESULTS / "tour_planner_runs.csv"
+SET_KEYS = {"Maps 1-3": "maps", "30x30": "30", "50x50": "50"}  # a field set's name -> its --sets value
 
 
 def fields(sets: List[str], only: Optional[str] = None) -> List[Tuple[str, str, object, float, Optional[int]]]:
@@ -67,12 +65,8 @@ def fields(sets: List[str], only: Optional[str] = None) -> List[Tuple[str, str, 
     for set_name, label, make, max_energy, reference in specs:
         if only is None or label == only:
             grid_map = make()
-            out.append((set_name, label, grid_map, max_energy or binding(grid_map), reference))
+            out.append((set_name, label, grid_map, max_energy or binding_battery(grid_map), reference))
     return out
-
-
-def binding(grid_map) -> float:
-    return float(2 * grid_map.return_distance.max() + 10 + 8)
 
 
 def make_planner(method: str, env, quality_seconds: float, fast_routing: float):
@@ -118,9 +112,6 @@ def run_row(set_name: str, label: str, e_max: float, method: str, quality_second
                 x_reference=f"{route.moves / reference:.3f}" if reference else "", bound=bound,
                 x_bound=f"{route.moves / bound:.3f}", plan_s=f"{route.planning_seconds:.2f}",
                 peak_rss_mb=f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f}")
-
-
-SET_KEYS = {"Maps 1-3": "maps", "30x30": "30", "50x50": "50"}
 
 
 def read_runs() -> List[Dict]:
