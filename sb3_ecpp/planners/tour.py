@@ -374,6 +374,9 @@ class TourPlan:
 _LAYOUT_SECONDS = 1.0
 #: The share of the quality setting's time limit its first LKH search may take.
 _LKH_SHARE = 0.25
+#: Seconds of LKH search for the fast setting's covering walk (its preprocessing comes on top): LKH's default
+#: trials grow with the cells, and past a few hundred cells they find a walk little shorter than its first.
+_FAST_LKH_SECONDS = 1.0
 
 
 def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.ndarray, moves: Optional[int],
@@ -414,9 +417,10 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
             f"to a charger takes more (e.g. {shown}); raise max_energy or add chargers"
         )
     lkh_began = time.perf_counter()
-    # the quality setting's first covering order gets a share of its limit: on a few thousand cells LKH's default
-    # search alone would outlast it (and leave the routing nothing)
-    order = covering_order(problem, seconds=None if setting == "fast" else _LKH_SHARE * (deadline - lkh_began))
+    # the covering order's search is bounded: on a few thousand cells LKH's default trials take minutes (and would
+    # leave the quality setting's routing nothing)
+    lkh_limit = _FAST_LKH_SECONDS if setting == "fast" else _LKH_SHARE * (deadline - lkh_began)
+    order = covering_order(problem, seconds=lkh_limit)
     lkh_seconds = time.perf_counter() - lkh_began
     covering = int(problem.distance[order[:-1], order[1:]].sum() + problem.home[order[-1]])
     if no_battery:  # the walk so far never exceeds the covering walk: the DP needs no larger state
