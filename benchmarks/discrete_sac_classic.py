@@ -90,9 +90,11 @@ def settings(algo: str, task: str, ratio: Any, dsac_settings: str = "zoo_dqn") -
 
 
 ALGOS = {"discrete_sac": DiscreteSAC, "dqn": DQN, "qrdqn": QRDQN}
-#: ``--dsac-variant``: DiscreteSAC's critic target (SAC's soft value with clipped double Q, or a variant of it).
+#: ``--dsac-variant``: DiscreteSAC's critic target (SAC's soft value with clipped double Q, or a variant of it),
+#: and how it explores.
 VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centred_critic_entropy":
-            dict(critic_entropy="centred"), "mean_q": dict(target_q="mean")}
+            dict(critic_entropy="centred"), "mean_q": dict(target_q="mean"),
+            "centred_critics_exploration": dict(critic_entropy="centred", exploration="critics")}
 
 
 #: In-progress runs keep their latest model and replay buffer here, so that a stopped run goes on where it was.
@@ -295,7 +297,9 @@ def main() -> None:
     parser.add_argument("--dsac-variant", choices=list(VARIANTS), default="soft",
                         help="DiscreteSAC's critic target: SAC's soft value with clipped double Q (default), without "
                              "the entropy bonus (no_critic_entropy), with the bonus less its batch mean "
-                             "(centred_critic_entropy), or with the critics' mean (mean_q); the runs' "
+                             "(centred_critic_entropy), or with the critics' mean (mean_q); "
+                             "centred_critics_exploration: the centred bonus, and experience collected by the "
+                             "critics' Boltzmann policy instead of the actor (exploration='critics'); the runs' "
                              "settings column reads SETTINGS/VARIANT")
     parser.add_argument("--speed", action="store_true", help="measure the cost per gradient step instead")
     parser.add_argument("--summary-only", action="store_true", help="write the table from the runs so far, run nothing")

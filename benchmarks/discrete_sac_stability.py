@@ -70,6 +70,8 @@ VARIANTS: Dict[str, Dict[str, Any]] = {
     "no_critic_entropy": dict(critic_entropy=False),
     # the critics' bonus less its batch mean: no reward per step on average, the preference for open states kept
     "centred_critic_entropy": dict(critic_entropy="centred"),
+    # the centred bonus, and experience collected by acting on the critics (their Boltzmann policy), not the actor
+    "centred_critics_exploration": dict(critic_entropy="centred", exploration="critics"),
     # faster learning everywhere (actor, and critics and temperature, which follow it by default)
     "learning_rate_1e-3": dict(learning_rate=1e-3),
     # the temperature starts at 0.1 instead of 1: a short run is not spent exploring uniformly

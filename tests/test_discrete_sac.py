@@ -585,3 +585,25 @@ def test_critic_bias_compares_the_critics_with_the_returns_that_followed(tmp_pat
                                np.array(history["q_bias"]), atol=1e-9)
     header = (tmp_path / "progress.csv").read_text().splitlines()[0]
     assert "diagnostics/q_bias" in header and "diagnostics/q_bias_relative" in header
+
+
+def test_exploring_on_the_critics_acts_on_their_values_and_keeps_to_the_masks():
+    with pytest.raises(ValueError, match="exploration"):
+        small_model(exploration="critic")
+    # a temperature near 0: the critics' greedy action among the valid ones, the actor not consulted
+    env = PenalisedInvalidActionEnv()
+    model = DiscreteSAC("MlpPolicy", env, use_masking=True, seed=0, learning_starts=50, ent_coef=1e-9,
+                        exploration="critics", policy_kwargs=dict(net_arch=[32]))
+    model.learn(300)
+    assert env.invalid_taken == 0
+    obs = np.eye(4, dtype=np.float32)[[2, 3, 2, 3]]
+    masks = np.tile(np.array([False, False, True, True]), (4, 1))
+    with th.no_grad():
+        q = th.min(th.stack(model.critic(th.as_tensor(obs))), dim=0).values.numpy()
+    q[~masks] = -np.inf
+    assert (model._critics_boltzmann_actions(obs, masks) == q.argmax(axis=1)).all()
+    # a high temperature: every valid action drawn, never a masked one
+    hot = DiscreteSAC("MlpPolicy", PenalisedInvalidActionEnv(), use_masking=True, seed=0, ent_coef=1e6,
+                      exploration="critics", policy_kwargs=dict(net_arch=[8]))
+    drawn = np.concatenate([hot._critics_boltzmann_actions(obs, masks) for _ in range(50)])
+    assert set(drawn.tolist()) == {2, 3}

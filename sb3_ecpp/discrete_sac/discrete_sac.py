@@ -135,7 +135,12 @@ class DiscreteSAC(OffPolicyAlgorithm):
         is not worth more than one that reaches its goal (reward centring applied to the entropy reward)
     :param target_q: how the target critics' estimates are combined: ``"min"`` (clipped double Q, as in SAC) or
         ``"mean"`` (their average: less underestimation, as in "Revisiting Discrete Soft Actor-Critic", 2022)
-    :param use_masking: read ``action_masks()`` from the env and restrict everything to the valid actions
+    :param exploration: how actions are drawn while collecting experience (after ``learning_starts``):
+        ``"actor"`` (SAC: sampled from the actor) or ``"critics"`` (sampled from the critics' own Boltzmann policy
+        ``softmax(min_k Q_k(s, .) / alpha)`` at the current temperature, the policy the actor is trained towards).
+        Where the critics' action values differ by little (a reward of -1 per step until a goal no one has reached
+        yet) the actor stays near uniform even at a temperature near 0, while acting on the critics keeps the
+        same action over many steps, as DQN's greedy policy does; ``predict`` always uses the actor
     :param max_grad_norm: clip the gradient norm of every network to this value (None: no clipping)
     :param bc_coef: weight of a behaviour-cloning term ``-log pi(a_demo | s_demo)`` added to the actor loss, on a
         batch of the demonstrations given to :meth:`add_demonstrations` (0: none)
@@ -190,6 +195,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
         max_ent_coef: float = 1e3,
         critic_entropy: Union[bool, str] = True,
         target_q: str = "min",
+        exploration: str = "actor",
         use_masking: bool = False,
         max_grad_norm: Optional[float] = None,
         bc_coef: float = 0.0,
@@ -251,6 +257,9 @@ class DiscreteSAC(OffPolicyAlgorithm):
             raise ValueError(f"critic_entropy must be True, False or 'centred', got {critic_entropy!r}")
         self.critic_entropy = critic_entropy
         self.target_q = target_q
+        if exploration not in ("actor", "critics"):
+            raise ValueError(f"exploration must be 'actor' or 'critics', got {exploration!r}")
+        self.exploration = exploration
         self.target_update_interval = target_update_interval
         self.use_masking = use_masking
         self.max_grad_norm = max_grad_norm
@@ -556,6 +565,12 @@ class DiscreteSAC(OffPolicyAlgorithm):
     def _sample_action(
         self, learning_starts: int, action_noise: Optional[ActionNoise] = None, n_envs: int = 1
     ) -> Tuple[np.ndarray, np.ndarray]:
+        if getattr(self, "exploration", "actor") == "critics" and self.num_timesteps >= learning_starts:  # models saved before it: "actor"
+            if self.use_masking and self._last_action_masks is None:
+                self._last_action_masks = self._env_action_masks()
+            actions = self._critics_boltzmann_actions(self._last_obs, self._last_action_masks  # type: ignore[arg-type]
+                                                      if self.use_masking else None)
+            return actions, actions
         if not self.use_masking:
             return super()._sample_action(learning_starts, action_noise, n_envs)
         if self._last_action_masks is None:
@@ -567,6 +582,19 @@ class DiscreteSAC(OffPolicyAlgorithm):
         else:
             actions, _ = self.predict(self._last_obs, deterministic=False, action_masks=masks)  # type: ignore[arg-type]
         return actions, actions
+
+    def _critics_boltzmann_actions(self, observation: np.ndarray, masks: Optional[np.ndarray]) -> np.ndarray:
+        """Actions sampled from ``softmax(min_k Q_k(s, .) / alpha)`` over the valid actions (``exploration="critics"``)."""
+        self.policy.set_training_mode(False)
+        obs_tensor, _ = self.policy.obs_to_tensor(observation)
+        with th.no_grad():
+            q_values = th.min(th.stack(self.critic(obs_tensor)), dim=0).values
+            alpha = th.exp(self.log_ent_coef) if self.log_ent_coef is not None else self.ent_coef_tensor
+            mask_tensor = None if masks is None else th.as_tensor(masks, device=self.device).bool()
+            # a temperature of (nearly) 0 is the critics' greedy action: keep the division finite
+            probs, _ = masked_categorical(q_values / alpha.clamp(min=1e-8), mask_tensor)
+            actions = th.multinomial(probs, 1).reshape(-1)
+        return actions.cpu().numpy()
 
     def _store_transition(self, replay_buffer, buffer_action, new_obs, reward, dones, infos) -> None:  # type: ignore[override]
         if self.use_masking:
