@@ -8,6 +8,8 @@ Each case is a run where DiscreteSAC was seen to fail (docs/discrete_sac.md):
   gamma 0.1, 2 048 steps, then 20 masked evaluation episodes; the bar is 90), seeds 0-2;
 - `acrobot`: Acrobot-v1 seed 1 and `lunarlander`: LunarLander-v3 seeds 0 and 1, with the settings and budgets of
   `discrete_sac_classic.py` (the RL Zoo's DQN entry for what both algorithms have);
+- `mountaincar`: MountainCar-v0 seed 0 with the same settings for the first 30 000 of its 120 000 steps (long enough
+  to see whether the policy leaves the valley);
 - `paper_map1`: the paper's system (`PRESETS["paper"]`) with the pooled ("fast") extractor on Map 1, 30 000 steps.
 
 A `--variant` is a named set of DiscreteSAC constructor options (`VARIANTS` below), so a remedy is measured on the
@@ -23,7 +25,7 @@ Long runs save their model and replay buffer every 5 000 steps (and at Ctrl-C / 
 `--report` writes `results/discrete_sac_stability.{md,csv,png}` from the runs on disk: per case and variant the score
 and, for the curves, the logged keys against env steps.
 
-Usage: python discrete_sac_stability.py [--cases her masked_identity acrobot lunarlander paper_map1]
+Usage: python discrete_sac_stability.py [--cases her masked_identity acrobot lunarlander mountaincar paper_map1]
                                         [--variants default ...] [--threads 1]
        python discrete_sac_stability.py --report
 """
@@ -36,7 +38,7 @@ import shutil
 import time
 from functools import partial
 from pathlib import Path
-from typing import Any, Callable, Dict, List, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 import torch as th
@@ -116,13 +118,14 @@ def masked_identity_case(seed: int, options: Dict[str, Any]) -> Case:
     return model, 2_048, score
 
 
-def classic_case(task: str, seed: int, options: Dict[str, Any]) -> Case:
+def classic_case(task: str, seed: int, options: Dict[str, Any], timesteps: Optional[int] = None) -> Case:
     from stable_baselines3.common.evaluation import evaluate_policy
 
     from discrete_sac_classic import settings
 
     kwargs = settings("discrete_sac", task, ratio=0.1)  # what discrete_sac_classic.py runs
-    timesteps = int(kwargs.pop("n_timesteps"))
+    budget = int(kwargs.pop("n_timesteps"))
+    timesteps = budget if timesteps is None else timesteps
     kwargs.pop("target_entropy_ratio")
     env = make_vec_env(task, n_envs=1, seed=seed)
     model = DiscreteSAC("MlpPolicy", env, seed=seed, **{**kwargs, **options})
@@ -156,6 +159,7 @@ CASES: Dict[str, List[Tuple[str, Callable[[Dict[str, Any]], Case]]]] = {
     "masked_identity": [(f"masked_identity_seed{s}", partial(masked_identity_case, s)) for s in range(5)],
     "acrobot": [("acrobot_seed1", partial(classic_case, "Acrobot-v1", 1))],
     "lunarlander": [(f"lunarlander_seed{s}", partial(classic_case, "LunarLander-v3", s)) for s in (0, 1)],
+    "mountaincar": [("mountaincar_seed0", partial(classic_case, "MountainCar-v0", 0, timesteps=30_000))],
     "paper_map1": [("paper_map1_seed0", partial(paper_case, 0))],
 }
 RUN_COLUMNS = ["case", "run", "variant", "timesteps", "score", "wall_s"]
@@ -282,7 +286,7 @@ def report() -> None:
 
 NOTES = """
 `score`: `her` the success rate of the last 50 training episodes (SB3's criterion, bar 0.9); `masked_identity` the
-mean reward of 20 masked evaluation episodes (bar 90); `acrobot` / `lunarlander` the mean return of 10 deterministic
+mean reward of 20 masked evaluation episodes (bar 90); `acrobot` / `lunarlander` / `mountaincar` the mean return of 10 deterministic
 evaluation episodes; `paper_map1` the coverage % of 5 deterministic episodes. Curves (png, and every logged value in
 `discrete_sac_stability_curves.csv`): per run, the training return, the entropy against its target, the temperature,
 the critics' estimate against the soft return that followed (`diagnostics/`), the critics' estimate and target of
