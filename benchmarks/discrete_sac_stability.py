@@ -148,7 +148,7 @@ def paper_case(seed: int, options: Dict[str, Any]) -> Case:
                         **{**config.hyperparameters(), **options})
 
     def score(m: DiscreteSAC) -> float:  # coverage % of 5 deterministic episodes
-        return 100.0 * float(evaluate(m, factory(), n_episodes=5, seed=50_000).summary["coverage"]["mean"])
+        return float(evaluate(m, factory(), n_episodes=5, seed=50_000).summary["coverage_pct"].mean)
 
     return model, 30_000, score
 
