@@ -94,7 +94,9 @@ ALGOS = {"discrete_sac": DiscreteSAC, "dqn": DQN, "qrdqn": QRDQN}
 #: and how it explores.
 VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centred_critic_entropy":
             dict(critic_entropy="centred"), "mean_q": dict(target_q="mean"),
-            "centred_critics_exploration": dict(critic_entropy="centred", exploration="critics")}
+            "centred_critics_exploration": dict(critic_entropy="centred", exploration="critics"),
+            "centred_critics_exploration_min_alpha": dict(critic_entropy="centred", exploration="critics",
+                                                          min_ent_coef=0.01)}
 
 
 #: In-progress runs keep their latest model and replay buffer here, so that a stopped run goes on where it was.
@@ -299,7 +301,8 @@ def main() -> None:
                              "the entropy bonus (no_critic_entropy), with the bonus less its batch mean "
                              "(centred_critic_entropy), or with the critics' mean (mean_q); "
                              "centred_critics_exploration: the centred bonus, and experience collected by the "
-                             "critics' Boltzmann policy instead of the actor (exploration='critics'); the runs' "
+                             "critics' Boltzmann policy instead of the actor (exploration='critics'; "
+                             "_min_alpha: and the temperature kept at or above 0.01); the runs' "
                              "settings column reads SETTINGS/VARIANT")
     parser.add_argument("--speed", action="store_true", help="measure the cost per gradient step instead")
     parser.add_argument("--summary-only", action="store_true", help="write the table from the runs so far, run nothing")

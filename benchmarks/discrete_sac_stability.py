@@ -74,6 +74,8 @@ VARIANTS: Dict[str, Dict[str, Any]] = {
     "centred_critic_entropy": dict(critic_entropy="centred"),
     # the centred bonus, and experience collected by acting on the critics (their Boltzmann policy), not the actor
     "centred_critics_exploration": dict(critic_entropy="centred", exploration="critics"),
+    # and the temperature kept at or above 0.01, so that it does not have to climb back from 1e-24
+    "centred_critics_exploration_min_alpha": dict(critic_entropy="centred", exploration="critics", min_ent_coef=0.01),
     # faster learning everywhere (actor, and critics and temperature, which follow it by default)
     "learning_rate_1e-3": dict(learning_rate=1e-3),
     # the temperature starts at 0.1 instead of 1: a short run is not spent exploring uniformly

@@ -516,6 +516,19 @@ def test_the_learned_temperature_is_bounded_above():
         small_model(max_ent_coef=0.0)
 
 
+def test_the_learned_temperature_is_bounded_below_when_asked():
+    # a temperature far below its bound (as an actor that cannot follow its critics drives it) is raised to it
+    model = small_model(ent_coef="auto_1e-9", min_ent_coef=0.01)
+    model.learn(model.learning_starts + 5)
+    assert 0.01 - 1e-7 <= float(th.exp(model.log_ent_coef.detach())) < 0.02
+    unbounded = small_model(ent_coef="auto_1e-9")
+    unbounded.learn(unbounded.learning_starts + 5)
+    assert float(th.exp(unbounded.log_ent_coef.detach())) < 1e-6
+    for bad in (-1.0, float("nan"), 2e3):
+        with pytest.raises(ValueError, match="min_ent_coef"):
+            small_model(min_ent_coef=bad)
+
+
 # ---------------------------------------------------------------- contract defects found with SB3's tests
 def test_masking_with_a_buffer_that_stores_no_masks_is_refused_at_construction():
     from stable_baselines3.common.buffers import ReplayBuffer

@@ -127,6 +127,9 @@ class DiscreteSAC(OffPolicyAlgorithm):
         policy that is deterministic to float precision gets no entropy gradient), the temperature loss raises
         alpha without end until ``exp(log alpha)`` overflows and the targets turn to NaN; the bound stops that
         and does not bind while the policy can follow its entropy target
+    :param min_ent_coef: lower bound of the learned temperature (0: none). While the actor's entropy stays above
+        its target (an actor that cannot follow its critics) the temperature loss lowers alpha without end, and
+        once the entropy falls below the target, ``log alpha`` must climb back as far before the bonus acts again
     :param critic_entropy: whether the critics' target includes the entropy bonus (the soft value
         ``E_pi[Q - alpha log pi]``, as in SAC); False: ``E_pi[Q]``, the entropy acting on the actor alone (the
         decoupled variant studied for Atari in "Dissecting Discrete Soft Actor-Critic", 2025); ``"centred"``: the
@@ -193,6 +196,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
         target_entropy: Union[str, float] = "auto",
         target_entropy_ratio: Union[float, Schedule] = 0.1,
         max_ent_coef: float = 1e3,
+        min_ent_coef: float = 0.0,
         critic_entropy: Union[bool, str] = True,
         target_q: str = "min",
         exploration: str = "actor",
@@ -244,6 +248,8 @@ class DiscreteSAC(OffPolicyAlgorithm):
                              f"{target_entropy_ratio!r}" + (f" giving {ratios}" if callable(target_entropy_ratio) else ""))
         if not (np.isfinite(max_ent_coef) and max_ent_coef > 0):
             raise ValueError(f"max_ent_coef must be a finite number > 0, got {max_ent_coef}")
+        if not (np.isfinite(min_ent_coef) and 0 <= min_ent_coef < max_ent_coef):
+            raise ValueError(f"min_ent_coef must be >= 0 and below max_ent_coef ({max_ent_coef}), got {min_ent_coef}")
         if target_q not in ("min", "mean"):
             raise ValueError(f"target_q must be 'min' or 'mean', got {target_q!r}")
         # None: follow learning_rate, also when it is changed later (load(..., learning_rate=x), a new lr_schedule)
@@ -253,6 +259,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
         self.target_entropy = target_entropy
         self.target_entropy_ratio = target_entropy_ratio
         self.max_ent_coef = max_ent_coef
+        self.min_ent_coef = min_ent_coef
         if critic_entropy not in (True, False, "centred"):
             raise ValueError(f"critic_entropy must be True, False or 'centred', got {critic_entropy!r}")
         self.critic_entropy = critic_entropy
@@ -417,7 +424,9 @@ class DiscreteSAC(OffPolicyAlgorithm):
                 ent_coef_loss.backward()
                 self.ent_coef_optimizer.step()
                 with th.no_grad():
-                    self.log_ent_coef.clamp_(max=float(np.log(self.max_ent_coef)))
+                    low = getattr(self, "min_ent_coef", 0.0)  # models saved before it: no lower bound
+                    self.log_ent_coef.clamp_(min=float(np.log(low)) if low > 0 else None,
+                                             max=float(np.log(self.max_ent_coef)))
             else:
                 ent_coef = self.ent_coef_tensor
             ent_coefs.append(ent_coef.item())
