@@ -461,7 +461,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
 
             # Actor: E_a~pi [alpha * log pi(a|s) - Q(s, a)], with Q detached
             with th.no_grad():
-                q_values = th.min(th.stack(self.critic(replay_data.observations)), dim=0).values
+                q_values = self._min_q(replay_data.observations)
             actor_loss = (probs * (ent_coef * log_probs - q_values)).sum(dim=1).mean()
             if self.bc_coef > 0 and self.demonstrations is not None:
                 bc_loss = self._behaviour_cloning_loss(batch_size)
@@ -574,30 +574,34 @@ class DiscreteSAC(OffPolicyAlgorithm):
     def _sample_action(
         self, learning_starts: int, action_noise: Optional[ActionNoise] = None, n_envs: int = 1
     ) -> Tuple[np.ndarray, np.ndarray]:
-        if getattr(self, "exploration", "actor") == "critics" and self.num_timesteps >= learning_starts:  # models saved before it: "actor"
-            if self.use_masking and self._last_action_masks is None:
-                self._last_action_masks = self._env_action_masks()
-            actions = self._critics_boltzmann_actions(self._last_obs, self._last_action_masks  # type: ignore[arg-type]
-                                                      if self.use_masking else None)
-            return actions, actions
-        if not self.use_masking:
+        # a model saved before ``exploration`` existed explores with its actor
+        on_critics = getattr(self, "exploration", "actor") == "critics" and self.num_timesteps >= learning_starts
+        if not self.use_masking and not on_critics:
             return super()._sample_action(learning_starts, action_noise, n_envs)
-        if self._last_action_masks is None:
-            self._last_action_masks = self._env_action_masks()
-        masks = self._last_action_masks
-        if self.num_timesteps < learning_starts:
+        masks = None
+        if self.use_masking:
+            if self._last_action_masks is None:
+                self._last_action_masks = self._env_action_masks()
+            masks = self._last_action_masks
+        if on_critics:
+            actions = self._critics_boltzmann_actions(self._last_obs, masks)  # type: ignore[arg-type]
+        elif self.num_timesteps < learning_starts:
             # Warm-up: uniform over the valid actions
             actions = np.array([self.action_space.np_random.choice(np.flatnonzero(m)) for m in masks])
         else:
             actions, _ = self.predict(self._last_obs, deterministic=False, action_masks=masks)  # type: ignore[arg-type]
         return actions, actions
 
+    def _min_q(self, observations: th.Tensor) -> th.Tensor:
+        """``min_k Q_k(s, .)`` of the online critics: what the actor is trained on and the critics' exploration acts on."""
+        return th.min(th.stack(self.critic(observations)), dim=0).values
+
     def _critics_boltzmann_actions(self, observation: np.ndarray, masks: Optional[np.ndarray]) -> np.ndarray:
         """Actions sampled from ``softmax(min_k Q_k(s, .) / alpha)`` over the valid actions (``exploration="critics"``)."""
         self.policy.set_training_mode(False)
         obs_tensor, _ = self.policy.obs_to_tensor(observation)
         with th.no_grad():
-            q_values = th.min(th.stack(self.critic(obs_tensor)), dim=0).values
+            q_values = self._min_q(obs_tensor)
             alpha = th.exp(self.log_ent_coef) if self.log_ent_coef is not None else self.ent_coef_tensor
             mask_tensor = None if masks is None else th.as_tensor(masks, device=self.device).bool()
             # a temperature of (nearly) 0 is the critics' greedy action: keep the division finite
