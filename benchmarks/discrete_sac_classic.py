@@ -42,7 +42,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 from _common import RESULTS, parse_ratio, write_results
 from sb3_ecpp import DiscreteSAC
-from sb3_ecpp.checkpoints import LatestCheckpoint, SigtermAsInterrupt, load_latest
+from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
 from sb3_ecpp.files import latest_checkpoint_set
 
 TASKS = ("CartPole-v1", "Acrobot-v1", "MountainCar-v0", "LunarLander-v3")
@@ -177,8 +177,8 @@ def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict
     checkpoint = RunCheckpoint(folder, CHECKPOINT_EVERY, episodes)
     checkpoint.started -= spent  # its clock counts the time before a stop too: the run's wall time
     try:
-        with SigtermAsInterrupt():
-            model.learn(timesteps - done, reset_num_timesteps=done == 0, callback=checkpoint)
+        with StopOnSignal() as stop:
+            model.learn(timesteps - done, reset_num_timesteps=done == 0, callback=[checkpoint, stop])
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep every step done so far
         checkpoint.save(time.time() - checkpoint.started)
         print(f"{task} {algo} seed {seed}: stopped at step {model.num_timesteps} of {timesteps}, saved in {folder}; "

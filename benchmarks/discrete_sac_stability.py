@@ -49,7 +49,7 @@ from stable_baselines3.common.logger import configure
 from _common import RESULTS, write_results
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.discrete_sac.diagnostics import CriticBiasCallback
-from sb3_ecpp.checkpoints import LatestCheckpoint, SigtermAsInterrupt, load_latest
+from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
 from sb3_ecpp.files import atomic_write
 
 #: A case's model, its budget in env steps and its score function.
@@ -181,8 +181,8 @@ def run_one(case: str, run: str, variant: str, build: Callable[[Dict[str, Any]],
     segment = int(model.num_timesteps)
     model.set_logger(configure(str(folder / f"log_from_{segment}"), ["csv"]))
     try:
-        with SigtermAsInterrupt():  # a scheduler's or timeout's SIGTERM saves the run as Ctrl-C does
-            model.learn(timesteps - segment, callback=CallbackList([CriticBiasCallback(), checkpoint]),
+        with StopOnSignal() as stop:  # a scheduler's or timeout's SIGTERM saves the run as Ctrl-C does
+            model.learn(timesteps - segment, callback=CallbackList([CriticBiasCallback(), checkpoint, stop]),
                         log_interval=1 if timesteps > 10_000 else 4, reset_num_timesteps=segment == 0)
     except KeyboardInterrupt:
         if timesteps > CHECKPOINT_EVERY:

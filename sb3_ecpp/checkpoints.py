@@ -1,7 +1,8 @@
 """
 Resumable SB3 runs, for any algorithm and env: the latest weights, replay buffer and run state written as one
 checkpoint set that becomes current only once all of it is on disk (:func:`sb3_ecpp.files.write_checkpoint_set`),
-loaded back by :func:`load_latest`, and SIGTERM turned into the ``KeyboardInterrupt`` that saves a run on Ctrl-C.
+loaded back by :func:`load_latest`, and Ctrl-C or SIGTERM turned into a clean stop at the end of a step
+(:class:`StopOnSignal`) that raises the ``KeyboardInterrupt`` on which a run saves.
 
 :func:`sb3_ecpp.training.train_model` and :func:`~sb3_ecpp.training.resume_training` build on these for the coverage
 env; the classic-task and stability benchmarks use them directly::
@@ -9,8 +10,9 @@ env; the classic-task and stability benchmarks use them directly::
     loaded = load_latest(folder, DiscreteSAC, env)
     model, state = loaded if loaded else (DiscreteSAC("MlpPolicy", env), {})
     checkpoint = LatestCheckpoint(folder, every=5_000)
-    with SigtermAsInterrupt():
-        model.learn(total - model.num_timesteps, callback=checkpoint, reset_num_timesteps=not state)
+    with StopOnSignal() as stop:
+        model.learn(total - model.num_timesteps, callback=CallbackList([checkpoint, stop]),
+                    reset_num_timesteps=not state)
 """
 
 from __future__ import annotations
@@ -75,28 +77,67 @@ class LatestCheckpoint(BaseCallback):
         """Write what a subclass needs to resume into the new set's ``folder`` (nothing here)."""
 
 
-class SigtermAsInterrupt:
+class StopOnSignal(BaseCallback):
     """
-    Context manager: inside it, SIGTERM raises ``KeyboardInterrupt`` as Ctrl-C does, so that a run stopped by a job
-    scheduler or ``kill`` is saved by the same ``except KeyboardInterrupt`` path; the previous handler comes back on
-    exit. Outside the main thread (where Python cannot set signal handlers) it does nothing.
+    Ctrl-C (SIGINT) or SIGTERM stops training at the end of the current step, cleanly, and then raises
+    ``KeyboardInterrupt``, so that a run stopped by a user, a job scheduler or ``kill`` is saved by one
+    ``except KeyboardInterrupt`` path.
+
+    Python raises ``KeyboardInterrupt`` wherever the main thread happens to be when the signal arrives: inside a
+    progress bar holding its lock (the process then hangs at exit) or inside a finaliser, which swallows it (the
+    run goes on as if nothing happened). Here the signal only sets a flag; the callback ends ``learn`` at the next
+    step, which closes the progress bar as a finished run does, and leaving the ``with`` block raises. A second
+    signal raises ``KeyboardInterrupt`` at once, for a user who will not wait. The previous handlers come back on
+    exit. Outside the main thread (where Python cannot set signal handlers) it only stops on what it is told
+    (:meth:`request_stop`).
+
+    Use it both as the context and as one of ``learn``'s callbacks::
+
+        with StopOnSignal() as stop:
+            model.learn(total, callback=CallbackList([checkpoint, stop]))
     """
 
-    def __enter__(self):
+    SIGNALS = ("SIGINT", "SIGTERM")
+
+    def __init__(self):
+        super().__init__()
+        self.requested: Optional[str] = None
+        self._previous: Dict[Any, Any] = {}
+
+    def request_stop(self, reason: str = "stop") -> None:
+        """Stop training at the end of the current step (what a signal does)."""
+        self.requested = reason
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        import signal
+
+        if self.requested is not None:
+            raise KeyboardInterrupt
+        self.request_stop(signal.Signals(signum).name)
+
+    def __enter__(self) -> "StopOnSignal":
         import signal
         import threading
 
-        self._previous = None
+        self.requested = None
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+            for name in self.SIGNALS:
+                number = getattr(signal, name)
+                self._previous[number] = signal.signal(number, self._handle)
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, kind, value, traceback) -> bool:
         import signal
 
-        if self._previous is not None:
-            signal.signal(signal.SIGTERM, self._previous)
+        for number, previous in self._previous.items():
+            signal.signal(number, previous)
+        self._previous = {}
+        if kind is None and self.requested is not None:
+            raise KeyboardInterrupt
         return False
+
+    def _on_step(self) -> bool:
+        return self.requested is None
 
 
 def load_latest(folder: Path, algo: Type[BaseAlgorithm], env: Any, device: str = "auto",

@@ -16,7 +16,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_ecpp.callbacks import CoverageEvalCallback, CoverageMetricsCallback
-from sb3_ecpp.checkpoints import LatestCheckpoint, SigtermAsInterrupt, load_latest
+from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
 from sb3_ecpp.planners.demonstrator import collect_demonstrations
 from sb3_ecpp.discrete_sac import DiscreteSAC
 from sb3_ecpp.files import atomic_write_text, latest_checkpoint_set
@@ -153,8 +153,9 @@ def _run(model: BaseAlgorithm, config: TrainConfig, factory: Callable[[], Any], 
     if latest is not None:
         latest.started = start
     try:
-        with SigtermAsInterrupt():
-            model.learn(config.timesteps - model.num_timesteps, callback=run_callbacks, progress_bar=progress_bar,
+        with StopOnSignal() as stop:
+            model.learn(config.timesteps - model.num_timesteps, callback=[*run_callbacks, stop],
+                        progress_bar=progress_bar,
                         reset_num_timesteps=not resumed,
                         tb_log_name="DiscreteSAC" if config.algo == "discrete_sac" else config.algo)
     except KeyboardInterrupt:
