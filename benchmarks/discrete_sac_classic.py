@@ -96,7 +96,9 @@ VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centre
             dict(critic_entropy="centred"), "mean_q": dict(target_q="mean"),
             "centred_critics_exploration": dict(critic_entropy="centred", exploration="critics"),
             "centred_critics_exploration_min_alpha": dict(critic_entropy="centred", exploration="critics",
-                                                          min_ent_coef=0.01)}
+                                                          min_ent_coef=0.01),
+            "munchausen": dict(munchausen_coef=0.9),
+            "centred_munchausen": dict(critic_entropy="centred", munchausen_coef=0.9)}
 
 
 #: In-progress runs keep their latest model and replay buffer here, so that a stopped run goes on where it was.
@@ -302,7 +304,9 @@ def main() -> None:
                              "(centred_critic_entropy), or with the critics' mean (mean_q); "
                              "centred_critics_exploration: the centred bonus, and experience collected by the "
                              "critics' Boltzmann policy instead of the actor (exploration='critics'; "
-                             "_min_alpha: and the temperature kept at or above 0.01); the runs' "
+                             "_min_alpha: and the temperature kept at or above 0.01); munchausen: the Munchausen "
+                             "term in the critics' target (munchausen_coef=0.9), centred_munchausen: with the "
+                             "centred bonus; the runs' "
                              "settings column reads SETTINGS/VARIANT")
     parser.add_argument("--speed", action="store_true", help="measure the cost per gradient step instead")
     parser.add_argument("--summary-only", action="store_true", help="write the table from the runs so far, run nothing")

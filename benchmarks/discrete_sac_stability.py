@@ -76,6 +76,10 @@ VARIANTS: Dict[str, Dict[str, Any]] = {
     "centred_critics_exploration": dict(critic_entropy="centred", exploration="critics"),
     # and the temperature kept at or above 0.01, so that it does not have to climb back from 1e-24
     "centred_critics_exploration_min_alpha": dict(critic_entropy="centred", exploration="critics", min_ent_coef=0.01),
+    # the Munchausen term (the actor's scaled log-probability of the replayed action) in the critics' target: an
+    # implicit penalty on moving away from the previous policy, and wider gaps between the action values
+    "munchausen": dict(munchausen_coef=0.9),
+    "centred_munchausen": dict(critic_entropy="centred", munchausen_coef=0.9),
     # faster learning everywhere (actor, and critics and temperature, which follow it by default)
     "learning_rate_1e-3": dict(learning_rate=1e-3),
     # the temperature starts at 0.1 instead of 1: a short run is not spent exploring uniformly

@@ -529,6 +529,23 @@ def test_the_learned_temperature_is_bounded_below_when_asked():
             small_model(min_ent_coef=bad)
 
 
+def test_the_munchausen_term_adds_the_scaled_clipped_log_probability_of_the_replayed_action(tmp_path):
+    from stable_baselines3.common.logger import configure
+
+    # at a fixed temperature of 1 the near-uniform first actor over CartPole's 2 actions has log pi = log 0.5, so the
+    # term is about 0.9 * -0.69; a clip at -0.5 caps it at 0.9 * -0.5
+    for clip, low, high in ((-1.0, -0.9 * 0.8, -0.9 * 0.6), (-0.5, -0.9 * 0.5 - 1e-6, -0.9 * 0.45)):
+        model = small_model(ent_coef=1.0, munchausen_coef=0.9, munchausen_clip=clip)
+        model.set_logger(configure(str(tmp_path / str(clip)), ["csv"]))
+        model.learn(model.learning_starts + 60, log_interval=1)
+        rows = (tmp_path / str(clip) / "progress.csv").read_text().splitlines()
+        term = float(dict(zip(rows[0].split(","), rows[-1].split(",")))["train/munchausen_term"])
+        assert low <= term <= high, (clip, term)
+    for bad in (dict(munchausen_coef=-0.1), dict(munchausen_coef=1.5), dict(munchausen_clip=0.0)):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            small_model(**bad)
+
+
 # ---------------------------------------------------------------- contract defects found with SB3's tests
 def test_masking_with_a_buffer_that_stores_no_masks_is_refused_at_construction():
     from stable_baselines3.common.buffers import ReplayBuffer

@@ -27,7 +27,8 @@ SelfDiscreteSAC = TypeVar("SelfDiscreteSAC", bound="DiscreteSAC")
 #: replayed actions and their target (over- or underestimation that feeds itself shows as a drift of both), the
 #: gap between the twin critics, the entropy target, the gradient norms before clipping, the probability the
 #: actor puts on actions the masks forbid (with masks), and the replayed reward beside the entropy bonus the
-#: critics' target adds per step (``alpha * H(s')``; 0 with ``critic_entropy=False``).
+#: critics' target adds per step (``alpha * H(s')``; 0 with ``critic_entropy=False``). With ``munchausen_coef``
+#: the update logs ``train/munchausen_term`` too, the mean of what that term adds to the target.
 DIAGNOSTIC_KEYS = ("q_values", "target_q_values", "critic_disagreement", "target_entropy", "critic_grad_norm",
                    "actor_grad_norm", "masked_action_prob", "reward", "entropy_bonus")
 
@@ -144,6 +145,14 @@ class DiscreteSAC(OffPolicyAlgorithm):
         Where the critics' action values differ by little (a reward of -1 per step until a goal no one has reached
         yet) the actor stays near uniform even at a temperature near 0, while acting on the critics keeps the
         same action over many steps, as DQN's greedy policy does; ``predict`` always uses the actor
+    :param munchausen_coef: weight of the Munchausen term (Vieillard et al., "Munchausen Reinforcement Learning",
+        2020; 0: none): the critics' target adds ``munchausen_coef * max(alpha * log pi(a|s), munchausen_clip)`` for
+        the replayed action ``a``, the actor's own log-probability of what it did. It keeps the new policy near the
+        previous one (an implicit KL penalty, so one bad batch cannot undo what was learned) and widens the gaps
+        between the critics' action values, which the actor follows. With ``n_steps > 1`` it is added for the first
+        action of the n-step stretch only. 0.9 is M-DQN's value
+    :param munchausen_clip: lower clip of ``alpha * log pi(a|s)`` in the Munchausen term (< 0; M-DQN's -1): an
+        action the policy all but excludes would otherwise give a target near minus infinity
     :param max_grad_norm: clip the gradient norm of every network to this value (None: no clipping)
     :param bc_coef: weight of a behaviour-cloning term ``-log pi(a_demo | s_demo)`` added to the actor loss, on a
         batch of the demonstrations given to :meth:`add_demonstrations` (0: none)
@@ -200,6 +209,8 @@ class DiscreteSAC(OffPolicyAlgorithm):
         critic_entropy: Union[bool, str] = True,
         target_q: str = "min",
         exploration: str = "actor",
+        munchausen_coef: float = 0.0,
+        munchausen_clip: float = -1.0,
         use_masking: bool = False,
         max_grad_norm: Optional[float] = None,
         bc_coef: float = 0.0,
@@ -267,6 +278,12 @@ class DiscreteSAC(OffPolicyAlgorithm):
         if exploration not in ("actor", "critics"):
             raise ValueError(f"exploration must be 'actor' or 'critics', got {exploration!r}")
         self.exploration = exploration
+        if not (np.isfinite(munchausen_coef) and 0 <= munchausen_coef <= 1):
+            raise ValueError(f"munchausen_coef must lie in [0, 1], got {munchausen_coef}")
+        if not (np.isfinite(munchausen_clip) and munchausen_clip < 0):
+            raise ValueError(f"munchausen_clip must be a finite number < 0, got {munchausen_clip}")
+        self.munchausen_coef = munchausen_coef
+        self.munchausen_clip = munchausen_clip
         self.target_update_interval = target_update_interval
         self.use_masking = use_masking
         self.max_grad_norm = max_grad_norm
@@ -437,6 +454,11 @@ class DiscreteSAC(OffPolicyAlgorithm):
                 next_value, next_entropy = self._next_state_value(replay_data.next_observations, next_masks,
                                                                   ent_coef)
                 target_q = soft_td_target(replay_data.rewards, replay_data.dones, discounts, next_value)
+                if getattr(self, "munchausen_coef", 0.0) > 0:  # models saved before it: none
+                    taken = log_probs.detach().gather(1, replay_data.actions.long().reshape(-1, 1))
+                    bonus = (ent_coef * taken).clamp(min=self.munchausen_clip)
+                    target_q = target_q + self.munchausen_coef * bonus
+                    diagnostics.setdefault("munchausen_term", []).append((self.munchausen_coef * bonus).mean().item())
                 # The entropy bonus acts as a reward of alpha * H(s') per step: once it outweighs the env's reward,
                 # ending an episode (reaching a goal) loses value, and the learner turns away from the goal
                 diagnostics["reward"].append(replay_data.rewards.mean().item())
