@@ -176,17 +176,20 @@ def test_her_on_bit_flipping():
 
 
 @pytest.mark.slow
-def test_sb3s_current_her_performance_test_with_the_centred_entropy_bonus():
+@pytest.mark.parametrize("remedy", [dict(critic_entropy="centred"), dict(munchausen_coef=0.9)],
+                         ids=["centred_entropy_bonus", "munchausen_term"])
+def test_sb3s_current_her_performance_test_with_a_remedy(remedy):
     """SB3's ``test_performance_her`` as of April 2026 (DQN's settings: 2 envs, learning rate 2e-3, 1 500 steps), its
     bar: over 90 % success in the last training episodes. DiscreteSAC passes it with ``critic_entropy="centred"``
-    (the critics' entropy bonus less its batch mean); at its default it does not yet (docs/discrete_sac.md, "Why it
-    unlearned"). With the bonus on the actor only (``critic_entropy=False``) seed 0 passed on one machine and reached
-    0.78 on another: the float paths of two CPUs differ, and that seed sits near the bar."""
+    (the critics' entropy bonus less its batch mean) or with the Munchausen term (``munchausen_coef=0.9``); at its
+    default it does not yet (docs/discrete_sac.md, "Why it unlearned"). With the bonus on the actor only
+    (``critic_entropy=False``) seed 0 passed on one machine and reached 0.78 on another: the float paths of two CPUs
+    differ, and that seed sits near the bar."""
     env = make_vec_env(lambda: BitFlippingEnv(n_bits=10, continuous=False), n_envs=2)
     model = DiscreteSAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
                         replay_buffer_kwargs=dict(n_sampled_goal=5, goal_selection_strategy="future"),
                         learning_rate=2e-3, train_freq=1, gradient_steps=2, learning_starts=20, seed=0,
-                        batch_size=32, buffer_size=int(1e5), stats_window_size=50, critic_entropy="centred")
+                        batch_size=32, buffer_size=int(1e5), stats_window_size=50, **remedy)
     model.learn(total_timesteps=1500, log_interval=50)
     assert np.mean(model.ep_success_buffer) > 0.90
 
