@@ -98,7 +98,8 @@ VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centre
             "centred_critics_exploration_min_alpha": dict(critic_entropy="centred", exploration="critics",
                                                           min_ent_coef=0.01),
             "munchausen": dict(munchausen_coef=0.9),
-            "centred_munchausen": dict(critic_entropy="centred", munchausen_coef=0.9)}
+            "centred_munchausen": dict(critic_entropy="centred", munchausen_coef=0.9),
+            "munchausen_critics_exploration": dict(munchausen_coef=0.9, exploration="critics")}
 
 
 #: In-progress runs keep their latest model and replay buffer here, so that a stopped run goes on where it was.
@@ -306,7 +307,7 @@ def main() -> None:
                              "critics' Boltzmann policy instead of the actor (exploration='critics'; "
                              "_min_alpha: and the temperature kept at or above 0.01); munchausen: the Munchausen "
                              "term in the critics' target (munchausen_coef=0.9), centred_munchausen: with the "
-                             "centred bonus; the runs' "
+                             "centred bonus, munchausen_critics_exploration: with the critics' exploration; the runs' "
                              "settings column reads SETTINGS/VARIANT")
     parser.add_argument("--speed", action="store_true", help="measure the cost per gradient step instead")
     parser.add_argument("--summary-only", action="store_true", help="write the table from the runs so far, run nothing")
