@@ -449,16 +449,18 @@ class DiscreteSAC(OffPolicyAlgorithm):
             ent_coefs.append(ent_coef.item())
             entropies.append(policy_entropy.mean().item())
 
+            # the replayed actions, as (batch, 1) indices: for the Munchausen term and the critics' estimates
+            actions = replay_data.actions.long().reshape(-1, 1)
             with th.no_grad():
                 # Soft target with the exact expectation over the next actions (see _next_state_value)
                 next_value, next_entropy = self._next_state_value(replay_data.next_observations, next_masks,
                                                                   ent_coef)
                 target_q = soft_td_target(replay_data.rewards, replay_data.dones, discounts, next_value)
                 if getattr(self, "munchausen_coef", 0.0) > 0:  # models saved before it: none
-                    taken = log_probs.detach().gather(1, replay_data.actions.long().reshape(-1, 1))
-                    bonus = (ent_coef * taken).clamp(min=self.munchausen_clip)
-                    target_q = target_q + self.munchausen_coef * bonus
-                    diagnostics.setdefault("munchausen_term", []).append((self.munchausen_coef * bonus).mean().item())
+                    taken = log_probs.detach().gather(1, actions)
+                    term = self.munchausen_coef * (ent_coef * taken).clamp(min=self.munchausen_clip)
+                    target_q = target_q + term
+                    diagnostics.setdefault("munchausen_term", []).append(term.mean().item())
                 # The entropy bonus acts as a reward of alpha * H(s') per step: once it outweighs the env's reward,
                 # ending an episode (reaching a goal) loses value, and the learner turns away from the goal
                 diagnostics["reward"].append(replay_data.rewards.mean().item())
@@ -466,7 +468,6 @@ class DiscreteSAC(OffPolicyAlgorithm):
                                                     if self.critic_entropy is True else 0.0)
 
             # Q(s, a) of the action taken, for every critic
-            actions = replay_data.actions.long().reshape(-1, 1)
             current_q = [q.gather(1, actions) for q in self.critic(replay_data.observations)]
             critic_loss = 0.5 * sum(F.mse_loss(q, target_q) for q in current_q)
             assert isinstance(critic_loss, th.Tensor)
