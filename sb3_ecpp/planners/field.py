@@ -11,9 +11,10 @@ is kept.
 
 Where the battery binds, the order of the lanes matters more than the U-turns: far lanes cost a transit each way.
 On fields of up to :data:`ROUTED_CELLS` cells the lanes are therefore also cut into pieces and routed into sorties
-as a vehicle-routing problem (:func:`routed_lane_order`, PyVRP), each piece driven one way or the other and a turn
-priced; the sortie program cuts that order too, and the shorter walk is kept. Either is simulated before it is
-driven.
+as a vehicle-routing problem (:func:`routed_lane_order`, PyVRP), each piece driven the way a boustrophedon drives
+its lane (neighbouring lanes in opposite directions, so a sortie can go out along one lane and come back along the
+next) and a turn priced; the sortie program cuts that order too, and the shorter walk is kept. Either is simulated
+before it is driven.
 
 It scales to fields of 10 ha at 1 m cells: nothing in it is quadratic in the cells (the lanes are hundreds, the
 sortie program is compiled, the routing is bounded in pieces and seconds).
@@ -156,9 +157,14 @@ def _point_distances(free, n_cols, points, limit):  # pragma: no cover - compile
     return out
 
 
-def lane_tasks(pieces: np.ndarray) -> Tuple[List[List[Cell]], List[List[int]]]:
+def lane_tasks(pieces: np.ndarray, both_ways: bool = False) -> Tuple[List[List[Cell]], List[List[int]]]:
     """
-    The ways to drive the lane pieces ``(line, first, last)``: each one way or the other.
+    The ways to drive the lane pieces ``(line, first, last)``: each the way a boustrophedon drives its line (even
+    lines towards higher indices, odd lines back), or with ``both_ways`` either way.
+
+    One way per piece halves the routing problem's clients and needs no client groups, so the search gets much
+    further in the same seconds; neighbouring lanes still run in opposite directions, which is what a sortie that
+    goes out along one lane and back along the next needs.
 
     :return: the tasks (cells in driving order) and the groups of tasks of which exactly one is driven
     """
@@ -166,7 +172,10 @@ def lane_tasks(pieces: np.ndarray) -> Tuple[List[List[Cell]], List[List[int]]]:
     groups: List[List[int]] = []
     for line, first, last in pieces:
         forward = [(int(line), c) for c in range(int(first), int(last) + 1)]
-        ways = [forward, forward[::-1]] if last > first else [forward]
+        if both_ways:
+            ways = [forward, forward[::-1]] if last > first else [forward]
+        else:
+            ways = [forward if line % 2 == 0 else forward[::-1]]
         groups.append(list(range(len(tasks), len(tasks) + len(ways))))
         tasks += ways
     return tasks, groups
@@ -187,25 +196,28 @@ def _tasks_in_walk_order(tasks: List[List[Cell]], groups: List[List[int]], walk:
 
 def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarray, start: Cell, moves: int,
                       transpose: bool = False, piece_length: Optional[int] = None, time_limit: float = 10.0,
-                      turn_weight: int = 1, seed: int = 0, walk: Optional[Sequence[Cell]] = None,
-                      max_iterations: Optional[int] = None) -> Optional[List[Cell]]:
+                      turn_weight: int = 2, seed: int = 0, walk: Optional[Sequence[Cell]] = None,
+                      max_iterations: Optional[int] = None, both_ways: bool = False) -> Optional[List[Cell]]:
     """
     The lanes of ``to_cover`` cut into pieces and routed into sorties as a vehicle-routing problem: the chargers are
-    depots, each piece is a client driven one way or the other (a client group, :func:`lane_tasks`), a route is at most ``moves`` long from a charger to a charger, and a
+    depots, each piece is a client driven its lane's way (:func:`lane_tasks`), a route is at most ``moves`` long
+    from a charger to a charger, and a
     turn between two tasks (anything but driving on along the same lane) costs ``turn_weight`` moves per
     90-degree turn in the objective, not in the battery (:func:`~sb3_ecpp.planners.sortie_routing.route_sorties`,
     PyVRP).
 
     :param start: the robot's cell, a charger
     :param transpose: lanes along the columns instead of the rows
-    :param piece_length: the most cells of a piece (default: per lane segment, the longest piece a sortie from
-        the nearest charger drives with half its charge left over -- ``(moves - 2 * farthest way home) / 2`` --
-        at least a tenth of a charge: whole lanes where the chargers are near, shorter pieces far from them)
+    :param piece_length: the most cells of a piece (default: per lane segment, a quarter of what a sortie from the
+        nearest charger has left after the way out to the segment's farthest cell and back --
+        ``(moves - 2 * farthest way home) / 4`` -- and at least a tenth of a charge: long pieces where the chargers
+        are near, shorter ones far from them, so that a sortie fills its charge with a few of them)
     :param time_limit: seconds for PyVRP
     :param walk: a covering walk of these lanes (:func:`lane_walk`'s) whose order of the pieces, split into
         sorties, the search starts from
     :param max_iterations: PyVRP's iterations at most, besides the time limit (see
         :func:`~sb3_ecpp.planners.sortie_routing.route_sorties`)
+    :param both_ways: let each piece be driven either way (a client group of two) instead of its lane's way
     :return: the cells to cover in the order the routes drive them (``start`` first), for the sortie program to cut;
         None when PyVRP found no feasible routes
     """
@@ -217,9 +229,9 @@ def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarr
     if piece_length is None:
         home = bfs_distances(grid, [tuple(int(v) for v in c) for c in np.argwhere(charger_grid & grid)])
         farthest = np.array([home[line, first:last + 1].max() for line, first, last in segments], dtype=np.int64)
-        piece_length = np.maximum(max(4, moves // 10), (moves - 2 * farthest) // 2)
+        piece_length = np.maximum(max(4, moves // 10), (moves - 2 * farthest) // 4)
     pieces = lane_pieces(segments, piece_length)
-    tasks, groups = lane_tasks(pieces)
+    tasks, groups = lane_tasks(pieces, both_ways)
     charger_cells = [tuple(int(v) for v in c) for c in np.argwhere(charger_grid & grid)]
     m, n = len(charger_cells), len(tasks)
     n_cols = grid.shape[1]
@@ -287,12 +299,13 @@ class FieldPlanner(WalkPlanner):
         at a mission's start on a charger, on fields of up to :data:`ROUTED_CELLS` cells to cover; the routed walk
         is kept where it is shorter. ``None`` (default): where PyVRP is installed (``pip install "sb3-ecpp[tour]"``),
         4 ms per cell to cover up to :data:`DEFAULT_ROUTING_TIME`, else none; 0: no routing
-    :param turn_weight: what one 90-degree turn costs in moves in the routing's objective (not in the battery)
+    :param turn_weight: what one 90-degree turn costs in moves in the routing's objective and in choosing between
+        the routed and the plain lanes (not in the battery)
     :param energy_aware: cut the walk into sorties (False: one battery-free walk, the unsafe baseline)
     :raises InfeasibleMapError: at an episode start, on a field the reserve makes infeasible
     """
 
-    def __init__(self, env=None, direction: str = "auto", routing_time: Optional[float] = None, turn_weight: int = 1,
+    def __init__(self, env=None, direction: str = "auto", routing_time: Optional[float] = None, turn_weight: int = 2,
                  energy_aware: bool = True, seed: Optional[int] = None, **kwargs) -> None:
         if direction not in ("auto", "rows", "columns"):
             raise ValueError(f"direction must be 'auto', 'rows' or 'columns', got {direction!r}")
