@@ -99,7 +99,9 @@ VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centre
                                                           min_ent_coef=0.01),
             "munchausen": dict(munchausen_coef=0.9),
             "centred_munchausen": dict(critic_entropy="centred", munchausen_coef=0.9),
-            "munchausen_critics_exploration": dict(munchausen_coef=0.9, exploration="critics")}
+            "munchausen_critics_exploration": dict(munchausen_coef=0.9, exploration="critics"),
+            "low_start_temperature": dict(ent_coef="auto_0.01"),
+            "munchausen_low_start_temperature": dict(munchausen_coef=0.9, ent_coef="auto_0.01")}
 
 
 #: In-progress runs keep their latest model and replay buffer here, so that a stopped run goes on where it was.
@@ -307,8 +309,11 @@ def main() -> None:
                              "critics' Boltzmann policy instead of the actor (exploration='critics'; "
                              "_min_alpha: and the temperature kept at or above 0.01); munchausen: the Munchausen "
                              "term in the critics' target (munchausen_coef=0.9), centred_munchausen: with the "
-                             "centred bonus, munchausen_critics_exploration: with the critics' exploration; the runs' "
-                             "settings column reads SETTINGS/VARIANT")
+                             "centred bonus, munchausen_critics_exploration: with the critics' exploration; "
+                             "low_start_temperature: the temperature learned from 0.01 instead of 1 "
+                             "(ent_coef='auto_0.01': the actor follows its critics almost from the first updates, as DQN's greedy policy does), "
+                             "munchausen_low_start_temperature: both; the runs' settings column reads "
+                             "SETTINGS/VARIANT")
     parser.add_argument("--speed", action="store_true", help="measure the cost per gradient step instead")
     parser.add_argument("--summary-only", action="store_true", help="write the table from the runs so far, run nothing")
     args = parser.parse_args()
