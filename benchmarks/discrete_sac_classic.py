@@ -101,7 +101,9 @@ VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centre
             "centred_munchausen": dict(critic_entropy="centred", munchausen_coef=0.9),
             "munchausen_critics_exploration": dict(munchausen_coef=0.9, exploration="critics"),
             "low_start_temperature": dict(ent_coef="auto_0.01"),
-            "munchausen_low_start_temperature": dict(munchausen_coef=0.9, ent_coef="auto_0.01")}
+            "munchausen_low_start_temperature": dict(munchausen_coef=0.9, ent_coef="auto_0.01"),
+            "critic_layer_norm": dict(policy_kwargs=dict(critic_layer_norm=True)),
+            "munchausen_critic_layer_norm": dict(munchausen_coef=0.9, policy_kwargs=dict(critic_layer_norm=True))}
 
 
 #: In-progress runs keep their latest model and replay buffer here, so that a stopped run goes on where it was.
@@ -162,7 +164,11 @@ def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict
     base, _, variant = dsac_settings.partition("/")
     kwargs = settings(algo, task, parse_ratio(ratio), base)
     if algo == "discrete_sac":
-        kwargs.update(VARIANTS[variant or "soft"])
+        variant_kwargs = dict(VARIANTS[variant or "soft"])
+        policy_kwargs = {**kwargs.get("policy_kwargs", {}), **variant_kwargs.pop("policy_kwargs", {})}
+        kwargs.update(variant_kwargs)
+        if policy_kwargs:  # the variant's network options on top of the task's (e.g. the Zoo's net_arch)
+            kwargs["policy_kwargs"] = policy_kwargs
     timesteps = int(kwargs.pop("n_timesteps"))
     env = make_vec_env(task, n_envs=1, seed=seed)
     folder = checkpoint_folder(task, algo, seed, ratio, dsac_settings)
@@ -312,8 +318,10 @@ def main() -> None:
                              "centred bonus, munchausen_critics_exploration: with the critics' exploration; "
                              "low_start_temperature: the temperature learned from 0.01 instead of 1 "
                              "(ent_coef='auto_0.01': the actor follows its critics almost from the first updates, as DQN's greedy policy does), "
-                             "munchausen_low_start_temperature: both; the runs' settings column reads "
-                             "SETTINGS/VARIANT")
+                             "munchausen_low_start_temperature: both; critic_layer_norm: a layer norm after "
+                             "each hidden layer of the critics (policy_kwargs critic_layer_norm=True), "
+                             "munchausen_critic_layer_norm: with the Munchausen term; the runs' settings column "
+                             "reads SETTINGS/VARIANT")
     parser.add_argument("--speed", action="store_true", help="measure the cost per gradient step instead")
     parser.add_argument("--summary-only", action="store_true", help="write the table from the runs so far, run nothing")
     args = parser.parse_args()

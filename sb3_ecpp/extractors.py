@@ -173,11 +173,12 @@ class CoveragePolicy(DiscreteSACPolicy):
         optimizer_kwargs: Optional[Dict[str, Any]] = None,
         n_critics: int = 2,
         share_features_extractor: bool = False,
+        critic_layer_norm: bool = False,
     ):
         super().__init__(
             observation_space, action_space, lr_schedule, net_arch, activation_fn, features_extractor_class,
             features_extractor_kwargs, normalize_images, optimizer_class, optimizer_kwargs, n_critics,
-            share_features_extractor,
+            share_features_extractor, critic_layer_norm,
         )
 
 

@@ -165,6 +165,31 @@ def test_save_load_round_trip_and_continue(tmp_path):
     assert loaded.num_timesteps >= 500
 
 
+def test_critic_layer_norm_is_in_the_critics_only_and_survives_save_load(tmp_path):
+    model = DiscreteSAC("MlpPolicy", "CartPole-v1", seed=0, **{**SMALL, "policy_kwargs": dict(
+        net_arch=[32, 16], critic_layer_norm=True)})
+
+    def norms(module):
+        return [m.normalized_shape for m in module.modules() if isinstance(m, th.nn.LayerNorm)]
+
+    # one after each hidden layer of each of the two Q-networks, in the critics and their targets
+    assert norms(model.policy.critic) == norms(model.policy.critic_target) == [(32,), (16,)] * 2
+    assert norms(model.policy.actor) == []
+    model.learn(120)
+    q_values = model.policy.critic(th.zeros(5, 4))[0]
+    # a layer norm bounds what the last layer sees: its input's norm is at most max|gain| * sqrt(width) + |shift|
+    last, norm = model.policy.critic.qf0[-1], model.policy.critic.qf0[-3]  # Linear, ... LayerNorm, ReLU, Linear
+    seen = norm.weight.abs().max() * math.sqrt(16) + norm.bias.norm()
+    bound = last.weight.norm(dim=1) * seen + last.bias.abs()
+    assert (q_values.abs() <= bound + 1e-5).all()
+    model.save(tmp_path / "model.zip")
+    loaded = DiscreteSAC.load(tmp_path / "model.zip")
+    assert norms(loaded.policy.critic) == [(32,), (16,)] * 2 and loaded.policy.critic_layer_norm
+    th.testing.assert_close(loaded.policy.critic(th.zeros(5, 4))[0], q_values)
+    plain = small_model(seed=0)
+    assert norms(plain.policy.critic) == [] and not plain.policy.critic_layer_norm
+
+
 def test_predict_shapes_and_per_sample_argmax():
     model = small_model(IdentityEnv(4))
     single, _ = model.predict(np.array(2), deterministic=True)

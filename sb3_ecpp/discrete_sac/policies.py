@@ -111,6 +111,24 @@ class DiscreteActor(BasePolicy):
         return th.multinomial(probs, num_samples=1).squeeze(1)
 
 
+def critic_mlp(input_dim: int, output_dim: int, net_arch: List[int], activation_fn: Type[nn.Module],
+               layer_norm: bool = False) -> nn.Sequential:
+    """
+    SB3's ``create_mlp``, with a ``nn.LayerNorm`` after each hidden linear layer (before its activation) where
+    ``layer_norm`` is set: layer norm bounds what the last layer sees, which keeps the Q-values from running away
+    (Ball et al. 2023, "Efficient Online Reinforcement Learning with Offline Data").
+    """
+    if not layer_norm:
+        return nn.Sequential(*create_mlp(input_dim, output_dim, net_arch, activation_fn))
+    layers: List[nn.Module] = []
+    last = input_dim
+    for width in net_arch:
+        layers += [nn.Linear(last, width), nn.LayerNorm(width), activation_fn()]
+        last = width
+    layers.append(nn.Linear(last, output_dim))
+    return nn.Sequential(*layers)
+
+
 class DiscreteCritic(BaseModel):
     """
     ``n_critics`` Q-networks, each mapping features to one Q-value per action.
@@ -125,6 +143,7 @@ class DiscreteCritic(BaseModel):
     :param n_critics: Number of Q-networks (2 for clipped double-Q)
     :param share_features_extractor: Whether the features extractor is the actor's (then the critic
         loss does not train it, as in SB3's SAC)
+    :param layer_norm: a layer norm after each hidden layer of each Q-network (:func:`critic_mlp`)
     """
 
     action_space: spaces.Discrete
@@ -140,6 +159,7 @@ class DiscreteCritic(BaseModel):
         normalize_images: bool = True,
         n_critics: int = 2,
         share_features_extractor: bool = False,
+        layer_norm: bool = False,
     ):
         super().__init__(
             observation_space, action_space, features_extractor=features_extractor, normalize_images=normalize_images
@@ -148,7 +168,7 @@ class DiscreteCritic(BaseModel):
         self.n_critics = n_critics
         self.q_networks: List[nn.Module] = []
         for idx in range(n_critics):
-            q_net = nn.Sequential(*create_mlp(features_dim, int(action_space.n), net_arch, activation_fn))
+            q_net = critic_mlp(features_dim, int(action_space.n), net_arch, activation_fn, layer_norm)
             self.add_module(f"qf{idx}", q_net)
             self.q_networks.append(q_net)
 
@@ -176,6 +196,8 @@ class DiscreteSACPolicy(BasePolicy):
     :param optimizer_kwargs: Additional keyword arguments, excluding the learning rate, to pass to the optimizer
     :param n_critics: Number of critic networks
     :param share_features_extractor: Whether actor and critics share one features extractor
+    :param critic_layer_norm: a layer norm after each hidden layer of the critics (not the actor's), which keeps
+        their Q-values from running away; default False (today's networks)
     """
 
     actor: DiscreteActor
@@ -197,6 +219,7 @@ class DiscreteSACPolicy(BasePolicy):
         optimizer_kwargs: Optional[Dict[str, Any]] = None,
         n_critics: int = 2,
         share_features_extractor: bool = False,
+        critic_layer_norm: bool = False,
     ):
         if not isinstance(action_space, spaces.Discrete):
             raise ValueError(f"DiscreteSAC needs a Discrete action space, got {action_space}")
@@ -220,6 +243,7 @@ class DiscreteSACPolicy(BasePolicy):
         self.activation_fn = activation_fn
         self.n_critics = n_critics
         self.share_features_extractor = share_features_extractor
+        self.critic_layer_norm = bool(critic_layer_norm)
         self.net_args = {
             "observation_space": self.observation_space,
             "action_space": self.action_space,
@@ -228,7 +252,8 @@ class DiscreteSACPolicy(BasePolicy):
         }
         self.actor_kwargs = {**self.net_args, "net_arch": actor_arch}
         self.critic_kwargs = {**self.net_args, "net_arch": critic_arch, "n_critics": n_critics,
-                              "share_features_extractor": share_features_extractor}
+                              "share_features_extractor": share_features_extractor,
+                              "layer_norm": self.critic_layer_norm}
         self._build(lr_schedule)
 
     def _build(self, lr_schedule: Schedule) -> None:
@@ -259,6 +284,7 @@ class DiscreteSACPolicy(BasePolicy):
                 features_extractor_kwargs=self.features_extractor_kwargs,
                 n_critics=self.n_critics,
                 share_features_extractor=self.share_features_extractor,
+                critic_layer_norm=self.critic_layer_norm,
             )
         )
         return data
@@ -356,11 +382,12 @@ class CnnPolicy(DiscreteSACPolicy):
         optimizer_kwargs: Optional[Dict[str, Any]] = None,
         n_critics: int = 2,
         share_features_extractor: bool = False,
+        critic_layer_norm: bool = False,
     ):
         super().__init__(
             observation_space, action_space, lr_schedule, net_arch, activation_fn, features_extractor_class,
             features_extractor_kwargs, normalize_images, optimizer_class, optimizer_kwargs, n_critics,
-            share_features_extractor,
+            share_features_extractor, critic_layer_norm,
         )
 
 
@@ -381,9 +408,10 @@ class MultiInputPolicy(DiscreteSACPolicy):
         optimizer_kwargs: Optional[Dict[str, Any]] = None,
         n_critics: int = 2,
         share_features_extractor: bool = False,
+        critic_layer_norm: bool = False,
     ):
         super().__init__(
             observation_space, action_space, lr_schedule, net_arch, activation_fn, features_extractor_class,
             features_extractor_kwargs, normalize_images, optimizer_class, optimizer_kwargs, n_critics,
-            share_features_extractor,
+            share_features_extractor, critic_layer_norm,
         )
