@@ -683,13 +683,20 @@ def _check_out(args: argparse.Namespace) -> None:
     if args.func is plan and out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists():
         raise ValueError(f"--out {out} holds files that sb3-ecpp plan did not write; --overwrite replaces only a "
                          "folder of an earlier plan: choose an empty or new folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".sb3-ecpp-write-test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as error:
-        raise ValueError(f"--out {out} cannot be written: {error.strerror or error}") from None
+    for attempt in range(3):
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            probe = out / f".sb3-ecpp-write-test-{os.getpid()}"
+            probe.write_text("")
+            # another worker of the same study may have swapped in its results since: the probe left with the old
+            # folder, which that worker removes
+            probe.unlink(missing_ok=True)
+            return
+        except FileNotFoundError as error:  # the folder was being replaced by such a worker: look again
+            if attempt == 2:
+                raise ValueError(f"--out {out} cannot be written: {error.strerror or error}") from None
+        except OSError as error:
+            raise ValueError(f"--out {out} cannot be written: {error.strerror or error}") from None
 
 
 def _check_tensorboard_log(args: argparse.Namespace) -> None:

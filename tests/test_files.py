@@ -113,6 +113,31 @@ def run_script(tmp_path, source, *args, timeout=180):
                           timeout=timeout, env={**os.environ, "OMP_NUM_THREADS": "1"})
 
 
+def test_the_out_check_survives_another_worker_replacing_the_folder_under_it(tmp_path, monkeypatch):
+    """Two tune workers of one study share --out: one may swap in its results while the other checks that it can
+    write there (its probe file then leaves with the old folder)."""
+    import argparse
+    import pathlib
+
+    from sb3_ecpp.cli import _check_out
+
+    out = tmp_path / "study"
+    replace_folder(out, lambda folder: (folder / "trials.csv").write_text("trial 0\n"))
+    original = pathlib.Path.write_text
+
+    def write_then_swap(path, *args, **kwargs):
+        written = original(path, *args, **kwargs)
+        if path.name.startswith(".sb3-ecpp-write-test"):  # the other worker writes its results now
+            replace_folder(out, lambda folder: original(folder / "trials.csv", "trials 0-1\n"))
+        return written
+
+    monkeypatch.setattr(pathlib.Path, "write_text", write_then_swap)
+    _check_out(argparse.Namespace(out=str(out), func=None, overwrite=True))
+    monkeypatch.undo()
+    assert (out / "trials.csv").read_text() == "trials 0-1\n"
+    assert sorted(p.name for p in out.iterdir()) == sorted([MARKER, "trials.csv"])  # no probe left behind
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("kill_in", ["model", "buffer", "state", "after"])
 def test_a_checkpoint_killed_at_any_point_leaves_a_complete_set(tmp_path, kill_in):
