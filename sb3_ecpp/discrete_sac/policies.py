@@ -111,24 +111,6 @@ class DiscreteActor(BasePolicy):
         return th.multinomial(probs, num_samples=1).squeeze(1)
 
 
-def critic_mlp(input_dim: int, output_dim: int, net_arch: List[int], activation_fn: Type[nn.Module],
-               layer_norm: bool = False) -> nn.Sequential:
-    """
-    SB3's ``create_mlp``, with a ``nn.LayerNorm`` after each hidden linear layer (before its activation) where
-    ``layer_norm`` is set: layer norm bounds what the last layer sees, which keeps the Q-values from running away
-    (Ball et al. 2023, "Efficient Online Reinforcement Learning with Offline Data").
-    """
-    if not layer_norm:
-        return nn.Sequential(*create_mlp(input_dim, output_dim, net_arch, activation_fn))
-    layers: List[nn.Module] = []
-    last = input_dim
-    for width in net_arch:
-        layers += [nn.Linear(last, width), nn.LayerNorm(width), activation_fn()]
-        last = width
-    layers.append(nn.Linear(last, output_dim))
-    return nn.Sequential(*layers)
-
-
 class DiscreteCritic(BaseModel):
     """
     ``n_critics`` Q-networks, each mapping features to one Q-value per action.
@@ -143,7 +125,9 @@ class DiscreteCritic(BaseModel):
     :param n_critics: Number of Q-networks (2 for clipped double-Q)
     :param share_features_extractor: Whether the features extractor is the actor's (then the critic
         loss does not train it, as in SB3's SAC)
-    :param layer_norm: a layer norm after each hidden layer of each Q-network (:func:`critic_mlp`)
+    :param layer_norm: a ``nn.LayerNorm`` after each hidden linear layer of each Q-network, before its activation
+        (SB3's ``create_mlp(post_linear_modules=...)``): it bounds what the last layer sees, which keeps the
+        Q-values from running away (Ball et al. 2023, "Efficient Online Reinforcement Learning with Offline Data")
     """
 
     action_space: spaces.Discrete
@@ -168,7 +152,8 @@ class DiscreteCritic(BaseModel):
         self.n_critics = n_critics
         self.q_networks: List[nn.Module] = []
         for idx in range(n_critics):
-            q_net = critic_mlp(features_dim, int(action_space.n), net_arch, activation_fn, layer_norm)
+            q_net = nn.Sequential(*create_mlp(features_dim, int(action_space.n), net_arch, activation_fn,
+                                              post_linear_modules=[nn.LayerNorm] if layer_norm else None))
             self.add_module(f"qf{idx}", q_net)
             self.q_networks.append(q_net)
 
