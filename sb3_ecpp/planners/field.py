@@ -157,28 +157,23 @@ def _point_distances(free, n_cols, points, limit):  # pragma: no cover - compile
     return out
 
 
-def lane_tasks(pieces: np.ndarray, both_ways: bool = False) -> Tuple[List[List[Cell]], List[List[int]]]:
+def lane_tasks(pieces: np.ndarray) -> Tuple[List[List[Cell]], List[List[int]]]:
     """
     The ways to drive the lane pieces ``(line, first, last)``: each the way a boustrophedon drives its line (even
-    lines towards higher indices, odd lines back), or with ``both_ways`` either way.
+    lines towards higher indices, odd lines back).
 
-    One way per piece halves the routing problem's clients and needs no client groups, so the search gets much
+    One way per piece, rather than a choice of two, halves the routing problem's clients, so the search gets much
     further in the same seconds; neighbouring lanes still run in opposite directions, which is what a sortie that
     goes out along one lane and back along the next needs.
 
-    :return: the tasks (cells in driving order) and the groups of tasks of which exactly one is driven
+    :return: the tasks (cells in driving order) and the groups of tasks of which exactly one is driven (one task
+        each)
     """
     tasks: List[List[Cell]] = []
-    groups: List[List[int]] = []
     for line, first, last in pieces:
         forward = [(int(line), c) for c in range(int(first), int(last) + 1)]
-        if both_ways:
-            ways = [forward, forward[::-1]] if last > first else [forward]
-        else:
-            ways = [forward if line % 2 == 0 else forward[::-1]]
-        groups.append(list(range(len(tasks), len(tasks) + len(ways))))
-        tasks += ways
-    return tasks, groups
+        tasks.append(forward if line % 2 == 0 else forward[::-1])
+    return tasks, [[i] for i in range(len(tasks))]
 
 
 def _tasks_in_walk_order(tasks: List[List[Cell]], groups: List[List[int]], walk: Sequence[Cell]) -> List[int]:
@@ -197,14 +192,13 @@ def _tasks_in_walk_order(tasks: List[List[Cell]], groups: List[List[int]], walk:
 def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarray, start: Cell, moves: int,
                       transpose: bool = False, piece_length: Optional[int] = None, time_limit: float = 10.0,
                       turn_weight: int = 2, seed: int = 0, walk: Optional[Sequence[Cell]] = None,
-                      max_iterations: Optional[int] = None, both_ways: bool = False) -> Optional[List[Cell]]:
+                      max_iterations: Optional[int] = None) -> Optional[List[Cell]]:
     """
     The lanes of ``to_cover`` cut into pieces and routed into sorties as a vehicle-routing problem: the chargers are
     depots, each piece is a client driven its lane's way (:func:`lane_tasks`), a route is at most ``moves`` long
-    from a charger to a charger, and a
-    turn between two tasks (anything but driving on along the same lane) costs ``turn_weight`` moves per
-    90-degree turn in the objective, not in the battery (:func:`~sb3_ecpp.planners.sortie_routing.route_sorties`,
-    PyVRP).
+    from a charger to a charger, and a turn between two tasks (anything but driving on along the same lane) costs
+    ``turn_weight`` moves per 90-degree turn in the objective, not in the battery
+    (:func:`~sb3_ecpp.planners.sortie_routing.route_sorties`, PyVRP).
 
     :param start: the robot's cell, a charger
     :param transpose: lanes along the columns instead of the rows
@@ -217,7 +211,6 @@ def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarr
         sorties, the search starts from
     :param max_iterations: PyVRP's iterations at most, besides the time limit (see
         :func:`~sb3_ecpp.planners.sortie_routing.route_sorties`)
-    :param both_ways: let each piece be driven either way (a client group of two) instead of its lane's way
     :return: the cells to cover in the order the routes drive them (``start`` first), for the sortie program to cut;
         None when PyVRP found no feasible routes
     """
@@ -231,7 +224,7 @@ def routed_lane_order(free: np.ndarray, to_cover: np.ndarray, chargers: np.ndarr
         farthest = np.array([home[line, first:last + 1].max() for line, first, last in segments], dtype=np.int64)
         piece_length = np.maximum(max(4, moves // 10), (moves - 2 * farthest) // 4)
     pieces = lane_pieces(segments, piece_length)
-    tasks, groups = lane_tasks(pieces, both_ways)
+    tasks, groups = lane_tasks(pieces)
     charger_cells = [tuple(int(v) for v in c) for c in np.argwhere(charger_grid & grid)]
     m, n = len(charger_cells), len(tasks)
     n_cols = grid.shape[1]
