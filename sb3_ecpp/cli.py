@@ -692,10 +692,9 @@ def _check_out(args: argparse.Namespace) -> None:
             # folder, which that worker removes
             probe.unlink(missing_ok=True)
             return
-        except FileNotFoundError as error:  # the folder was being replaced by such a worker: look again
-            if attempt == 2:
-                raise ValueError(f"--out {out} cannot be written: {error.strerror or error}") from None
         except OSError as error:
+            if isinstance(error, FileNotFoundError) and attempt < 2:
+                continue  # the folder was being replaced by such a worker: look again
             raise ValueError(f"--out {out} cannot be written: {error.strerror or error}") from None
 
 
