@@ -184,9 +184,8 @@ def test_sb3s_current_her_performance_test_with_a_remedy(remedy):
     bar: over 90 % success in the last training episodes. DiscreteSAC passes it with ``critic_entropy="centred"``
     (the critics' entropy bonus less its batch mean) or with the Munchausen term (``munchausen_coef=0.9``, with or
     without layer-normed critics); at its default it does not yet (docs/discrete_sac.md, "Why it unlearned"). With
-    the bonus on the actor only
-    (``critic_entropy=False``) seed 0 passed on one machine and reached 0.78 on another: the float paths of two CPUs
-    differ, and that seed sits near the bar."""
+    the bonus on the actor only (``critic_entropy=False``) seed 0 passed on one machine and reached 0.78 on another:
+    the float paths of two CPUs differ, and that seed sits near the bar."""
     env = make_vec_env(lambda: BitFlippingEnv(n_bits=10, continuous=False), n_envs=2)
     model = DiscreteSAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
                         replay_buffer_kwargs=dict(n_sampled_goal=5, goal_selection_strategy="future"),
