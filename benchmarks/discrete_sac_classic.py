@@ -103,7 +103,11 @@ VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centre
             "low_start_temperature": dict(ent_coef="auto_0.01"),
             "munchausen_low_start_temperature": dict(munchausen_coef=0.9, ent_coef="auto_0.01"),
             "critic_layer_norm": dict(policy_kwargs=dict(critic_layer_norm=True)),
-            "munchausen_critic_layer_norm": dict(munchausen_coef=0.9, policy_kwargs=dict(critic_layer_norm=True))}
+            "munchausen_critic_layer_norm": dict(munchausen_coef=0.9, policy_kwargs=dict(critic_layer_norm=True)),
+            "epsilon_greedy": dict(exploration="epsilon_greedy"),
+            "munchausen_epsilon_greedy": dict(munchausen_coef=0.9, exploration="epsilon_greedy")}
+#: What an ``exploration="epsilon_greedy"`` variant takes from the task's DQN entry of the Zoo: DQN's schedule.
+DQN_EXPLORATION = ("exploration_fraction", "exploration_initial_eps", "exploration_final_eps")
 
 
 #: In-progress runs keep their latest model and replay buffer here, so that a stopped run goes on where it was.
@@ -169,6 +173,9 @@ def run(task: str, algo: str, seed: int, ratio: str, dsac_settings: str) -> Dict
         kwargs.update(variant_kwargs)
         if policy_kwargs:  # the variant's network options on top of the task's (e.g. the Zoo's net_arch)
             kwargs["policy_kwargs"] = policy_kwargs
+        if kwargs.get("exploration") == "epsilon_greedy":  # explores as DQN does on this task
+            zoo = zoo_settings("dqn", task)
+            kwargs.update({k: zoo[k] for k in DQN_EXPLORATION if k in zoo})
     timesteps = int(kwargs.pop("n_timesteps"))
     env = make_vec_env(task, n_envs=1, seed=seed)
     folder = checkpoint_folder(task, algo, seed, ratio, dsac_settings)

@@ -11,6 +11,7 @@ from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.envs import IdentityEnv
 from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.logger import configure
 
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.paper import PAPER_HYPERPARAMETERS
@@ -72,7 +73,6 @@ def test_masked_target_entropy_follows_the_valid_actions():
 
 
 def test_target_entropy_ratio_follows_a_schedule_and_is_logged(tmp_path):
-    from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import LinearSchedule
 
     model = small_model(target_entropy_ratio=LinearSchedule(0.9, 0.1, 0.5), learning_starts=10, seed=0)
@@ -555,7 +555,6 @@ def test_the_learned_temperature_is_bounded_below_when_asked():
 
 
 def test_the_munchausen_term_adds_the_scaled_clipped_log_probability_of_the_replayed_action(tmp_path):
-    from stable_baselines3.common.logger import configure
 
     # at a fixed temperature of 1 the near-uniform first actor over CartPole's 2 actions has log pi = log 0.5, so the
     # term is about 0.9 * -0.69; a clip at -0.5 caps it at 0.9 * -0.5
@@ -598,7 +597,6 @@ def test_a_loaded_run_keeps_its_target_update_schedule(tmp_path):
 
 # ---------------------------------------------------------------- diagnostics
 def test_the_update_logs_what_shows_its_stability(tmp_path):
-    from stable_baselines3.common.logger import configure
 
     from sb3_ecpp.discrete_sac.discrete_sac import DIAGNOSTIC_KEYS
     from sb3_ecpp.envs import EnergyCoverageEnv
@@ -623,7 +621,6 @@ def test_discounted_returns():
 
 
 def test_critic_bias_compares_the_critics_with_the_returns_that_followed(tmp_path):
-    from stable_baselines3.common.logger import configure
 
     from sb3_ecpp.discrete_sac.diagnostics import CriticBiasCallback
 
@@ -661,4 +658,34 @@ def test_exploring_on_the_critics_acts_on_their_values_and_keeps_to_the_masks():
     hot = DiscreteSAC("MlpPolicy", PenalisedInvalidActionEnv(), use_masking=True, seed=0, ent_coef=1e6,
                       exploration="critics", policy_kwargs=dict(net_arch=[8]))
     drawn = np.concatenate([hot._critics_boltzmann_actions(obs, masks) for _ in range(50)])
+    assert set(drawn.tolist()) == {2, 3}
+
+
+def test_epsilon_greedy_exploration_follows_dqns_schedule_and_keeps_to_the_masks(tmp_path):
+    for bad in (dict(exploration_fraction=1.5), dict(exploration_initial_eps=-0.1), dict(exploration_final_eps=2.0)):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            small_model(exploration="epsilon_greedy", **bad)
+    env = PenalisedInvalidActionEnv()
+    model = DiscreteSAC("MlpPolicy", env, use_masking=True, seed=0, learning_starts=50, exploration="epsilon_greedy",
+                        exploration_fraction=0.5, exploration_initial_eps=1.0, exploration_final_eps=0.0,
+                        policy_kwargs=dict(net_arch=[32]))
+    # DQN's linear schedule: 1 at the start, halfway at a quarter of training, the final value from half on
+    assert model.exploration_schedule(1.0) == 1.0
+    assert model.exploration_schedule(0.75) == pytest.approx(0.5)
+    assert model.exploration_schedule(0.5) == model.exploration_schedule(0.1) == 0.0
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(300, log_interval=1)
+    assert env.invalid_taken == 0
+    assert model.exploration_rate == 0.0
+    assert "rollout/exploration_rate" in (tmp_path / "progress.csv").read_text().splitlines()[0]
+    obs = np.eye(4, dtype=np.float32)[[2, 3, 2, 3]]
+    masks = np.tile(np.array([False, False, True, True]), (4, 1))
+    with th.no_grad():
+        q = th.min(th.stack(model.critic(th.as_tensor(obs))), dim=0).values.numpy()
+    q[~masks] = -np.inf
+    # epsilon 0: the critics' greedy valid action, the actor not consulted
+    assert (model._epsilon_greedy_actions(obs, masks) == q.argmax(axis=1)).all()
+    # epsilon 1: every valid action drawn, never a masked one
+    model.exploration_rate = 1.0
+    drawn = np.concatenate([model._epsilon_greedy_actions(obs, masks) for _ in range(50)])
     assert set(drawn.tolist()) == {2, 3}

@@ -23,6 +23,9 @@ from sb3_ecpp.discrete_sac.policies import (CnnPolicy, DiscreteSACPolicy, MlpPol
 
 SelfDiscreteSAC = TypeVar("SelfDiscreteSAC", bound="DiscreteSAC")
 
+#: How :class:`DiscreteSAC` may draw actions while collecting experience (its ``exploration`` argument).
+EXPLORATIONS = ("actor", "critics", "epsilon_greedy")
+
 #: Keys the update logs under ``train/`` beside the losses, to show how it behaves: the critics' estimate of the
 #: replayed actions and their target (over- or underestimation that feeds itself shows as a drift of both), the
 #: gap between the twin critics, the entropy target, the gradient norms before clipping, the probability the
@@ -144,7 +147,16 @@ class DiscreteSAC(OffPolicyAlgorithm):
         ``softmax(min_k Q_k(s, .) / alpha)`` at the current temperature, the policy the actor is trained towards).
         Where the critics' action values differ by little (a reward of -1 per step until a goal no one has reached
         yet) the actor stays near uniform even at a temperature near 0, while acting on the critics keeps the
-        same action over many steps, as DQN's greedy policy does; ``predict`` always uses the actor
+        same action over many steps, as DQN's greedy policy does; or ``"epsilon_greedy"`` (DQN's exploration: the
+        critics' greedy action ``argmax min_k Q_k(s, .)``, a uniformly drawn valid action with probability epsilon,
+        which falls linearly from ``exploration_initial_eps`` to ``exploration_final_eps`` over the first
+        ``exploration_fraction`` of training). A greedy policy keeps one action as long as its values rank it first,
+        and the values of what was tried fall below those of what was not while every reward is negative: DQN's way
+        through MountainCar. ``predict`` always uses the actor
+    :param exploration_fraction: with ``exploration="epsilon_greedy"``: the fraction of the training over which
+        epsilon falls (of each ``learn`` call's ``total_timesteps``, as in DQN)
+    :param exploration_initial_eps: with ``exploration="epsilon_greedy"``: epsilon at the start
+    :param exploration_final_eps: with ``exploration="epsilon_greedy"``: epsilon from ``exploration_fraction`` on
     :param munchausen_coef: weight of the Munchausen term (Vieillard et al., "Munchausen Reinforcement Learning",
         2020; 0: none): the critics' target adds ``munchausen_coef * max(alpha * log pi(a|s), munchausen_clip)`` for
         the replayed action ``a``, the actor's own log-probability of what it did. It keeps the new policy near the
@@ -209,6 +221,9 @@ class DiscreteSAC(OffPolicyAlgorithm):
         critic_entropy: Union[bool, str] = True,
         target_q: str = "min",
         exploration: str = "actor",
+        exploration_fraction: float = 0.1,
+        exploration_initial_eps: float = 1.0,
+        exploration_final_eps: float = 0.05,
         munchausen_coef: float = 0.0,
         munchausen_clip: float = -1.0,
         use_masking: bool = False,
@@ -275,9 +290,19 @@ class DiscreteSAC(OffPolicyAlgorithm):
             raise ValueError(f"critic_entropy must be True, False or 'centred', got {critic_entropy!r}")
         self.critic_entropy = critic_entropy
         self.target_q = target_q
-        if exploration not in ("actor", "critics"):
-            raise ValueError(f"exploration must be 'actor' or 'critics', got {exploration!r}")
+        if exploration not in EXPLORATIONS:
+            raise ValueError(f"exploration must be one of {EXPLORATIONS}, got {exploration!r}")
+        if not (0.0 <= exploration_fraction <= 1.0):
+            raise ValueError(f"exploration_fraction must lie in [0, 1], got {exploration_fraction}")
+        for name, eps in (("exploration_initial_eps", exploration_initial_eps),
+                          ("exploration_final_eps", exploration_final_eps)):
+            if not (0.0 <= eps <= 1.0):
+                raise ValueError(f"{name} must lie in [0, 1], got {eps}")
         self.exploration = exploration
+        self.exploration_fraction = exploration_fraction
+        self.exploration_initial_eps = exploration_initial_eps
+        self.exploration_final_eps = exploration_final_eps
+        self.exploration_rate = exploration_initial_eps if exploration == "epsilon_greedy" else 0.0
         if not (np.isfinite(munchausen_coef) and 0 <= munchausen_coef <= 1):
             raise ValueError(f"munchausen_coef must lie in [0, 1], got {munchausen_coef}")
         if not (np.isfinite(munchausen_clip) and munchausen_clip < 0):
@@ -598,7 +623,8 @@ class DiscreteSAC(OffPolicyAlgorithm):
         self, learning_starts: int, action_noise: Optional[ActionNoise] = None, n_envs: int = 1
     ) -> Tuple[np.ndarray, np.ndarray]:
         # a model saved before ``exploration`` existed explores with its actor
-        on_critics = getattr(self, "exploration", "actor") == "critics" and self.num_timesteps >= learning_starts
+        exploration = getattr(self, "exploration", "actor")
+        on_critics = exploration != "actor" and self.num_timesteps >= learning_starts
         if not self.use_masking and not on_critics:
             return super()._sample_action(learning_starts, action_noise, n_envs)
         masks = None
@@ -606,7 +632,9 @@ class DiscreteSAC(OffPolicyAlgorithm):
             if self._last_action_masks is None:
                 self._last_action_masks = self._env_action_masks()
             masks = self._last_action_masks
-        if on_critics:
+        if on_critics and exploration == "epsilon_greedy":
+            actions = self._epsilon_greedy_actions(self._last_obs, masks)  # type: ignore[arg-type]
+        elif on_critics:
             actions = self._critics_boltzmann_actions(self._last_obs, masks)  # type: ignore[arg-type]
         elif self.num_timesteps < learning_starts:
             # Warm-up: uniform over the valid actions
@@ -631,6 +659,39 @@ class DiscreteSAC(OffPolicyAlgorithm):
             probs, _ = masked_categorical(q_values / alpha.clamp(min=1e-8), mask_tensor)
             actions = th.multinomial(probs, 1).reshape(-1)
         return actions.cpu().numpy()
+
+    def _epsilon_greedy_actions(self, observation: np.ndarray, masks: Optional[np.ndarray]) -> np.ndarray:
+        """The critics' greedy action among the valid ones, or with probability ``exploration_rate`` a uniformly
+        drawn valid action (``exploration="epsilon_greedy"``)."""
+        self.policy.set_training_mode(False)
+        obs_tensor, _ = self.policy.obs_to_tensor(observation)
+        with th.no_grad():
+            q_values = self._min_q(obs_tensor)
+            if masks is not None:
+                q_values = q_values.masked_fill(~th.as_tensor(masks, device=self.device).bool(), -th.inf)
+            actions = q_values.argmax(dim=1).cpu().numpy()
+        rng = self.action_space.np_random
+        for i in range(len(actions)):
+            if rng.random() < self.exploration_rate:
+                valid = np.arange(int(self.action_space.n)) if masks is None else np.flatnonzero(masks[i])
+                actions[i] = rng.choice(valid)
+        return actions
+
+    def exploration_schedule(self, progress_remaining: float) -> float:
+        """Epsilon of ``exploration="epsilon_greedy"`` at ``progress_remaining`` (1 at the start of ``learn``, 0 at
+        its end): SB3's linear schedule, as DQN's."""
+        progress = 1.0 - progress_remaining
+        if progress >= self.exploration_fraction:
+            return self.exploration_final_eps
+        share = progress / self.exploration_fraction
+        return self.exploration_initial_eps + share * (self.exploration_final_eps - self.exploration_initial_eps)
+
+    def _on_step(self) -> None:
+        """After each env step: epsilon of the next one, logged as DQN logs it (``exploration="epsilon_greedy"``)."""
+        super()._on_step()
+        if getattr(self, "exploration", "actor") == "epsilon_greedy":
+            self.exploration_rate = self.exploration_schedule(self._current_progress_remaining)
+            self.logger.record("rollout/exploration_rate", self.exploration_rate)
 
     def _store_transition(self, replay_buffer, buffer_action, new_obs, reward, dones, infos) -> None:  # type: ignore[override]
         if self.use_masking:
