@@ -1,6 +1,7 @@
 """The tour planner: optimal on small maps (against a brute-force search), safe, and clear about infeasible maps."""
 
 from collections import deque
+from functools import partial
 
 import numpy as np
 import pytest
@@ -206,3 +207,52 @@ def test_lkh_with_a_time_limit_finds_the_tour_of_lkh_without():
     bounded, unbounded = _lkh_tour(elkai, matrix, 1, 2.0), _lkh_tour(elkai, matrix, 1, None)
     assert sorted(bounded) == list(range(12)) and sorted(unbounded) == list(range(12))
     assert length(bounded) == length(unbounded)  # 12 cities: both optimal
+
+
+def test_savings_routes_serve_every_client_once_within_the_charge_at_its_nearest_charger():
+    from sb3_ecpp.planners.sortie_routing import routes_length, savings_routes
+    from sb3_ecpp.planners.tour import build_problem
+
+    grid_map = generate_map(14, n_chargers=2, seed=3)
+    moves = int(2 * grid_map.return_distance.max()) + 6
+    covered = np.zeros(grid_map.shape, bool)
+    covered[grid_map.base] = True
+    problem = build_problem(grid_map.free, grid_map.chargers, grid_map.base, covered, moves, 0)
+    chargers = [int(c) for c in problem.charger_nodes]
+    nodes = chargers + list(range(1, problem.n_targets + 1))
+    distance = problem.distance[np.ix_(nodes, nodes)]
+    n = len(chargers)
+    routes = savings_routes(distance, n, moves)
+    served = sorted(c for _, _, visits in routes for c in visits)
+    assert served == list(range(problem.n_targets))
+    for start, end, visits in routes:
+        assert start == end and routes_length([(start, end, visits)], distance, n) <= moves
+        assert all(distance[start, n + c] == distance[:n, n + c].min() for c in visits)
+    # joining pays: far fewer routes than clients, and shorter than a route per client
+    assert len(routes) < problem.n_targets / 5
+    assert routes_length(routes, distance, n) < sum(2 * distance[:n, n + c].min() for c in served)
+    # a corridor from a charger at one end: every cell out and back in one route when the charge allows it
+    line = np.abs(np.subtract.outer(np.arange(6), np.arange(6)))
+    assert savings_routes(line, 1, 10) == [(0, 0, [0, 1, 2, 3, 4])] or savings_routes(line, 1, 10) == [
+        (0, 0, [4, 3, 2, 1, 0])]
+    # the charger in the middle of a corridor: nothing is saved by joining its two sides
+    position = np.array([3, 0, 1, 2, 4, 5, 6])
+    middle = np.abs(np.subtract.outer(position, position))
+    assert sorted(sorted(v) for _, _, v in savings_routes(middle, 1, 12)) == [[0, 1, 2], [3, 4, 5]]
+
+
+def test_the_quality_setting_routes_its_sorties_by_default_and_the_fast_one_does_not():
+    """Where the battery binds hard, the quality setting's default walk (routed within its time limit) is shorter
+    than the same setting's walk without routing; the fast setting routes only when asked to."""
+    pytest.importorskip("pyvrp")
+    assert TourPlanner(setting="quality").routing_time is None
+    grid_map = generate_map(18, n_chargers=2, seed=3)
+    moves = int(2 * grid_map.return_distance.max()) + 6
+    covered = np.zeros(grid_map.shape, bool)
+    covered[grid_map.base] = True
+    plan = partial(plan_tour, grid_map.free, grid_map.chargers, grid_map.base, covered, moves)
+    routed, polished = plan(setting="quality", time_limit=3.0), plan(setting="quality", time_limit=3.0, routing_time=0)
+    check = simulate_walk(routed.walk, grid_map.free, grid_map.chargers, covered, moves)
+    assert check["violations"] == 0 and check["complete"] and check["ends_on_charger"]
+    assert routed.length < 0.9 * polished.length
+    assert plan().length == plan(routing_time=0).length  # fast: no routing unless routing_time > 0

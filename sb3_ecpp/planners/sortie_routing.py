@@ -47,12 +47,26 @@ def charger_sequence(charger_distance: np.ndarray, moves: int, first: int = 0) -
 #: One sortie of :func:`route_sorties`: (start charger, end charger, [clients in order]), all as indices.
 Route = Tuple[int, int, List[int]]
 
+#: The late-acceptance history of PyVRP's iterated local search for the tour planner's cell routing, per second of
+#: its budget, and its bounds: a candidate is accepted when it is no worse than the current solution of this many
+#: iterations ago. A short history converges sooner and then stalls; a long one (PyVRP's default, 300) accepts more
+#: worse solutions and finds better routes only given the time (``benchmarks/results/sortie_routing_search.md``).
+HISTORY_PER_SECOND = 10.0
+HISTORY_BOUNDS = (30, 300)
+
+
+def history_for(seconds: float) -> int:
+    """The late-acceptance history for a routing search of ``seconds`` (see :data:`HISTORY_PER_SECOND`)."""
+    low, high = HISTORY_BOUNDS
+    return int(min(max(round(HISTORY_PER_SECOND * seconds), low), high))
+
 
 def route_sorties(distance: np.ndarray, n_chargers: int, moves: int, time_limit: float, seed: int = 0,
                   links: bool = True, first: int = 0, groups: Optional[Sequence[Sequence[int]]] = None,
                   penalty: Optional[np.ndarray] = None,
                   initial: Optional[Sequence[Route]] = None,
-                  max_iterations: Optional[int] = None) -> Optional[List[Route]]:
+                  max_iterations: Optional[int] = None,
+                  history_length: Optional[int] = None) -> Optional[List[Route]]:
     """
     Sorties as routes of at most ``moves`` from a charger to a charger, found by PyVRP within ``time_limit`` seconds
     (or once the search stops improving): closed routes at every charger and, with ``links``, one route from each
@@ -70,6 +84,8 @@ def route_sorties(distance: np.ndarray, n_chargers: int, moves: int, time_limit:
         search starts from random solutions as well
     :param max_iterations: stop after this many iterations too (a search that does not depend on the machine's
         speed, e.g. in tests)
+    :param history_length: the late-acceptance history of the search (None: PyVRP's default; the tour planner
+        takes :func:`history_for` its budget)
     :return: the routes, clients counted from the first client, or None where PyVRP found no feasible solution
     """
     pyvrp = require("pyvrp", "tour", "routing sorties")
@@ -119,12 +135,77 @@ def route_sorties(distance: np.ndarray, n_chargers: int, moves: int, time_limit:
         routes = [pyvrp.Route(data, list(visits), a) for a, b, visits in initial if visits]
         routes += [pyvrp.Route(data, [n_clients + j], n_chargers + j) for j in range(len(legs))]
         start = pyvrp.Solution(data, routes)
-    result = pyvrp.solve(data, stop=stop, seed=int(seed), display=False, initial_solution=start)
+    params = (pyvrp.SolveParams() if history_length is None
+              else pyvrp.SolveParams(ils=pyvrp.IteratedLocalSearchParams(history_length=int(history_length))))
+    result = pyvrp.solve(data, stop=stop, seed=int(seed), display=False, initial_solution=start, params=params,
+                         collect_stats=False)
     if not result.is_feasible():
         return None
     return [(route.start_depot(), route.end_depot(),
              [a.idx for a in route.schedule() if a.is_client() and a.idx < n_clients])
             for route in result.best.routes()]
+
+
+def savings_routes(distance: np.ndarray, n_chargers: int, moves: int, neighbours: int = 40) -> List[Route]:
+    """
+    Closed routes of at most ``moves`` by Clarke and Wright's savings: every client starts as a route of its own at
+    its nearest charger; then, in the order of the savings ``d(k, i) + d(j, k) - d(i, j)``, two routes of the same
+    charger ``k`` that end in ``i`` and ``j`` are joined there when the joined route fits in ``moves``. A fast start
+    for the routing search: on grid fields it is far shorter than a covering walk split into closed routes.
+
+    :param distance: (n, n) symmetric moves between nodes, the chargers first (as for :func:`route_sorties`); every
+        client within ``moves / 2`` of a charger
+    :param neighbours: the savings of each client with its this many nearest clients are considered
+    :return: ``(charger, charger, [clients])`` routes, clients counted from the first client
+    """
+    n = len(distance) - n_chargers
+    if n == 0:
+        return []
+    out = distance[:n_chargers, n_chargers:]
+    charger = out.argmin(axis=0)
+    home = out[charger, np.arange(n)].astype(np.int64)
+    between = distance[n_chargers:, n_chargers:].astype(np.int64)
+    k = min(neighbours, n - 1)
+    if k > 0:
+        near = np.argpartition(between + np.eye(n, dtype=np.int64) * _NEVER, k - 1, axis=1)[:, :k]
+        first, second = np.repeat(np.arange(n), k), near.ravel()
+        keep = (first < second) & (charger[first] == charger[second])
+        first, second = first[keep], second[keep]
+    else:
+        first = second = np.zeros(0, dtype=np.int64)
+    saving = home[first] + home[second] - between[first, second]
+    keep = saving > 0
+    first, second, saving = first[keep], second[keep], saving[keep]
+    route_of = list(range(n))
+    routes = {r: [r] for r in range(n)}
+    length = {r: 2 * int(home[r]) for r in range(n)}
+    for t in np.argsort(-saving, kind="stable").tolist():
+        i, j, gain = int(first[t]), int(second[t]), int(saving[t])
+        a, b = route_of[i], route_of[j]
+        if a == b or length[a] + length[b] - gain > moves:
+            continue
+        joined, other = routes[a], routes[b]
+        if i not in (joined[0], joined[-1]) or j not in (other[0], other[-1]):
+            continue  # only the ends of two routes can be joined
+        if joined[-1] != i:
+            joined.reverse()
+        if other[0] != j:
+            other.reverse()
+        joined.extend(other)
+        length[a] += length.pop(b) - gain
+        for client in other:
+            route_of[client] = a
+        del routes[b]
+    return [(int(charger[r[0]]), int(charger[r[0]]), r) for r in routes.values()]
+
+
+def routes_length(routes: Sequence[Route], distance: np.ndarray, n_chargers: int) -> int:
+    """Moves of all ``routes`` together (clients counted from the first client, as :func:`route_sorties` gives)."""
+    total = 0
+    for start, end, visits in routes:
+        nodes = [start] + [n_chargers + c for c in visits] + [end]
+        total += int(distance[nodes[:-1], nodes[1:]].sum())
+    return total
 
 
 def split_into_closed_routes(sequence: Sequence[int], distance: np.ndarray, n_chargers: int,
@@ -172,7 +253,8 @@ def solve_sorties(problem: "Problem", time_limit: float, seed: int = 0, links: b
     """
     :func:`route_sorties` on the tour planner's problem: the chargers are depots, the cells to cover clients.
 
-    :param start_from: a covering order (nodes) whose fewest-moves split into closed routes the search starts from
+    :param start_from: a covering order (nodes) whose fewest-moves split into closed routes the search may start
+        from: it starts from that or from :func:`savings_routes`, whichever is shorter
 
     :return: ``(start charger node, end charger node, [target nodes in order])`` per route, or None where routing
         does not apply (the robot is not on a charger with a full battery) or PyVRP found no feasible solution
@@ -183,13 +265,18 @@ def solve_sorties(problem: "Problem", time_limit: float, seed: int = 0, links: b
     targets = list(range(1, problem.n_targets + 1))
     nodes = chargers + targets
     distance = problem.distance[np.ix_(nodes, nodes)]
-    initial = None
+    initial = savings_routes(distance, len(chargers), int(problem.moves))
     if start_from is not None:
         client_of = {node: i for i, node in enumerate(targets)}
         sequence = [client_of[node] for node in start_from if node in client_of]
-        initial = split_into_closed_routes(sequence, distance, len(chargers), int(problem.moves))
+        split = split_into_closed_routes(sequence, distance, len(chargers), int(problem.moves))
+        served = sum(len(visits) for _, _, visits in split)
+        if served == len(targets) and (routes_length(split, distance, len(chargers))
+                                       < routes_length(initial, distance, len(chargers))):
+            initial = split
     routes = route_sorties(distance, len(chargers), int(problem.moves), time_limit, seed, links,
-                           first=chargers.index(0), initial=initial)
+                           first=chargers.index(0), initial=initial,
+                           history_length=history_for(time_limit))
     if routes is None:
         return None
     return [(chargers[a], chargers[b], [targets[i] for i in visits]) for a, b, visits in routes]

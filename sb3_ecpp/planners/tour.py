@@ -23,6 +23,7 @@ Every walk is re-simulated under the env's rules (:func:`simulate_walk`) before 
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import time
 from dataclasses import dataclass
@@ -381,7 +382,7 @@ _FAST_LKH_SECONDS = 1.0
 
 def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.ndarray, moves: Optional[int],
               start_moves: int = 0, setting: str = "fast", time_limit: Optional[float] = None,
-              seed: int = 0, routing_time: float = 0.0) -> TourPlan:
+              seed: int = 0, routing_time: Optional[float] = None) -> TourPlan:
     """
     The shortest energy-safe covering walk this module can find from ``start``.
 
@@ -399,8 +400,9 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     :param seed: seed of the restarts' relabelling (and of the routing search)
     :param routing_time: seconds for solving the sorties as a vehicle-routing problem
         (:mod:`sb3_ecpp.planners.sortie_routing`, PyVRP) when the robot starts on a charger with a full battery; its
-        walk is kept where it is shorter (0: no routing). The search starts from the covering walk's sorties as well
-        as from random ones. It pays where the battery binds hard.
+        walk is kept where it is shorter (0: no routing). The search starts from the covering walk's sorties or from
+        Clarke and Wright's savings routes, whichever is shorter. It pays where the battery binds hard. None (the
+        default): the quality setting routes with what its time limit leaves, the fast setting does not route
     :raises InfeasibleMapError: a cell out of the battery's reach
     """
     if setting not in SETTINGS:
@@ -408,6 +410,8 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     begin = time.perf_counter()
     deadline = begin + (30.0 if time_limit is None else float(time_limit)) if setting == "quality" else np.inf
     no_battery = moves is None
+    if routing_time is None:  # PyVRP comes with LKH in the "tour" extra; without it the quality setting polishes
+        routing_time = np.inf if setting == "quality" and importlib.util.find_spec("pyvrp") else 0.0
     problem = build_problem(free, chargers, start, covered, 10**9 if no_battery else moves, start_moves)
     far = out_of_reach(problem)
     if far:
@@ -495,24 +499,24 @@ class TourPlanner(WalkPlanner):
     :param energy_aware: plan safe sorties (False: the covering walk with the battery ignored)
     :param seed: seed of the quality setting's restarts
     :param routing_time: seconds for routing the sorties with PyVRP at a mission's start (see :func:`plan_tour`;
-        0: no routing)
+        0: no routing; None, the default: the quality setting routes within its time limit, the fast one does not)
     :param kwargs: the energy parameters and ``observation_mode`` of :class:`~sb3_ecpp.planners.base.Planner`
     :raises InfeasibleMapError: from ``predict`` at an episode start, when a cell is out of the battery's reach
     """
 
     def __init__(self, env=None, setting: str = "fast", time_limit: Optional[float] = None,
-                 energy_aware: bool = True, seed: Optional[int] = None, routing_time: float = 0.0,
+                 energy_aware: bool = True, seed: Optional[int] = None, routing_time: Optional[float] = None,
                  **kwargs) -> None:
         if setting not in SETTINGS:
             raise ValueError(f"setting must be one of {SETTINGS}, got {setting!r}")
         if time_limit is not None and not time_limit > 0:
             raise ValueError(f"time_limit must be > 0 seconds, got {time_limit}")
         super().__init__(env, energy_aware=energy_aware, seed=seed, **kwargs)
-        if not (np.isfinite(routing_time) and routing_time >= 0):
+        if routing_time is not None and not (np.isfinite(routing_time) and routing_time >= 0):
             raise ValueError(f"routing_time must be >= 0 seconds, got {routing_time}")
         self.setting = setting
         self.time_limit = time_limit
-        self.routing_time = float(routing_time)
+        self.routing_time = None if routing_time is None else float(routing_time)
         self.last_plan: Optional[TourPlan] = None
         self._plan_cache: Dict[bytes, TourPlan] = {}
 
