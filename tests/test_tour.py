@@ -256,3 +256,21 @@ def test_the_quality_setting_routes_its_sorties_by_default_and_the_fast_one_does
     assert check["violations"] == 0 and check["complete"] and check["ends_on_charger"]
     assert routed.length < 0.9 * polished.length
     assert plan().length == plan(routing_time=0).length  # fast: no routing unless routing_time > 0
+
+
+def test_solve_sorties_serves_every_cell_from_each_start_and_refuses_an_unknown_one():
+    pytest.importorskip("pyvrp")
+    from sb3_ecpp.planners.sortie_routing import solve_sorties
+    from sb3_ecpp.planners.tour import build_problem, covering_order
+
+    grid_map = generate_map(10, n_chargers=2, seed=4)
+    moves = int(2 * grid_map.return_distance.max()) + 4
+    covered = np.zeros(grid_map.shape, bool)
+    covered[grid_map.base] = True
+    problem = build_problem(grid_map.free, grid_map.chargers, grid_map.base, covered, moves, 0)
+    order = covering_order(problem, seconds=0.5)
+    for start in ("auto", "order", "savings"):
+        routes = solve_sorties(problem, 0.5, start_from=order, start=start)
+        assert sorted(node for _, _, visits in routes for node in visits) == list(range(1, problem.n_targets + 1))
+    with pytest.raises(ValueError, match="start must be one of"):
+        solve_sorties(problem, 0.5, start_from=order, start="random")

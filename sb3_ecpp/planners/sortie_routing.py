@@ -248,17 +248,33 @@ def split_into_closed_routes(sequence: Sequence[int], distance: np.ndarray, n_ch
     return routes[::-1]
 
 
+#: Where :func:`solve_sorties` may start its search: chosen by :data:`SAVINGS_MARGIN`, the covering order's closed
+#: split, or Clarke and Wright's savings routes.
+STARTS = ("auto", "order", "savings")
+#: ``start="auto"`` starts from the savings routes where they are at most this share of the covering order's split,
+#: else from the split. Where the battery binds hard the savings are far shorter and the search from them ends
+#: shorter too; where the two are close the split's fewer routes end shorter (``benchmarks/README.md``, "Sortie
+#: routing").
+SAVINGS_MARGIN = 0.9
+
+
 def solve_sorties(problem: "Problem", time_limit: float, seed: int = 0, links: bool = True,
-                  start_from: Optional[Sequence[int]] = None) -> Optional[List[Tuple[int, int, List[int]]]]:
+                  start_from: Optional[Sequence[int]] = None,
+                  start: str = "auto") -> Optional[List[Tuple[int, int, List[int]]]]:
     """
     :func:`route_sorties` on the tour planner's problem: the chargers are depots, the cells to cover clients.
 
     :param start_from: a covering order (nodes) whose fewest-moves split into closed routes the search may start
-        from: it starts from that or from :func:`savings_routes`, whichever is shorter
+        from
+    :param start: one of :data:`STARTS`: ``"auto"`` starts from :func:`savings_routes` where they are at most
+        :data:`SAVINGS_MARGIN` of that split's moves, else from the split; ``"order"`` from the split (the savings
+        without ``start_from``); ``"savings"`` from the savings routes
 
     :return: ``(start charger node, end charger node, [target nodes in order])`` per route, or None where routing
         does not apply (the robot is not on a charger with a full battery) or PyVRP found no feasible solution
     """
+    if start not in STARTS:
+        raise ValueError(f"start must be one of {STARTS}, got {start!r}")
     if not problem.is_charger[0] or problem.start_moves or problem.n_targets == 0:
         return None
     chargers = [int(c) for c in problem.charger_nodes]
@@ -266,13 +282,13 @@ def solve_sorties(problem: "Problem", time_limit: float, seed: int = 0, links: b
     nodes = chargers + targets
     distance = problem.distance[np.ix_(nodes, nodes)]
     initial = savings_routes(distance, len(chargers), int(problem.moves))
-    if start_from is not None:
+    if start_from is not None and start != "savings":
         client_of = {node: i for i, node in enumerate(targets)}
         sequence = [client_of[node] for node in start_from if node in client_of]
         split = split_into_closed_routes(sequence, distance, len(chargers), int(problem.moves))
         served = sum(len(visits) for _, _, visits in split)
-        if served == len(targets) and (routes_length(split, distance, len(chargers))
-                                       < routes_length(initial, distance, len(chargers))):
+        if served == len(targets) and (start == "order" or routes_length(initial, distance, len(chargers))
+                                       > SAVINGS_MARGIN * routes_length(split, distance, len(chargers))):
             initial = split
     routes = route_sorties(distance, len(chargers), int(problem.moves), time_limit, seed, links,
                            first=chargers.index(0), initial=initial,

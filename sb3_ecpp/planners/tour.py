@@ -400,8 +400,9 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     :param seed: seed of the restarts' relabelling (and of the routing search)
     :param routing_time: seconds for solving the sorties as a vehicle-routing problem
         (:mod:`sb3_ecpp.planners.sortie_routing`, PyVRP) when the robot starts on a charger with a full battery; its
-        walk is kept where it is shorter (0: no routing). The search starts from the covering walk's sorties or from
-        Clarke and Wright's savings routes, whichever is shorter. It pays where the battery binds hard. None (the
+        walk is kept where it is shorter (0: no routing). The search starts from Clarke and Wright's savings routes
+        where they are much shorter than the covering walk's sorties, else from those (see
+        :func:`~sb3_ecpp.planners.sortie_routing.solve_sorties`). It pays where the battery binds hard. None (the
         default): the quality setting routes with what its time limit leaves, the fast setting does not route
     :raises InfeasibleMapError: a cell out of the battery's reach
     """
