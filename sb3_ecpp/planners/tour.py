@@ -14,8 +14,13 @@ the walk ends on a charger": with ``k`` moves since the last charge, ``k + D(p)`
 2. **Safe sorties**: a dynamic program over that visit order, with the moves since the last charge as its
    state, inserts charger detours (one charger, or a chain of chargers one battery apart) between consecutive
    cells where the battery needs them, at the least added length.
-3. **Polishing** (``setting="quality"``): restarts of LKH on relabelled cells, each cut into sorties, keeping
-   the shortest, within ``time_limit``.
+3. **Routed sorties** (``setting="quality"``, or ``routing_time`` in the fast setting): from a mission's start, the
+   sorties as a multi-depot vehicle-routing problem (chargers as depots, each route at most ``L``), solved by
+   PyVRP (:mod:`sb3_ecpp.planners.sortie_routing`), chained into one covering order and cut again; kept where
+   shorter. Where the battery binds hard, sorties are petals from the chargers, and a walk made for no battery
+   cuts into far more moves than they need.
+4. **Polishing** (``setting="quality"``): restarts of LKH on relabelled cells, each cut into sorties, keeping
+   the shortest, within what ``time_limit`` leaves.
 
 Every walk is re-simulated under the env's rules (:func:`simulate_walk`) before it is used.
 :func:`lower_bound` is what can be proved about any covering walk: ``cells - 1`` and a chessboard-parity bound.
@@ -392,8 +397,8 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     :param covered: bool grid of the cells already covered
     :param moves: ``L``, the most moves between two charger visits (:func:`moves_per_charge`); None: no battery
     :param start_moves: moves already used since the last charge
-    :param setting: ``"fast"`` (one covering walk, cut into sorties) or ``"quality"`` (polished until
-        ``time_limit``)
+    :param setting: ``"fast"`` (one covering walk, cut into sorties) or ``"quality"`` (its sorties routed and the
+        walk polished until ``time_limit``)
     :param time_limit: seconds the quality setting may spend in all, routing included (default 30): its first LKH
         search gets at most a quarter of it, the routing what is left, and no restart of the polish begins that
         would likely end past it
@@ -489,8 +494,8 @@ class TourPlanner(WalkPlanner):
     Plan the whole walk at the episode start, verify it by simulation, and follow it: the near-optimal
     reference every results table reads paths against (see the module docstring for the method).
 
-    ``setting="fast"`` takes about a tenth of a second on a 15 x 15 field; ``setting="quality"`` polishes
-    until ``time_limit``. Plans are kept per start state, so a fixed map is planned once however many
+    ``setting="fast"`` takes about a tenth of a second on a 15 x 15 field; ``setting="quality"`` routes its
+    sorties and polishes until ``time_limit``. Plans are kept per start state, so a fixed map is planned once however many
     episodes are run. The walk never needs the retreat rule; should the robot ever stand off the walk (a
     collision, a state the plan did not start from), the planner plans again from there.
 
