@@ -105,7 +105,10 @@ VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centre
             "critic_layer_norm": dict(policy_kwargs=dict(critic_layer_norm=True)),
             "munchausen_critic_layer_norm": dict(munchausen_coef=0.9, policy_kwargs=dict(critic_layer_norm=True)),
             "epsilon_greedy": dict(exploration="epsilon_greedy"),
-            "munchausen_epsilon_greedy": dict(munchausen_coef=0.9, exploration="epsilon_greedy")}
+            "munchausen_epsilon_greedy": dict(munchausen_coef=0.9, exploration="epsilon_greedy"),
+            "centred_epsilon_greedy": dict(critic_entropy="centred", exploration="epsilon_greedy"),
+            "centred_munchausen_epsilon_greedy": dict(critic_entropy="centred", munchausen_coef=0.9,
+                                                      exploration="epsilon_greedy")}
 #: What an ``exploration="epsilon_greedy"`` variant takes from the task's DQN entry of the Zoo: DQN's schedule.
 DQN_EXPLORATION = ("exploration_fraction", "exploration_initial_eps", "exploration_final_eps")
 
@@ -281,9 +284,32 @@ def summarize(raw: List[Dict[str, str]]) -> List[Dict[str, Any]]:
                        steps_per_s=f"{np.mean([float(r['steps_per_s']) for r in runs]):.0f}")
             if label != "dqn" and dqn:
                 bar = np.mean(dqn) - 0.05 * (high - low)
+                floor = min(dqn) - 0.10 * (high - low)
                 row["target"] = f">= {bar:.1f}: {'met' if scores.mean() >= bar else 'missed'}"
+                row["no_collapse"] = f">= {floor:.1f}: {'met' if scores.min() >= floor else 'missed'}"
             rows.append(row)
     return rows
+
+
+def targets_by_variant(rows: List[Dict[str, Any]], seeds: int = 5) -> str:
+    """A Markdown table: per DiscreteSAC setting and task, whether both targets hold (``met``, with the seeds run;
+    fewer than ``seeds`` seeds are marked as not yet a verdict) or which one misses."""
+    labels = sorted({r["algo"] for r in rows if r["algo"].startswith("discrete_sac")})
+    lines = ["| DiscreteSAC setting | " + " | ".join(TASKS) + " |", "|---|" + "---|" * len(TASKS)]
+    for label in labels:
+        cells = []
+        for task in TASKS:
+            row = next((r for r in rows if r["task"] == task and r["algo"] == label), None)
+            if row is None or "target" not in row:
+                cells.append("")
+                continue
+            missed = [name for name, key in (("mean", "target"), ("a seed collapses", "no_collapse"))
+                      if row[key].endswith("missed")]
+            verdict = "met" if not missed else "missed: " + ", ".join(missed)
+            cells.append(f"{verdict} ({row['seeds']} seed{'s' if row['seeds'] > 1 else ''}"
+                         f"{'' if row['seeds'] >= seeds else ', not yet ' + str(seeds)})")
+        lines.append(f"| {label.replace('discrete_sac ', '')} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def read_runs(runs_file: Path) -> List[Dict[str, str]]:
@@ -370,7 +396,7 @@ def main() -> None:
                     raw.append({k: str(v) for k, v in row.items()})
                     print(row, flush=True)
     columns = ["task", "algo", "seeds", "timesteps", "final_return", "per_seed", "stochastic_per_seed",
-               "best_train_per_seed", "wall_s", "steps_per_s", "target"]
+               "best_train_per_seed", "wall_s", "steps_per_s", "target", "no_collapse"]
     notes = f"""
 Per (task, algorithm): mean ± std (the population std, ddof 0) over seeds of the final score (10 deterministic
 evaluation episodes), the seeds' scores, each seed's score with the policy acting stochastically (DiscreteSAC
@@ -384,11 +410,18 @@ EPYC, both with 2 cores.
 DQN and QR-DQN: the RL Zoo's hyperparameters of each task (`rl_zoo3/hyperparams/`).
 DiscreteSAC (`zoo_dqn`): the task's DQN Zoo entry for the settings both have, `{SHARED_WITH_DQN}`, its own defaults
 otherwise; (`fixed`): `{DISCRETE_SAC}` with the Zoo's gamma; each with the `target_entropy_ratio` its row names.
-`target`: DiscreteSAC's and QR-DQN's mean against DQN's mean - 5 % of the task's score range `{SCORE_RANGES}`.
+`target`: DiscreteSAC's and QR-DQN's mean against DQN's mean - 5 % of the task's score range `{SCORE_RANGES}`;
+`no_collapse`: their worst seed against DQN's worst seed - 10 % of that range.
 Per-run rows: `discrete_sac_classic_runs.csv`.
 """
+    rows = summarize(raw)
+    notes += f"""
+Both targets per DiscreteSAC setting and task (the issue's bar is 5 seeds on every task with one setting):
+
+{targets_by_variant(rows)}
+"""
     print(write_results("discrete_sac_classic", "DiscreteSAC, DQN and QR-DQN on classic discrete tasks",
-                        summarize(raw), columns, notes))
+                        rows, columns, notes))
 
 
 if __name__ == "__main__":

@@ -82,6 +82,8 @@ VARIANTS: Dict[str, Dict[str, Any]] = {
     "centred_munchausen": dict(critic_entropy="centred", munchausen_coef=0.9),
     # and experience collected by the critics' Boltzmann policy: DQN-like exploration, an actor that follows it
     "munchausen_critics_exploration": dict(munchausen_coef=0.9, exploration="critics"),
+    # the centred bonus, and DQN's epsilon-greedy exploration on the critics (the actor still predicts)
+    "centred_epsilon_greedy": dict(critic_entropy="centred", exploration="epsilon_greedy"),
     # faster learning everywhere (actor, and critics and temperature, which follow it by default)
     "learning_rate_1e-3": dict(learning_rate=1e-3),
     # the temperature starts at 0.1 instead of 1: a short run is not spent exploring uniformly

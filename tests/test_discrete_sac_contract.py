@@ -177,13 +177,16 @@ def test_her_on_bit_flipping():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("remedy", [dict(critic_entropy="centred"), dict(munchausen_coef=0.9),
-                                    dict(munchausen_coef=0.9, policy_kwargs=dict(critic_layer_norm=True))],
-                         ids=["centred_entropy_bonus", "munchausen_term", "munchausen_term_layer_norm"])
+                                    dict(munchausen_coef=0.9, policy_kwargs=dict(critic_layer_norm=True)),
+                                    dict(critic_entropy="centred", exploration="epsilon_greedy")],
+                         ids=["centred_entropy_bonus", "munchausen_term", "munchausen_term_layer_norm",
+                              "centred_entropy_bonus_epsilon_greedy"])
 def test_sb3s_current_her_performance_test_with_a_remedy(remedy):
     """SB3's ``test_performance_her`` as of April 2026 (DQN's settings: 2 envs, learning rate 2e-3, 1 500 steps), its
     bar: over 90 % success in the last training episodes. DiscreteSAC passes it with ``critic_entropy="centred"``
-    (the critics' entropy bonus less its batch mean) or with the Munchausen term (``munchausen_coef=0.9``, with or
-    without layer-normed critics); at its default it does not yet (docs/discrete_sac.md, "Why it unlearned"). With
+    (the critics' entropy bonus less its batch mean; also with DQN's epsilon-greedy exploration on the critics) or
+    with the Munchausen term (``munchausen_coef=0.9``, with or without layer-normed critics); at its default it does
+    not yet (docs/discrete_sac.md, "Why it unlearned"). With
     the bonus on the actor only (``critic_entropy=False``) seed 0 passed on one machine and reached 0.78 on another:
     the float paths of two CPUs differ, and that seed sits near the bar."""
     env = make_vec_env(lambda: BitFlippingEnv(n_bits=10, continuous=False), n_envs=2)
