@@ -77,6 +77,23 @@ def test_the_tour_guide_follows_the_tour_within_two_percent(max_energy):
         assert info["path_length"] <= 1.02 * tour.length
 
 
+def test_a_routing_tour_guide_is_safe_and_no_longer_than_the_covering_walk():
+    pytest.importorskip("pyvrp")
+    for seed in range(2):
+        env = make_target_env({"max_energy": 40.0})
+        env.reset(seed=seed)
+        grid_map = env.unwrapped.grid_map
+        covered = np.zeros_like(grid_map.free)
+        covered[grid_map.base] = True
+        tour = plan_tour(grid_map.free, grid_map.chargers, grid_map.base, covered, moves_per_charge(40.0, 1.0, 10.0))
+        guide = TourGuide(env, routing_time=0.5)  # the routed walk is kept only where it is shorter
+        info = run_episode(env, lambda obs, mask: guide.act(), seed=seed)
+        assert info["success"] and info["violations"] == 0
+        assert info["path_length"] <= 1.02 * tour.length
+    with pytest.raises(ValueError, match="routing_time"):
+        TourGuide(env, routing_time=-1.0)
+
+
 @pytest.fixture(scope="module")
 def cloned_model(tmp_path_factory):
     out = tmp_path_factory.mktemp("learned")

@@ -87,15 +87,26 @@ class TourGuide:
     At each decision it looks at the walk up to the next cell it covers: if the walk recharges on the way, the
     charger action; otherwise that cell (a candidate whenever the walk goes straight there). Where the wrapper's
     path leaves the walk (another shortest path, or the nearest charger instead of the walk's), it plans the
-    tour again from the state reached.
+    tour again from the state reached. A guide that routes its sorties keeps a routed walk where the wrapper
+    reaches the walk's cell (or charger) by another path of no more moves: the walk's cells in between are covered
+    already and fewer moves since the last charge keep the rest of it safe, while a new plan made off a charger
+    could not route (`benchmarks/results/teacher_routing.md` measures both).
 
     :param env: the :class:`TargetChoice` env (the guide reads its state)
     :param setting: the tour planner's setting
+    :param routing_time: the tour planner's ``routing_time`` for each plan: seconds of sortie routing (PyVRP) where
+        the guide plans from a charger with a full battery, a shorter walk where the battery binds; 0 (the
+        default) does not route, None leaves it to the setting
     """
 
-    def __init__(self, env: TargetChoice, setting: str = "fast") -> None:
+    def __init__(self, env: TargetChoice, setting: str = "fast", routing_time: Optional[float] = 0.0) -> None:
+        if routing_time is not None and not routing_time >= 0:
+            raise ValueError(f"routing_time must be >= 0 seconds or None, got {routing_time!r}")
         self.env = env
         self.setting = setting
+        self.routing_time = routing_time
+        # the plans route (the quality setting routes by default): keep a routed walk where the wrapper allows
+        self.keeps_walk = bool(routing_time) or (routing_time is None and setting == "quality")
         self.walk: Optional[List[int]] = None
         self.index = 0
         self.plans = 0
@@ -110,7 +121,7 @@ class TourGuide:
         walk = env.walk
         covered = np.frombuffer(bytes(walk.covered), dtype=np.uint8).astype(bool).reshape(grid_map.shape)
         plan = plan_tour(grid_map.free, grid_map.chargers, divmod(walk.position, n_cols), covered,
-                         walk.chooser.moves, walk.moves_used, setting=self.setting)
+                         walk.chooser.moves, walk.moves_used, setting=self.setting, routing_time=self.routing_time)
         self.walk = [r * n_cols + c for r, c in plan.walk]
         self.index = 0
         self.plans += 1
@@ -126,17 +137,22 @@ class TourGuide:
         nxt = self.index + 1
         while nxt < len(self.walk) and covered[self.walk[nxt]]:
             nxt += 1
+        goal = None  # where in the walk the action should arrive
         if nxt >= len(self.walk):  # nothing left to cover (the wrapper then drives home)
             action = charger if decision.mask[charger] else int(np.flatnonzero(decision.mask)[0])
         elif decision.mask[charger] and any(chooser.is_charger[c] for c in self.walk[self.index + 1 : nxt]):
             action = charger
+            goal = next(j for j in range(self.index + 1, nxt) if chooser.is_charger[self.walk[j]])
         elif self.walk[nxt] in decision.targets:
-            action = decision.targets.index(self.walk[nxt])
+            action, goal = decision.targets.index(self.walk[nxt]), nxt
         else:
             action = charger if decision.mask[charger] else int(np.flatnonzero(decision.mask)[0])
         path = walk.path(decision, action)
         if path == self.walk[self.index + 1 : self.index + 1 + len(path)]:
             self.index += len(path)
+        elif (self.keeps_walk and goal is not None and path and path[-1] == self.walk[goal]
+              and len(path) <= goal - self.index):
+            self.index = goal  # the same cell by another path of no more moves: the walk goes on from there
         else:
             self.walk = None  # left the walk: plan again at the next decision
         return action
@@ -144,7 +160,7 @@ class TourGuide:
 
 def collect_tour_demonstrations(env_factory: Callable[[], gym.Env], n_episodes: int, seed: int = 0,
                                 setting: str = "fast", progress_bar: bool = False,
-                                learner: Any = None) -> Demonstrations:
+                                learner: Any = None, routing_time: Optional[float] = 0.0) -> Demonstrations:
     """
     Let :class:`TourGuide` drive ``n_episodes`` episodes of a :class:`TargetChoice` env and record them.
 
@@ -159,6 +175,8 @@ def collect_tour_demonstrations(env_factory: Callable[[], gym.Env], n_episodes: 
     :param setting: the tour planner's setting
     :param progress_bar: show a progress bar over the episodes
     :param learner: who acts, if not the guide
+    :param routing_time: the guide's sortie routing per plan (:class:`TourGuide`; 0: the covering walk cut into
+        sorties)
     """
     if n_episodes < 1:
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
@@ -168,7 +186,7 @@ def collect_tour_demonstrations(env_factory: Callable[[], gym.Env], n_episodes: 
         if not hasattr(target_env, "env"):
             raise TypeError(f"tour demonstrations need a TargetChoice env, got {type(env).__name__}")
         target_env = target_env.env
-    guide = TourGuide(target_env, setting)
+    guide = TourGuide(target_env, setting, routing_time)
     recorder = DemonstrationRecorder()
     for episode in tqdm(range(n_episodes), desc="tour demonstrations", disable=not progress_bar):
         obs, _ = env.reset(seed=seed + episode)
@@ -214,6 +232,7 @@ def train_learned_planner(
     hyperparameters: Optional[Dict[str, Any]] = None,
     progress_bar: bool = False,
     verbose: int = 0,
+    teacher_routing_time: float = 0.0,
 ):
     """
     Train the learned planner: clone the tour guide's choices, then Soft Actor-Critic with a cloning term.
@@ -230,6 +249,8 @@ def train_learned_planner(
     :param battery: ``max_energy`` range of the training episodes
     :param seed: seed of the model and of the training env
     :param hyperparameters: overrides of :data:`LEARNED_PLANNER_HYPERPARAMETERS`
+    :param teacher_routing_time: the tour guide's sortie routing per plan, for the episodes recorded here and the
+        DAgger labels (:class:`TourGuide`; 0: no routing)
     :return: the model
     """
     from sb3_ecpp.discrete_sac import DiscreteSAC
@@ -239,9 +260,11 @@ def train_learned_planner(
     settings = {**LEARNED_PLANNER_HYPERPARAMETERS, **(hyperparameters or {})}
     factory = lambda: make_target_env(env_kwargs, n_candidates, battery)  # noqa: E731
     begin = time.perf_counter()
-    if isinstance(demonstrations, int):
+    recorded_here = isinstance(demonstrations, int)
+    if recorded_here:
         demonstrations = collect_tour_demonstrations(factory, demonstrations, seed=10**6 + 1000 * seed,
-                                                     progress_bar=progress_bar) if demonstrations else None
+                                                     progress_bar=progress_bar,
+                                                     routing_time=teacher_routing_time) if demonstrations else None
     demo_seconds = time.perf_counter() - begin
     env = factory()
     env.reset(seed=seed)
@@ -252,7 +275,8 @@ def train_learned_planner(
             model.pretrain_actor(pretrain_steps)
         for round_ in range(dagger_rounds):
             labelled = collect_tour_demonstrations(factory, dagger_episodes, seed=2 * 10**6 + 1000 * round_ + seed,
-                                                   progress_bar=progress_bar, learner=model)
+                                                   progress_bar=progress_bar, learner=model,
+                                                   routing_time=teacher_routing_time)
             demonstrations = concatenate_demonstrations([demonstrations, labelled])
             model.add_demonstrations(demonstrations, to_replay_buffer=False)
             model.pretrain_actor(pretrain_steps)
@@ -262,9 +286,10 @@ def train_learned_planner(
     config = dict(
         kind="learned_planner", n_candidates=n_candidates, env_kwargs=env_kwargs or {}, battery=list(battery),
         timesteps=timesteps, seed=seed, pretrain_steps=pretrain_steps, dagger_rounds=dagger_rounds,
-        dagger_episodes=dagger_episodes,
+        dagger_episodes=dagger_episodes, teacher_routing_time=float(teacher_routing_time),
         demonstrations=len(demonstrations.episodes) if demonstrations is not None else 0,
-        demonstration_seconds=round(demo_seconds, 1), train_seconds=round(time.perf_counter() - train_begin, 1),
+        demonstration_seconds=round(demo_seconds, 1) if recorded_here else None,  # None: recorded by the caller
+        train_seconds=round(time.perf_counter() - train_begin, 1),
         hyperparameters={k: v for k, v in settings.items()},
     )
     if out is not None:
