@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import importlib.util
 import inspect
 import os
 import shutil
@@ -366,6 +367,9 @@ def main() -> None:
             parser.error(f"--target-entropy-ratio: {error}")
     if args.dsac_variant != "soft":
         args.dsac_settings = f"{args.dsac_settings}/{args.dsac_variant}"
+    if "LunarLander-v3" in args.tasks and not (args.summary_only or args.speed) \
+            and importlib.util.find_spec("Box2D") is None:
+        parser.error('--tasks LunarLander-v3 needs Box2D: pip install "gymnasium[box2d]" (or leave the task out)')
     th.set_num_threads(1)
     if args.speed:
         speed()

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import importlib.util
 import shutil
 import time
 from functools import partial
@@ -313,6 +314,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (1: robust on a busy machine)")
     parser.add_argument("--report", action="store_true", help="only write the results from the runs on disk")
     args = parser.parse_args()
+    if "lunarlander" in args.cases and not args.report and importlib.util.find_spec("Box2D") is None:
+        parser.error('--cases lunarlander needs Box2D: pip install "gymnasium[box2d]" (or leave the case out)')
     if not args.report:
         th.set_num_threads(args.threads)
         done = finished_runs()
