@@ -108,6 +108,10 @@ VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centre
             "epsilon_greedy": dict(exploration="epsilon_greedy"),
             "munchausen_epsilon_greedy": dict(munchausen_coef=0.9, exploration="epsilon_greedy"),
             "centred_epsilon_greedy": dict(critic_entropy="centred", exploration="epsilon_greedy"),
+            # and a replay buffer of 100 000 transitions (MountainCar's Zoo entry keeps 10 000): the episodes that
+            # reached the goal stay in it for the rest of the run
+            "centred_epsilon_greedy_buffer_100k": dict(critic_entropy="centred", exploration="epsilon_greedy",
+                                                       buffer_size=100_000),
             "centred_munchausen_epsilon_greedy": dict(critic_entropy="centred", munchausen_coef=0.9,
                                                       exploration="epsilon_greedy")}
 #: What an ``exploration="epsilon_greedy"`` variant takes from the task's DQN entry of the Zoo: DQN's schedule.
@@ -355,8 +359,11 @@ def main() -> None:
                              "as DQN's greedy policy does), "
                              "munchausen_low_start_temperature: both; critic_layer_norm: a layer norm after "
                              "each hidden layer of the critics (policy_kwargs critic_layer_norm=True), "
-                             "munchausen_critic_layer_norm: with the Munchausen term; the runs' settings column "
-                             "reads SETTINGS/VARIANT")
+                             "munchausen_critic_layer_norm: with the Munchausen term; epsilon_greedy: DQN's "
+                             "exploration on the critics (exploration='epsilon_greedy', the schedule of the task's "
+                             "DQN Zoo entry), with the Munchausen term, the centred bonus or both; "
+                             "centred_epsilon_greedy_buffer_100k: and a replay buffer of 100 000; the runs' "
+                             "settings column reads SETTINGS/VARIANT")
     parser.add_argument("--speed", action="store_true", help="measure the cost per gradient step instead")
     parser.add_argument("--summary-only", action="store_true", help="write the table from the runs so far, run nothing")
     args = parser.parse_args()
