@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import importlib.util
 import inspect
 import time
 from pathlib import Path
@@ -57,6 +58,9 @@ SEARCH_SAMPLES = 7
 TIME_SHARE = 0.1
 #: The most walks ``learned_budget`` samples besides its first; the time share ends it sooner.
 BUDGET_SAMPLES = 255
+#: Seconds of sortie routing per plan of the ablation's routing tour guide (as ``train_learned_planner.py
+#: --teacher-routing``).
+GUIDE_ROUTING = 0.5
 #: Where the tour's all-pairs distances stop fitting this machine's time: no tour rows above this many cells.
 TOUR_MAX_CELLS = 3_000
 
@@ -181,7 +185,8 @@ def ablation_episode(grid_map, max_energy: float, chooser: str, models: Dict, se
     env = TargetChoice(EnergyCoverageEnv(map=grid_map, max_energy=max_energy))
     obs, _ = env.reset(seed=0)
     rng = np.random.default_rng(seed)
-    guide = TourGuide(env) if chooser == "tour guide" else None
+    guide = {"tour guide": lambda: TourGuide(env),
+             "tour guide + routing": lambda: TourGuide(env, routing_time=GUIDE_ROUTING)}.get(chooser, lambda: None)()
     model = models.get(chooser)
     begin = time.perf_counter()
     done, info = False, {}
@@ -206,7 +211,8 @@ def ablation(args: argparse.Namespace) -> None:
     battery can reach and return from, or a charger; every choice safe by construction) on the same unseen 15x15
     fields, driven by: the first candidate (this *is* the greedy planner), a uniformly random allowed choice (the
     choice space alone), each learned model of ``--ablation-models``, and the tour guide (the demonstrator, following
-    the tour planner's walk and replanning where a choice leaves it: what imitation could reach)."""
+    the tour planner's walk and replanning where a choice leaves it: what imitation could reach), and where PyVRP
+    is installed the guide whose plans route their sorties (``TourGuide(routing_time=GUIDE_ROUTING)``)."""
     import torch
 
     torch.set_num_threads(1)
@@ -216,6 +222,8 @@ def ablation(args: argparse.Namespace) -> None:
         probe = EnergyCoverageEnv(map="map1")
         models[f"learned: {name}"] = LearnedPlanner(path, probe).model
     choosers = ["first candidate", "random candidate", *models, "tour guide"]
+    if importlib.util.find_spec("pyvrp"):
+        choosers.append("tour guide + routing")
     rows: List[Dict] = []
     for max_energy in args.e_max:
         maps = ablation_fields(args.maps, max_energy)
@@ -234,7 +242,8 @@ def ablation(args: argparse.Namespace) -> None:
     notes = f"""
 {args.maps} unseen 15x15 fields per battery (generator seeds 10000+, skipping fields the battery cannot cover), one
 episode each in `TargetChoice` (K = 8). `vs_greedy`: mean over fields of the path divided by the first candidate's
-(the greedy planner's walk); `seconds`: one episode on one core. Models: {args.ablation_models}.
+(the greedy planner's walk); `seconds`: one episode on one core. Models: {args.ablation_models}. `tour guide +
+routing`: the guide's plans route their sorties for {GUIDE_ROUTING:g} s (`TourGuide(routing_time=...)`).
 """
     write_results("learned_planner_ablation", "Which part of the learned planner does the work", rows,
                   ["E_max", "chooser", "fields", "coverage_pct", "success_pct", "stranded", "path", "vs_greedy",
