@@ -51,6 +51,32 @@ def test_classic_benchmark_refuses_a_ratio_that_is_neither_a_number_nor_a_schedu
     assert "Traceback" not in result.stderr
 
 
+def test_classic_benchmark_refuses_lunarlander_without_box2d(monkeypatch, capsys):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import importlib.util
+
+    import discrete_sac_classic as classic
+
+    find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "Box2D" else find_spec(name, *a))
+    monkeypatch.setattr(sys, "argv", ["discrete_sac_classic.py", "--tasks", "LunarLander-v3"])
+    with pytest.raises(SystemExit) as stopped:
+        classic.main()
+    assert stopped.value.code == 2
+    assert 'LunarLander-v3 needs Box2D: pip install "gymnasium[box2d]"' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("script, arguments, message", [
+    ("teacher_routing.py", ["--routing", "0"], "--routing > 0"),
+    ("train_learned_planner.py", ["--teacher-routing", "-1"], "--teacher-routing must be >= 0 seconds, got -1"),
+])
+def test_teacher_scripts_refuse_bad_routing_times(script, arguments, message):
+    result = subprocess.run([sys.executable, script, *arguments], cwd=BENCHMARKS, capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 2, result.stderr
+    assert message in result.stderr and "Traceback" not in result.stderr
+
+
 @pytest.mark.parametrize("episodes_on_record", [True, False])
 def test_classic_benchmark_run_goes_on_from_its_checkpoint(tmp_path, monkeypatch, capsys, episodes_on_record):
     monkeypatch.syspath_prepend(str(BENCHMARKS))
