@@ -22,6 +22,15 @@ def binding_battery(grid_map) -> float:
     return float(2 * grid_map.return_distance.max() + 10 + 8)
 
 
+def require_box2d(parser, flag: str) -> None:
+    """Stop ``parser`` with the install command where ``flag`` asks for LunarLander and Box2D is missing (a fresh
+    venv from the README has none)."""
+    import importlib.util
+
+    if importlib.util.find_spec("Box2D") is None:
+        parser.error(f'{flag} needs Box2D: pip install "gymnasium[box2d]" (or leave it out)')
+
+
 def machine() -> str:
     import torch
 

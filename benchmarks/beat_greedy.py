@@ -61,6 +61,8 @@ BUDGET_SAMPLES = 255
 #: Seconds of sortie routing per plan of the ablation's routing tour guide (as ``train_learned_planner.py
 #: --teacher-routing``).
 GUIDE_ROUTING = 0.5
+#: The ablation's tour guides and the sortie routing of their plans.
+GUIDES = {"tour guide": 0.0, "tour guide + routing": GUIDE_ROUTING}
 #: Where the tour's all-pairs distances stop fitting this machine's time: no tour rows above this many cells.
 TOUR_MAX_CELLS = 3_000
 
@@ -185,8 +187,7 @@ def ablation_episode(grid_map, max_energy: float, chooser: str, models: Dict, se
     env = TargetChoice(EnergyCoverageEnv(map=grid_map, max_energy=max_energy))
     obs, _ = env.reset(seed=0)
     rng = np.random.default_rng(seed)
-    guide = {"tour guide": lambda: TourGuide(env),
-             "tour guide + routing": lambda: TourGuide(env, routing_time=GUIDE_ROUTING)}.get(chooser, lambda: None)()
+    guide = TourGuide(env, routing_time=GUIDES[chooser]) if chooser in GUIDES else None
     model = models.get(chooser)
     begin = time.perf_counter()
     done, info = False, {}

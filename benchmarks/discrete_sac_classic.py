@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import importlib.util
 import inspect
 import os
 import shutil
@@ -41,7 +40,7 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 
-from _common import RESULTS, parse_ratio, write_results
+from _common import RESULTS, parse_ratio, require_box2d, write_results
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
 from sb3_ecpp.files import latest_checkpoint_set
@@ -374,9 +373,8 @@ def main() -> None:
             parser.error(f"--target-entropy-ratio: {error}")
     if args.dsac_variant != "soft":
         args.dsac_settings = f"{args.dsac_settings}/{args.dsac_variant}"
-    if "LunarLander-v3" in args.tasks and not (args.summary_only or args.speed) \
-            and importlib.util.find_spec("Box2D") is None:
-        parser.error('--tasks LunarLander-v3 needs Box2D: pip install "gymnasium[box2d]" (or leave the task out)')
+    if "LunarLander-v3" in args.tasks and not (args.summary_only or args.speed):
+        require_box2d(parser, "--tasks LunarLander-v3")
     th.set_num_threads(1)
     if args.speed:
         speed()

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import importlib.util
 import shutil
 import time
 from functools import partial
@@ -47,7 +46,7 @@ from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 
-from _common import RESULTS, write_results
+from _common import RESULTS, require_box2d, write_results
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.discrete_sac.diagnostics import CriticBiasCallback
 from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
@@ -314,8 +313,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (1: robust on a busy machine)")
     parser.add_argument("--report", action="store_true", help="only write the results from the runs on disk")
     args = parser.parse_args()
-    if "lunarlander" in args.cases and not args.report and importlib.util.find_spec("Box2D") is None:
-        parser.error('--cases lunarlander needs Box2D: pip install "gymnasium[box2d]" (or leave the case out)')
+    if "lunarlander" in args.cases and not args.report:
+        require_box2d(parser, "--cases lunarlander")
     if not args.report:
         th.set_num_threads(args.threads)
         done = finished_runs()

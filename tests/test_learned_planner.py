@@ -61,8 +61,12 @@ def test_a_choice_outside_the_mask_is_refused():
         env.step(len(mask) - 1)
 
 
-@pytest.mark.parametrize("max_energy", [100.0, 40.0])
-def test_the_tour_guide_follows_the_tour_within_two_percent(max_energy):
+@pytest.mark.parametrize("max_energy, routing_time", [(100.0, 0.0), (40.0, 0.0), (40.0, 0.5)])
+def test_the_tour_guide_follows_the_tour_within_two_percent(max_energy, routing_time):
+    """Safe, complete and within 2 % of the tour planner's covering walk; a guide that routes its sorties too (its
+    routed walk is kept only where it is shorter)."""
+    if routing_time:
+        pytest.importorskip("pyvrp")
     for seed in range(3):
         env = make_target_env({"max_energy": max_energy})
         env.reset(seed=seed)
@@ -71,27 +75,15 @@ def test_the_tour_guide_follows_the_tour_within_two_percent(max_energy):
         covered[grid_map.base] = True
         tour = plan_tour(grid_map.free, grid_map.chargers, grid_map.base, covered,
                          moves_per_charge(max_energy, 1.0, 10.0))
-        guide = TourGuide(env)
+        guide = TourGuide(env, routing_time=routing_time)
         info = run_episode(env, lambda obs, mask: guide.act(), seed=seed)
         assert info["success"] and info["violations"] == 0
         assert info["path_length"] <= 1.02 * tour.length
 
 
-def test_a_routing_tour_guide_is_safe_and_no_longer_than_the_covering_walk():
-    pytest.importorskip("pyvrp")
-    for seed in range(2):
-        env = make_target_env({"max_energy": 40.0})
-        env.reset(seed=seed)
-        grid_map = env.unwrapped.grid_map
-        covered = np.zeros_like(grid_map.free)
-        covered[grid_map.base] = True
-        tour = plan_tour(grid_map.free, grid_map.chargers, grid_map.base, covered, moves_per_charge(40.0, 1.0, 10.0))
-        guide = TourGuide(env, routing_time=0.5)  # the routed walk is kept only where it is shorter
-        info = run_episode(env, lambda obs, mask: guide.act(), seed=seed)
-        assert info["success"] and info["violations"] == 0
-        assert info["path_length"] <= 1.02 * tour.length
+def test_the_tour_guide_refuses_a_negative_routing_time():
     with pytest.raises(ValueError, match="routing_time"):
-        TourGuide(env, routing_time=-1.0)
+        TourGuide(make_target_env({"max_energy": 40.0}), routing_time=-1.0)
 
 
 @pytest.fixture(scope="module")
