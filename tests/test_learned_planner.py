@@ -1,5 +1,7 @@
 """The target-choice decision, its tour demonstrator, and a trained choice policy behind the planners' predict()."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -62,11 +64,18 @@ def test_a_choice_outside_the_mask_is_refused():
 
 
 @pytest.mark.parametrize("max_energy, routing_time", [(100.0, 0.0), (40.0, 0.0), (40.0, 0.5)])
-def test_the_tour_guide_follows_the_tour_within_two_percent(max_energy, routing_time):
+def test_the_tour_guide_follows_the_tour_within_two_percent(max_energy, routing_time, monkeypatch):
     """Safe, complete and within 2 % of the tour planner's covering walk; a guide that routes its sorties too (its
     routed walk is kept only where it is shorter)."""
     if routing_time:
         pytest.importorskip("pyvrp")
+        from sb3_ecpp.planners import sortie_routing
+
+        # a routing search bounded by iterations, not by the seconds a busy machine gives it: the same walks on
+        # every machine (a walk found in some number of iterations can be longer than the plain one)
+        monkeypatch.setattr(sortie_routing, "route_sorties",
+                            functools.partial(sortie_routing.route_sorties, max_iterations=500))
+        routing_time = 60.0
     for seed in range(3):
         env = make_target_env({"max_energy": max_energy})
         env.reset(seed=seed)
