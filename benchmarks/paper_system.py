@@ -2,8 +2,9 @@
 
 Each run is `train_model(PRESETS["paper"], ...)`: the whole field in four planes, the conv + full attention + conv +
 LSTM extractor, Table 1's settings, no masks (`--masks` for the same with action masks, `--extractor fast` for the
-pooled variant, each its own labelled run). A run stops after `--episodes` training episodes (600) or `--timesteps`
-env steps (300 000), whichever comes first; a resumed run obeys the bounds of the command that resumes it
+pooled variant, `--dsac-variant` for one of `discrete_sac_classic.py`'s critic targets and explorations, each its
+own labelled run). A run stops after `--episodes` training episodes (600) or `--timesteps` env steps (300 000),
+whichever comes first; a resumed run obeys the bounds of the command that resumes it
 (`--timesteps 100000` ends it at 100 000 steps, a stated smaller budget). Everything is on disk as it goes, under
 `runs/paper_system/<run>/`: checkpoints every `--eval-freq` steps (the latest with its replay buffer, the best on 5
 evaluation episodes) and `episodes.csv`, one row per training episode. Stop it at any moment (Ctrl-C, SIGTERM,
@@ -20,6 +21,7 @@ the next), and `results/paper_system_episodes.csv` every training episode, so th
 results alone.
 
 Usage: python paper_system.py [--maps map1 map2 map3] [--train-freq 1] [--masks] [--extractor paper]
+       python paper_system.py --maps map1 --extractor fast --train-freq 4 --dsac-variant centred_epsilon_greedy
        timeout 3h python paper_system.py --maps map1          # one session's share; run it again to go on
        python paper_system.py --report
 """
@@ -67,8 +69,18 @@ class StopAtBudget(BaseCallback):
         return self.log.episodes < self.limit and self.num_timesteps < self.timesteps
 
 
+def learner_variants() -> Dict[str, Dict]:
+    """``--dsac-variant``: the critic targets and explorations of ``discrete_sac_classic.py`` that leave the
+    policy's network alone (a variant's ``policy_kwargs`` would replace the paper's extractor)."""
+    from discrete_sac_classic import VARIANTS
+
+    return {name: settings for name, settings in VARIANTS.items() if "policy_kwargs" not in settings}
+
+
 def run_name(map_name: str, args: argparse.Namespace) -> str:
-    return f"{map_name}_{args.extractor}{'_masks' if args.masks else ''}_tf{args.train_freq}_seed{args.seed}"
+    variant = f"_{args.dsac_variant}" if args.dsac_variant != "soft" else ""
+    return (f"{map_name}_{args.extractor}{'_masks' if args.masks else ''}_tf{args.train_freq}_seed{args.seed}"
+            f"{variant}")
 
 
 def train(map_name: str, args: argparse.Namespace) -> None:
@@ -87,7 +99,8 @@ def train(map_name: str, args: argparse.Namespace) -> None:
         resume_training(out, progress_bar=True, callbacks=callbacks)
     else:
         config = PRESETS["paper"].replace(extractor=args.extractor, eval_freq=args.eval_freq, eval_episodes=5,
-                                          overrides=dict(train_freq=args.train_freq, use_masking=args.masks),
+                                          overrides=dict(learner_variants()[args.dsac_variant],
+                                                         train_freq=args.train_freq, use_masking=args.masks),
                                           env={"map": map_name}, timesteps=args.timesteps, seed=args.seed)
         print(f"{out.name}: training from scratch")
         train_model(config, out, progress_bar=True, callbacks=callbacks)
@@ -226,6 +239,9 @@ def main() -> None:
     parser.add_argument("--masks", action="store_true", help="the same system with action masks")
     parser.add_argument("--eval-freq", type=int, default=5_000)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--dsac-variant", choices=sorted(learner_variants()), default="soft", metavar="VARIANT",
+                        help="DiscreteSAC's critic target and exploration, as in discrete_sac_classic.py "
+                             "(default soft: the paper's SAC; one of %(choices)s); a run of its own, named after it")
     parser.add_argument("--report", action="store_true", help="write the results from the runs on disk")
     args = parser.parse_args()
     if args.report:
