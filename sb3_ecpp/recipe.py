@@ -38,6 +38,9 @@ EXTRACTORS = ("paper", "fast", "mlp")
 EGOCENTRIC_RADIUS = 4
 #: Env settings each view trains with unless the user sets them: the egocentric window reads the frontier plane.
 VIEW_ENV_DEFAULTS: Dict[str, Dict[str, Any]] = {"global": {}, "egocentric": {"observation_mode": "frontier"}}
+#: The env settings of the paper's system (``paper=True``) where the env's defaults differ from the paper: its
+#: reward is eq. 4 alone, with no penalty on the step that strands.
+PAPER_ENV_DEFAULTS: Dict[str, Any] = {"stranded_penalty": 0.0}
 #: Settings that must be the same at evaluation as at training (the observation the policy reads).
 OBSERVATION_KEYS = ("observation_mode",)
 #: How the command line's DiscreteSAC starts from the greedy planner (benchmarks/results/recipe_ablation_demonstrations.md):
@@ -82,11 +85,12 @@ def hyperparameters(algo: str, extractor: str = "mlp", history: int = 1, paper: 
         settings: Dict[str, Any] = dict(
             policy="MlpPolicy" if mlp else "CoveragePolicy",
             policy_kwargs=dict(net_arch=[256, 256]) if mlp else dict(features_extractor_kwargs=extractor_kwargs,
-                                                                     net_arch=[128]),
+                                                                     net_arch=[] if paper else [128]),
             **PAPER_HYPERPARAMETERS,
         )
         if paper:
-            # Table 1 gives no entropy target; the paper's system has always been run at this ratio here
+            # Table 1 gives no entropy target; the paper's system has always been run at this ratio here. The
+            # paper's output layer is linear on the LSTM's features (net_arch=[] above).
             settings.update(target_entropy_ratio=0.5)
         else:
             # float16 observations in the buffer: a 50 000-transition run stays well under 1 GB
@@ -215,9 +219,10 @@ class TrainConfig:
         return self.algo not in MASK_AWARE and not self.paper
 
     def env_kwargs(self, env_kwargs: Optional[Dict[str, Any]] = None) -> Dict[str, Any]:
-        """The env settings a run on ``env_kwargs`` (None: :attr:`env`) uses: the view's defaults, the observation
-        mode this config reads."""
-        env_kwargs = self.env if env_kwargs is None else env_kwargs
+        """The env settings a run on ``env_kwargs`` (None: :attr:`env`) uses: the view's defaults, the paper's
+        reward for the paper's system (:data:`PAPER_ENV_DEFAULTS`, below the user's), the observation mode this
+        config reads."""
+        env_kwargs = {**(PAPER_ENV_DEFAULTS if self.paper else {}), **(self.env if env_kwargs is None else env_kwargs)}
         chosen = {**env_kwargs, **({"observation_mode": self.observation_mode} if self.observation_mode else {})}
         return recipe_env_kwargs(chosen, self.view)
 

@@ -7,7 +7,7 @@ from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.paper import PAPER_HYPERPARAMETERS
 from sb3_ecpp.evaluation import evaluate
 from sb3_ecpp.training import TrainedPolicy, train_model
-from sb3_ecpp.recipe import TrainConfig, hyperparameters, recipe_env_kwargs
+from sb3_ecpp.recipe import PRESETS, TrainConfig, hyperparameters, recipe_env_kwargs
 
 FAST = {"learning_starts": 100, "batch_size": 16, "policy_kwargs": {"net_arch": [32]}}
 
@@ -31,6 +31,16 @@ def test_paper_settings_are_table_1():
     assert "use_masking" not in settings
     # not Table 1's (it has none) but the ratio every run of the paper's system here has used, whatever the default
     assert settings["target_entropy_ratio"] == 0.5
+    assert settings["policy_kwargs"]["net_arch"] == []  # the paper's linear output layer after the LSTM
+
+
+def test_the_paper_preset_trains_on_the_papers_reward_unless_told_otherwise():
+    paper = PRESETS["paper"]
+    assert paper.env_kwargs({"map": "map1"})["stranded_penalty"] == 0.0  # eq. 4 alone
+    assert paper.env_kwargs({"map": "map1", "stranded_penalty": 50.0})["stranded_penalty"] == 50.0
+    assert "stranded_penalty" not in PRESETS["recipe"].env_kwargs({"map": "map1"})
+    env = paper.make_env({"map": "map1"})()
+    assert env.unwrapped.stranded_penalty == 0.0
 
 
 def test_recipe_rejects_bad_choices():
