@@ -111,6 +111,10 @@ VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centre
             # reached the goal stay in it for the rest of the run
             "centred_epsilon_greedy_buffer_100k": dict(critic_entropy="centred", exploration="epsilon_greedy",
                                                        buffer_size=100_000),
+            # and the critics' mean in the target instead of their minimum: DQN's target is not pessimistic, and on
+            # a task of -1 per step an optimistic estimate is what sends a greedy policy to states it has not tried
+            "centred_epsilon_greedy_buffer_100k_mean_q": dict(critic_entropy="centred", exploration="epsilon_greedy",
+                                                              buffer_size=100_000, target_q="mean"),
             "centred_munchausen_epsilon_greedy": dict(critic_entropy="centred", munchausen_coef=0.9,
                                                       exploration="epsilon_greedy")}
 #: What an ``exploration="epsilon_greedy"`` variant takes from the task's DQN entry of the Zoo: DQN's schedule.
@@ -361,7 +365,8 @@ def main() -> None:
                              "munchausen_critic_layer_norm: with the Munchausen term; epsilon_greedy: DQN's "
                              "exploration on the critics (exploration='epsilon_greedy', the schedule of the task's "
                              "DQN Zoo entry), with the Munchausen term, the centred bonus or both; "
-                             "centred_epsilon_greedy_buffer_100k: and a replay buffer of 100 000; the runs' "
+                             "centred_epsilon_greedy_buffer_100k: and a replay buffer of 100 000 (_mean_q: and "
+                             "the critics' mean in the target); the runs' "
                              "settings column reads SETTINGS/VARIANT")
     parser.add_argument("--speed", action="store_true", help="measure the cost per gradient step instead")
     parser.add_argument("--summary-only", action="store_true", help="write the table from the runs so far, run nothing")
