@@ -1,11 +1,12 @@
 """The paper's own system, trained for the paper's number of episodes on Maps 1-3: resumable across sessions.
 
 Each run is `train_model(PRESETS["paper"], ...)`: the whole field in four planes, the conv + full attention + conv +
-LSTM extractor, Table 1's settings, no masks (`--masks` for the same with action masks, `--extractor fast` for the
-pooled variant, `--dsac-variant` for one of `discrete_sac_classic.py`'s critic targets and explorations, each its
-own labelled run). A run stops after `--episodes` training episodes (600) or `--timesteps` env steps (300 000),
-whichever comes first; a resumed run obeys the bounds of the command that resumes it
-(`--timesteps 100000` ends it at 100 000 steps, a stated smaller budget). Everything is on disk as it goes, under
+LSTM extractor, Table 1's settings, no masks (`--masks` for the same with action masks, `--energy` with the
+robot's energy as a fifth plane, `--extractor fast` for the pooled variant, `--dsac-variant` for one of
+`discrete_sac_classic.py`'s critic targets and explorations, each its own labelled run). A run stops after
+`--episodes` training episodes (600) or `--timesteps` env steps (300 000), whichever comes first; a resumed run
+obeys the bounds of the command that resumes it (`--timesteps 100000` ends it at 100 000 steps, a stated smaller
+budget). Everything is on disk as it goes, under
 `runs/paper_system/<run>/`: checkpoints every `--eval-freq` steps (the latest with its replay buffer, the best on 5
 evaluation episodes) and `episodes.csv`, one row per training episode. Stop it at any moment (Ctrl-C, SIGTERM,
 `timeout`) and run the same command again: each run goes on from its latest checkpoint, finished runs are skipped.
@@ -79,7 +80,8 @@ def learner_variants() -> Dict[str, Dict]:
 
 def run_name(map_name: str, args: argparse.Namespace) -> str:
     variant = f"_{args.dsac_variant}" if args.dsac_variant != "soft" else ""
-    return (f"{map_name}_{args.extractor}{'_masks' if args.masks else ''}_tf{args.train_freq}_seed{args.seed}"
+    changes = ("_masks" if args.masks else "") + ("_energy" if args.energy else "")
+    return (f"{map_name}_{args.extractor}{changes}_tf{args.train_freq}_seed{args.seed}"
             f"{variant}")
 
 
@@ -99,6 +101,7 @@ def train(map_name: str, args: argparse.Namespace) -> None:
         resume_training(out, progress_bar=True, callbacks=callbacks)
     else:
         config = PRESETS["paper"].replace(extractor=args.extractor, eval_freq=args.eval_freq, eval_episodes=5,
+                                          observation_mode="energy" if args.energy else "paper",
                                           overrides=dict(learner_variants()[args.dsac_variant],
                                                          train_freq=args.train_freq, use_masking=args.masks),
                                           env={"map": map_name}, timesteps=args.timesteps, seed=args.seed)
@@ -237,6 +240,9 @@ def main() -> None:
     parser.add_argument("--train-freq", type=int, default=1, help="env steps per gradient step (the paper: 1)")
     parser.add_argument("--extractor", choices=["paper", "fast"], default="paper")
     parser.add_argument("--masks", action="store_true", help="the same system with action masks")
+    parser.add_argument("--energy", action="store_true",
+                        help="the same system with the robot's energy as a fifth input plane (the paper's four "
+                             "planes do not show it)")
     parser.add_argument("--eval-freq", type=int, default=5_000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--dsac-variant", choices=sorted(learner_variants()), default="soft", metavar="VARIANT",
