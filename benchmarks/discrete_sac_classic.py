@@ -19,6 +19,7 @@ gradient_steps=1`, a (64, 64) MLP and batch 64 on CartPole-v1 for 3 000 steps af
 Usage: python discrete_sac_classic.py [--tasks CartPole-v1 Acrobot-v1 ...] [--seeds 0 1 2] [--algos ...]
        python discrete_sac_classic.py --speed
        python discrete_sac_classic.py --summary-only     # the table from the runs finished so far
+       python discrete_sac_classic.py --write-zoo-config # zoo_configs/discrete_sac_classic.yml from ZOO_CHOICES
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from _common import RESULTS, parse_ratio, require_box2d, write_results
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
-from sb3_ecpp.files import latest_checkpoint_set
+from sb3_ecpp.files import atomic_write_text, latest_checkpoint_set
 
 TASKS = ("CartPole-v1", "Acrobot-v1", "MountainCar-v0", "LunarLander-v3")
 #: Each task's score range for the target "DQN's score - 5 % of the range": from the worst return an episode can
@@ -119,6 +120,49 @@ VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centre
                                                       exploration="epsilon_greedy")}
 #: What an ``exploration="epsilon_greedy"`` variant takes from the task's DQN entry of the Zoo: DQN's schedule.
 DQN_EXPLORATION = ("exploration_fraction", "exploration_initial_eps", "exploration_final_eps")
+
+
+#: Per task, the DiscreteSAC variant (of :data:`VARIANTS`, on the task's DQN entry) that the table at the end of
+#: `results/discrete_sac_classic.md` puts closest to DQN's bars: what `--write-zoo-config` writes.
+ZOO_CHOICES = {"CartPole-v1": "centred_epsilon_greedy_buffer_100k", "Acrobot-v1": "centred_epsilon_greedy_buffer_100k",
+               "MountainCar-v0": "centred_epsilon_greedy_buffer_100k", "LunarLander-v3": "munchausen_critic_layer_norm"}
+#: The per-task file `--write-zoo-config` writes, for `python -m sb3_ecpp.zoo train --algo discrete_sac`.
+ZOO_CONFIG = Path(__file__).resolve().parent.parent / "zoo_configs" / "discrete_sac_classic.yml"
+
+
+def zoo_entry(task: str, variant: str) -> Dict[str, Any]:
+    """DiscreteSAC's settings on ``task`` in the RL Zoo's own format, as the runs of ``variant`` had them: the task's
+    DQN entry for what both algorithms share (its exploration schedule too where the variant explores
+    epsilon-greedily), the variant on top, the benchmark's entropy ratio."""
+    import rl_zoo3
+
+    dqn = yaml.safe_load((Path(rl_zoo3.__file__).parent / "hyperparams" / "dqn.yml").read_text())[task]
+    options = dict(VARIANTS[variant])
+    network = options.pop("policy_kwargs", {})
+    entry: Dict[str, Any] = {"n_timesteps": dqn["n_timesteps"], "policy": "MlpPolicy"}
+    entry.update({k: dqn[k] for k in SHARED_WITH_DQN if k in dqn and k not in ("n_timesteps", "policy_kwargs")})
+    if options.get("exploration") == "epsilon_greedy":
+        entry.update({k: dqn[k] for k in DQN_EXPLORATION if k in dqn})
+    entry.update(options)
+    policy_kwargs = {**eval(dqn.get("policy_kwargs", "dict()"), {"dict": dict}), **network}  # the Zoo's own format
+    if policy_kwargs:
+        entry["policy_kwargs"] = "dict(" + ", ".join(f"{k}={v!r}" for k, v in policy_kwargs.items()) + ")"
+    entry["target_entropy_ratio"] = DEFAULT_RATIO
+    return entry
+
+
+def write_zoo_config(path: Path = ZOO_CONFIG) -> None:
+    """:data:`ZOO_CHOICES` as an RL Zoo hyperparameter file, one entry per task (as the Zoo gives DQN its own)."""
+    header = (
+        "# RL Zoo hyperparameters for discrete_sac on the classic control tasks, one entry per task as the Zoo gives DQN\n"
+        "# its own: the task's DQN entry for the settings both algorithms share, and the DiscreteSAC variant that came\n"
+        "# closest to DQN on the task (benchmarks/results/discrete_sac_classic.md, its last table; per task:\n"
+        + "".join(f"#   {task}: {variant}\n" for task, variant in ZOO_CHOICES.items())
+        + "# ). Written by `python benchmarks/discrete_sac_classic.py --write-zoo-config`; a test fails if it drifts.\n"
+        "# Run: python -m sb3_ecpp.zoo train --algo discrete_sac --env CartPole-v1 --conf-file "
+        "zoo_configs/discrete_sac_classic.yml\n\n")
+    entries = {task: zoo_entry(task, variant) for task, variant in ZOO_CHOICES.items()}
+    atomic_write_text(path, header + yaml.safe_dump(entries, sort_keys=False))
 
 
 #: In-progress runs keep their latest model and replay buffer here, so that a stopped run goes on where it was.
@@ -370,6 +414,9 @@ def main() -> None:
                              "settings column reads SETTINGS/VARIANT")
     parser.add_argument("--speed", action="store_true", help="measure the cost per gradient step instead")
     parser.add_argument("--summary-only", action="store_true", help="write the table from the runs so far, run nothing")
+    parser.add_argument("--write-zoo-config", action="store_true",
+                        help=f"write {ZOO_CONFIG.parent.name}/{ZOO_CONFIG.name}: the RL Zoo file with each task's "
+                             "best-measured DiscreteSAC setting, run nothing")
     args = parser.parse_args()
     for spec in args.target_entropy_ratio:
         try:
@@ -380,6 +427,10 @@ def main() -> None:
         args.dsac_settings = f"{args.dsac_settings}/{args.dsac_variant}"
     if "LunarLander-v3" in args.tasks and not (args.summary_only or args.speed):
         require_box2d(parser, "--tasks LunarLander-v3")
+    if args.write_zoo_config:
+        write_zoo_config()
+        print(f"wrote {ZOO_CONFIG}")
+        return
     th.set_num_threads(1)
     if args.speed:
         speed()

@@ -70,3 +70,25 @@ def test_zoo_runs_the_egocentric_recipe(tmp_path):
     model = DiscreteSAC.load(model_file)
     assert model.observation_space.shape == (5, 9, 9)  # the egocentric window of the frontier planes
 
+
+
+def test_the_classic_tasks_file_is_what_the_benchmark_writes(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(CONFIGS.parent / "benchmarks"))
+    import discrete_sac_classic
+
+    discrete_sac_classic.write_zoo_config(tmp_path / "written.yml")
+    assert (tmp_path / "written.yml").read_text() == (CONFIGS / "discrete_sac_classic.yml").read_text(), (
+        "zoo_configs/discrete_sac_classic.yml drifted: python benchmarks/discrete_sac_classic.py --write-zoo-config")
+
+
+def test_zoo_trains_discrete_sac_on_a_classic_task_with_its_entry(tmp_path):
+    command = [sys.executable, "-m", "sb3_ecpp.zoo", "train", "--algo", "discrete_sac", "--env", "Acrobot-v1",
+               "--conf-file", str(CONFIGS / "discrete_sac_classic.yml"), "-n", "256", "-f", str(tmp_path),
+               "--eval-freq", "-1", "--seed", "0"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    from sb3_ecpp import DiscreteSAC
+
+    model = DiscreteSAC.load(tmp_path / "discrete_sac" / "Acrobot-v1_1" / "Acrobot-v1.zip")
+    assert (model.exploration, model.critic_entropy, model.buffer_size) == ("epsilon_greedy", "centred", 100_000)
+    assert model.num_timesteps >= 256 and model._n_updates > 0
