@@ -43,6 +43,24 @@ def test_paper_system_refuses_bad_arguments(arguments, message, monkeypatch, cap
     assert not (BENCHMARKS / "runs" / "paper_system" / "no_such_map_paper_tf1_seed0").exists()
 
 
+def test_paper_system_names_each_change_and_keeps_the_old_run_names(monkeypatch):
+    """A run folder is how a stopped run is found again: the runs made before a flag existed keep their names."""
+    import argparse
+
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import paper_system
+
+    plain = dict(extractor="fast", masks=False, energy=False, train_freq=4, seed=0, dsac_variant="soft")
+    assert paper_system.run_name("map1", argparse.Namespace(**plain)) == "map1_fast_tf4_seed0"
+    assert paper_system.run_name("map1", argparse.Namespace(**{**plain, "masks": True})) == "map1_fast_masks_tf4_seed0"
+    changed = argparse.Namespace(**{**plain, "energy": True, "dsac_variant": "centred_epsilon_greedy"})
+    assert paper_system.run_name("map2", changed) == "map2_fast_energy_tf4_seed0_centred_epsilon_greedy"
+    variants = paper_system.learner_variants()
+    assert "centred_epsilon_greedy" in variants and "soft" in variants
+    assert all("policy_kwargs" not in v for v in variants.values())  # the paper's extractor is never replaced
+    assert "munchausen_critic_layer_norm" not in variants
+
+
 def test_classic_benchmark_refuses_a_ratio_that_is_neither_a_number_nor_a_schedule():
     result = subprocess.run([sys.executable, "discrete_sac_classic.py", "--target-entropy-ratio", "0.1", "lin_0.5_x"],
                             cwd=BENCHMARKS, capture_output=True, text=True, timeout=120)
