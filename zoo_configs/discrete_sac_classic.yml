@@ -3,7 +3,7 @@
 # closest to DQN on the task (benchmarks/results/discrete_sac_classic.md, its last table; per task:
 #   CartPole-v1: centred_epsilon_greedy_buffer_100k
 #   Acrobot-v1: centred_epsilon_greedy_buffer_100k
-#   MountainCar-v0: centred_epsilon_greedy_buffer_100k
+#   MountainCar-v0: centred_epsilon_greedy_buffer_100k_mean_q
 #   LunarLander-v3: munchausen_critic_layer_norm
 # ). Written by `python benchmarks/discrete_sac_classic.py --write-zoo-config`; a test fails if it drifts.
 # Run: python -m sb3_ecpp.zoo train --algo discrete_sac --env CartPole-v1 --conf-file zoo_configs/discrete_sac_classic.yml
@@ -54,6 +54,7 @@ MountainCar-v0:
   exploration_final_eps: 0.07
   critic_entropy: centred
   exploration: epsilon_greedy
+  target_q: mean
   policy_kwargs: dict(net_arch=[256, 256])
   target_entropy_ratio: 0.1
 LunarLander-v3:
