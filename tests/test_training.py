@@ -88,7 +88,8 @@ def test_recipe_learns_the_small_example_map():
 
 
 def test_the_zoo_files_of_the_recipe_are_the_recipe():
-    """Every file in zoo_configs/ is written from sb3_ecpp.recipe; none may drift from it."""
+    """Every file in zoo_configs/ but the classic tasks' is written from sb3_ecpp.recipe; none may drift from it (the
+    classic tasks' file is written by benchmarks/discrete_sac_classic.py, and tests/test_zoo.py checks it)."""
     from pathlib import Path
 
     import yaml
@@ -96,7 +97,7 @@ def test_the_zoo_files_of_the_recipe_are_the_recipe():
     from sb3_ecpp.recipe import PRESETS, ZOO_FILES, zoo_hyperparameters
 
     folder = Path(__file__).resolve().parent.parent / "zoo_configs"
-    assert sorted(p.name for p in folder.glob("*.yml")) == sorted(ZOO_FILES)
+    assert sorted(p.name for p in folder.glob("*.yml") if p.name != "discrete_sac_classic.yml") == sorted(ZOO_FILES)
     for name, (_, config, budgets, _, policy) in ZOO_FILES.items():
         on_disk = yaml.safe_load((folder / name).read_text())
         assert on_disk == zoo_hyperparameters(config, budgets, policy), f"{name}: regenerate: python -m sb3_ecpp.recipe"
