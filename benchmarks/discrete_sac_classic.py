@@ -45,6 +45,7 @@ from _common import RESULTS, parse_ratio, require_box2d, write_results
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
 from sb3_ecpp.files import atomic_write_text, latest_checkpoint_set
+from sb3_ecpp.recipe import zoo_value
 
 TASKS = ("CartPole-v1", "Acrobot-v1", "MountainCar-v0", "LunarLander-v3")
 #: Each task's score range for the target "DQN's score - 5 % of the range": from the worst return an episode can
@@ -65,15 +66,25 @@ SHARED_WITH_DQN = ("learning_rate", "batch_size", "buffer_size", "learning_start
                    "gradient_steps", "policy_kwargs", "n_timesteps")
 
 
-def zoo_settings(algo: str, task: str) -> Dict[str, Any]:
-    """The RL Zoo's hyperparameters of ``algo`` on ``task``, as constructor arguments, and its budget."""
+def zoo_file_entry(algo: str, task: str) -> Dict[str, Any]:
+    """The RL Zoo's entry for ``algo`` on ``task`` as its YAML holds it (strings such as ``policy_kwargs`` kept)."""
     import rl_zoo3
 
     path = Path(rl_zoo3.__file__).parent / "hyperparams" / f"{algo}.yml"
-    entry = dict(yaml.safe_load(path.read_text())[task])
+    return dict(yaml.safe_load(path.read_text())[task])
+
+
+def zoo_policy_kwargs(entry: Dict[str, Any]) -> Dict[str, Any]:
+    """A Zoo entry's ``policy_kwargs`` string (the Zoo's own format) as a dict."""
+    return eval(entry.get("policy_kwargs", "dict()"), {"dict": dict})
+
+
+def zoo_settings(algo: str, task: str) -> Dict[str, Any]:
+    """The RL Zoo's hyperparameters of ``algo`` on ``task``, as constructor arguments, and its budget."""
+    entry = zoo_file_entry(algo, task)
     entry.pop("policy", None)
     if isinstance(entry.get("policy_kwargs"), str):
-        entry["policy_kwargs"] = eval(entry["policy_kwargs"], {"dict": dict})  # the Zoo's own format
+        entry["policy_kwargs"] = zoo_policy_kwargs(entry)
     rate = entry.get("learning_rate")
     if isinstance(rate, str) and rate.startswith("lin_"):
         start = float(rate[4:])
@@ -135,9 +146,7 @@ def zoo_entry(task: str, variant: str) -> Dict[str, Any]:
     """DiscreteSAC's settings on ``task`` in the RL Zoo's own format, as the runs of ``variant`` had them: the task's
     DQN entry for what both algorithms share (its exploration schedule too where the variant explores
     epsilon-greedily), the variant on top, the benchmark's entropy ratio."""
-    import rl_zoo3
-
-    dqn = yaml.safe_load((Path(rl_zoo3.__file__).parent / "hyperparams" / "dqn.yml").read_text())[task]
+    dqn = zoo_file_entry("dqn", task)
     options = dict(VARIANTS[variant])
     network = options.pop("policy_kwargs", {})
     entry: Dict[str, Any] = {"n_timesteps": dqn["n_timesteps"], "policy": "MlpPolicy"}
@@ -145,9 +154,9 @@ def zoo_entry(task: str, variant: str) -> Dict[str, Any]:
     if options.get("exploration") == "epsilon_greedy":
         entry.update({k: dqn[k] for k in DQN_EXPLORATION if k in dqn})
     entry.update(options)
-    policy_kwargs = {**eval(dqn.get("policy_kwargs", "dict()"), {"dict": dict}), **network}  # the Zoo's own format
+    policy_kwargs = {**zoo_policy_kwargs(dqn), **network}
     if policy_kwargs:
-        entry["policy_kwargs"] = "dict(" + ", ".join(f"{k}={v!r}" for k, v in policy_kwargs.items()) + ")"
+        entry["policy_kwargs"] = zoo_value(policy_kwargs)
     entry["target_entropy_ratio"] = DEFAULT_RATIO
     return entry
 

@@ -79,10 +79,9 @@ def learner_variants() -> Dict[str, Dict]:
 
 
 def run_name(map_name: str, args: argparse.Namespace) -> str:
-    variant = f"_{args.dsac_variant}" if args.dsac_variant != "soft" else ""
     changes = ("_masks" if args.masks else "") + ("_energy" if args.energy else "")
-    return (f"{map_name}_{args.extractor}{changes}_tf{args.train_freq}_seed{args.seed}"
-            f"{variant}")
+    variant = f"_{args.dsac_variant}" if args.dsac_variant != "soft" else ""
+    return f"{map_name}_{args.extractor}{changes}_tf{args.train_freq}_seed{args.seed}{variant}"
 
 
 def train(map_name: str, args: argparse.Namespace) -> None:

@@ -281,11 +281,11 @@ ZOO_GLOBAL_BUDGETS: Dict[str, float] = {"sb3_ecpp/EnergyCoverage-Map1-v0": 2e5, 
                                         "sb3_ecpp/EnergyCoverage-Map3-v0": 3e5, "sb3_ecpp/EnergyCoverage-v0": 1e6}
 
 
-def _zoo_value(value: Any) -> Any:
+def zoo_value(value: Any) -> Any:
     """A setting as the Zoo's YAML holds it: dicts as the ``dict(...)`` strings the Zoo evaluates, classes by name
     (``sb3_ecpp.zoo`` puts the package's extractor in the Zoo's namespace)."""
     if isinstance(value, dict):
-        return "dict(" + ", ".join(f"{k}={_zoo_value(v) if isinstance(v, (dict, type)) else repr(v)}"
+        return "dict(" + ", ".join(f"{k}={zoo_value(v) if isinstance(v, (dict, type)) else repr(v)}"
                                    for k, v in value.items()) + ")"
     if isinstance(value, type):
         return value.__name__
@@ -315,7 +315,7 @@ def zoo_hyperparameters(config: TrainConfig = PRESETS["recipe"], budgets: Option
     observation = config.env_kwargs({}).get("observation_mode")
     if observation:
         entry["env_kwargs"] = {"observation_mode": observation}
-    entry.update({k: _zoo_value(v) for k, v in settings.items()})
+    entry.update({k: zoo_value(v) for k, v in settings.items()})
     entry["monitor_kwargs"] = "dict(info_keywords=('coverage', 'violations', 'stranded', 'success'))"
     entry["callback"] = "sb3_ecpp.callbacks.CoverageMetricsCallback"
     return {env_id: {"n_timesteps": float(steps), **copy.deepcopy(entry)}

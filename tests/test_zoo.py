@@ -71,7 +71,6 @@ def test_zoo_runs_the_egocentric_recipe(tmp_path):
     assert model.observation_space.shape == (5, 9, 9)  # the egocentric window of the frontier planes
 
 
-
 def test_the_classic_tasks_file_is_what_the_benchmark_writes(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(CONFIGS.parent / "benchmarks"))
     import discrete_sac_classic
