@@ -146,6 +146,37 @@ def test_split_into_closed_routes_takes_the_fewest_moves_and_leaves_out_what_no_
     assert split_into_closed_routes([0, 1, 2, 3], distance, 1, 4) == [(0, 0, [0, 1])]  # not [0] and [1]: 6 moves
 
 
+def test_split_into_closed_routes_equals_the_best_of_every_cut_of_the_sequence():
+    from itertools import product
+
+    from sb3_ecpp.planners.sortie_routing import routes_length
+
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        n_chargers, n = int(rng.integers(1, 4)), int(rng.integers(1, 8))
+        points = rng.integers(0, 8, size=(n_chargers + n, 2))
+        distance = np.abs(points[:, None, :] - points[None, :, :]).sum(-1)
+        moves = int(2 * distance[:n_chargers, n_chargers:].min(axis=0).max()) + int(rng.integers(0, 12))
+        sequence = [int(c) for c in rng.permutation(n)]
+        best = None
+        for cuts in product([False, True], repeat=n - 1):  # every way to cut the sequence into stretches
+            stretches, current = [], [sequence[0]]
+            for client, cut in zip(sequence[1:], cuts):
+                if cut:
+                    stretches.append(current)
+                    current = []
+                current.append(client)
+            stretches.append(current)
+            lengths = [min(routes_length([(k, k, s)], distance, n_chargers) for k in range(n_chargers))
+                       for s in stretches]
+            if max(lengths) <= moves:
+                best = sum(lengths) if best is None else min(best, sum(lengths))
+        routes = split_into_closed_routes(sequence, distance, n_chargers, moves)
+        assert [c for _, _, visits in routes for c in visits] == sequence  # every client, in the sequence's order
+        assert all(routes_length([r], distance, n_chargers) <= moves for r in routes)
+        assert routes_length(routes, distance, n_chargers) == best
+
+
 def test_routing_started_from_the_lane_walk_is_safe_and_covering():
     free, chargers, covered = _binding_field()
     walk = lane_walk(free, free, (0, 0))

@@ -240,30 +240,38 @@ def split_into_closed_routes(sequence: Sequence[int], distance: np.ndarray, n_ch
     :return: ``(charger, charger, [clients])`` routes, clients counted from the first client; a client no route
         reaches is left out (the search will place it)
     """
-    nodes = [n_chargers + t for t in sequence]
+    nodes = np.asarray([n_chargers + t for t in sequence], dtype=np.int64)
     n = len(nodes)
     skip = 10 * moves  # leaving a client out costs more than any route
     best = np.full(n + 1, np.iinfo(np.int64).max // 4, dtype=np.int64)
     best[0] = 0
-    came = [(-1, -1)] * (n + 1)
+    came_from = np.full(n + 1, -1, dtype=np.int64)
+    came_charger = np.full(n + 1, -1, dtype=np.int64)
+    out = distance[:n_chargers][:, nodes].astype(np.int64)  # (chargers, clients): charger to client
+    back = distance[nodes][:, :n_chargers].astype(np.int64)  # (clients, chargers): client to charger
+    nearest_out = out.min(axis=0)
+    # inner(i, j) = prefix[j] - prefix[i]: the moves from client i to client j along the sequence
+    prefix = np.concatenate([[0], np.cumsum(distance[nodes[:-1], nodes[1:]].astype(np.int64))]) if n else np.zeros(1)
     for i in range(n):
         if best[i] + skip < best[i + 1]:
-            best[i + 1], came[i + 1] = best[i] + skip, (i, -1)
-        out = distance[:n_chargers, nodes[i]].astype(np.int64)
-        inner = 0
-        for j in range(i, n):
-            if j > i:
-                inner += int(distance[nodes[j - 1], nodes[j]])
-            if inner + int(out.min()) > moves:
-                break
-            total = out + inner + distance[nodes[j], :n_chargers]
-            charger = int(np.argmin(total))
-            if total[charger] <= moves and best[i] + total[charger] < best[j + 1]:
-                best[j + 1], came[j + 1] = best[i] + total[charger], (i, charger)
+            best[i + 1], came_from[i + 1], came_charger[i + 1] = best[i] + skip, i, -1
+        # the routes from client i end at a client j whose stretch still fits after the nearest charger's way out
+        last = int(np.searchsorted(prefix, prefix[i] + moves - nearest_out[i], side="right"))
+        ends = np.arange(i, min(last, n))
+        if len(ends) == 0:
+            continue
+        total = out[:, i][:, None] + (prefix[ends] - prefix[i])[None, :] + back[ends].T  # (chargers, ends)
+        charger = np.argmin(total, axis=0)
+        length = total[charger, np.arange(len(ends))]
+        candidate = best[i] + length
+        better = (length <= moves) & (candidate < best[ends + 1])
+        best[ends[better] + 1] = candidate[better]
+        came_from[ends[better] + 1] = i
+        came_charger[ends[better] + 1] = charger[better]
     routes = []
     j = n
     while j > 0:
-        i, charger = came[j]
+        i, charger = int(came_from[j]), int(came_charger[j])
         if charger >= 0:
             routes.append((charger, charger, list(sequence[i:j])))
         j = i
