@@ -2,7 +2,8 @@
 
 Each run is `train_model(PRESETS["paper"], ...)`: the whole field in four planes, the conv + full attention + conv +
 LSTM extractor, Table 1's settings, no masks (`--masks` for the same with action masks, `--energy` with the
-robot's energy as a fifth plane, `--extractor fast` for the pooled variant, `--dsac-variant` for one of
+robot's energy as a fifth plane, `--view egocentric` with the planes re-centred on the robot in a 9x9 window
+(the package's recipe's view), `--extractor fast` for the pooled variant, `--dsac-variant` for one of
 `discrete_sac_classic.py`'s critic targets and explorations, each its own labelled run). A run stops after
 `--episodes` training episodes (600) or `--timesteps` env steps (300 000), whichever comes first; a resumed run
 obeys the bounds of the command that resumes it (`--timesteps 100000` ends it at 100 000 steps, a stated smaller
@@ -79,7 +80,8 @@ def learner_variants() -> Dict[str, Dict]:
 
 
 def run_name(map_name: str, args: argparse.Namespace) -> str:
-    changes = ("_masks" if args.masks else "") + ("_energy" if args.energy else "")
+    changes = (("_masks" if args.masks else "") + ("_energy" if args.energy else "")
+               + ("_egocentric" if args.view == "egocentric" else ""))
     variant = f"_{args.dsac_variant}" if args.dsac_variant != "soft" else ""
     return f"{map_name}_{args.extractor}{changes}_tf{args.train_freq}_seed{args.seed}{variant}"
 
@@ -99,7 +101,8 @@ def train(map_name: str, args: argparse.Namespace) -> None:
         print(f"{out.name}: resuming from its latest checkpoint")
         resume_training(out, progress_bar=True, callbacks=callbacks)
     else:
-        config = PRESETS["paper"].replace(extractor=args.extractor, eval_freq=args.eval_freq, eval_episodes=5,
+        config = PRESETS["paper"].replace(extractor=args.extractor, view=args.view, eval_freq=args.eval_freq,
+                                          eval_episodes=5,
                                           observation_mode="energy" if args.energy else "paper",
                                           overrides=dict(learner_variants()[args.dsac_variant],
                                                          train_freq=args.train_freq, use_masking=args.masks),
@@ -244,6 +247,9 @@ def main() -> None:
                              "planes do not show it)")
     parser.add_argument("--eval-freq", type=int, default=5_000)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--view", choices=["global", "egocentric"], default="global",
+                        help="what the policy sees: the whole field (the paper's, default) or a 9x9 window centred "
+                             "on the robot (the package's recipe's view; the extractor's kernel is then 3)")
     parser.add_argument("--dsac-variant", choices=sorted(learner_variants()), default="soft", metavar="VARIANT",
                         help="DiscreteSAC's critic target and exploration, as in discrete_sac_classic.py "
                              "(default soft: the paper's SAC; one of %(choices)s); a run of its own, named after it")

@@ -50,11 +50,14 @@ def test_paper_system_names_each_change_and_keeps_the_old_run_names(monkeypatch)
     monkeypatch.syspath_prepend(str(BENCHMARKS))
     import paper_system
 
-    plain = dict(extractor="fast", masks=False, energy=False, train_freq=4, seed=0, dsac_variant="soft")
+    plain = dict(extractor="fast", masks=False, energy=False, view="global", train_freq=4, seed=0,
+                 dsac_variant="soft")
     assert paper_system.run_name("map1", argparse.Namespace(**plain)) == "map1_fast_tf4_seed0"
     assert paper_system.run_name("map1", argparse.Namespace(**{**plain, "masks": True})) == "map1_fast_masks_tf4_seed0"
     changed = argparse.Namespace(**{**plain, "energy": True, "dsac_variant": "centred_epsilon_greedy"})
     assert paper_system.run_name("map2", changed) == "map2_fast_energy_tf4_seed0_centred_epsilon_greedy"
+    egocentric = argparse.Namespace(**{**plain, "view": "egocentric"})
+    assert paper_system.run_name("map1", egocentric) == "map1_fast_egocentric_tf4_seed0"
     variants = paper_system.learner_variants()
     assert "centred_epsilon_greedy" in variants and "soft" in variants
     assert all("policy_kwargs" not in v for v in variants.values())  # the paper's extractor is never replaced
