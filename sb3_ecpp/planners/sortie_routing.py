@@ -61,19 +61,6 @@ def history_for(seconds: float) -> int:
     return int(min(max(round(HISTORY_PER_SECOND * seconds), low), high))
 
 
-#: The granular neighbourhood of PyVRP's local search (the moves tried from each client go to its this many
-#: nearest): PyVRP's default 50 for short searches, twice that from :data:`WIDE_NEIGHBOURHOOD_SECONDS` on. On a grid
-#: 50 clients are the cells within about four moves; a search with the time to try moves between farther cells
-#: ends shorter (``benchmarks/results/sortie_routing_search.md``).
-NEIGHBOURS = (50, 100)
-WIDE_NEIGHBOURHOOD_SECONDS = 10.0
-
-
-def neighbours_for(seconds: float) -> int:
-    """The granular neighbourhood size for a routing search of ``seconds`` (see :data:`NEIGHBOURS`)."""
-    return NEIGHBOURS[int(seconds >= WIDE_NEIGHBOURHOOD_SECONDS)]
-
-
 def route_sorties(distance: np.ndarray, n_chargers: int, moves: int, time_limit: float, seed: int = 0,
                   links: bool = True, first: int = 0, groups: Optional[Sequence[Sequence[int]]] = None,
                   penalty: Optional[np.ndarray] = None,
@@ -100,8 +87,8 @@ def route_sorties(distance: np.ndarray, n_chargers: int, moves: int, time_limit:
         speed, e.g. in tests)
     :param history_length: the late-acceptance history of the search (None: PyVRP's default; the tour planner
         takes :func:`history_for` its budget)
-    :param neighbours: the granular neighbourhood of the search (None: PyVRP's default; the tour planner takes
-        :func:`neighbours_for` its budget)
+    :param neighbours: the granular neighbourhood of the search: the moves tried from a client go to its this many
+        nearest clients (None: PyVRP's default, 50, which the tour planner keeps)
     :return: the routes, clients counted from the first client, or None where PyVRP found no feasible solution
     """
     pyvrp = require("pyvrp", "tour", "routing sorties")
@@ -322,7 +309,7 @@ def solve_sorties(problem: "Problem", time_limit: float, seed: int = 0, links: b
             initial = split
     routes = route_sorties(distance, len(chargers), int(problem.moves), time_limit, seed, links,
                            first=chargers.index(0), initial=initial,
-                           history_length=history_for(time_limit), neighbours=neighbours_for(time_limit))
+                           history_length=history_for(time_limit))
     if routes is None:
         return None
     return [(chargers[a], chargers[b], [targets[i] for i in visits]) for a, b, visits in routes]

@@ -16,8 +16,8 @@ the walk ends on a charger": with ``k`` moves since the last charge, ``k + D(p)`
    cells where the battery needs them, at the least added length.
 3. **Routed sorties** (``setting="quality"``, or ``routing_time`` in the fast setting): from a mission's start, the
    sorties as a multi-depot vehicle-routing problem (chargers as depots, each route at most ``L``), solved by
-   PyVRP (:mod:`sb3_ecpp.planners.sortie_routing`; the quality setting runs two searches of different seeds),
-   chained into one covering order and cut again; kept where shorter. Where the battery binds hard, sorties are petals from the chargers, and a walk made for no battery
+   PyVRP (:mod:`sb3_ecpp.planners.sortie_routing`), chained into one covering order and cut again; kept where
+   shorter. Where the battery binds hard, sorties are petals from the chargers, and a walk made for no battery
    cuts into far more moves than they need.
 4. **Polishing** (``setting="quality"``): restarts of LKH on relabelled cells, each cut into sorties, keeping
    the shortest, within what ``time_limit`` leaves.
@@ -379,14 +379,10 @@ class TourPlan:
 #: and checking the walk).
 _LAYOUT_SECONDS = 1.0
 #: The share of the quality setting's time limit its first LKH search may take.
-_LKH_SHARE = 0.1
-#: Independent routing searches (seeds ``seed``, ``seed + 1``, ...) the quality setting shares its routing time
-#: among, keeping the shortest: PyVRP's search stalls in a local optimum after a few tens of seconds on a few hundred
-#: cells, and where it stalls varies with the seed far more than with more time.
-_QUALITY_ROUTING_RUNS = 2
+_LKH_SHARE = 0.25
 #: Seconds of LKH search for the fast setting's covering walk (its preprocessing comes on top): LKH's default
 #: trials grow with the cells, and past a few hundred cells they find a walk little shorter than its first.
-_FAST_LKH_SECONDS = 1.0
+_FAST_LKH_SECONDS = 0.3
 
 
 def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.ndarray, moves: Optional[int],
@@ -404,8 +400,8 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     :param setting: ``"fast"`` (one covering walk, cut into sorties) or ``"quality"`` (its sorties routed and the
         walk polished until ``time_limit``)
     :param time_limit: seconds the quality setting may spend in all, routing included (default 30): its first LKH
-        search gets at most a tenth of it, the routing what is left (two searches of different seeds, the shorter
-        kept), and no restart of the polish begins that would likely end past it
+        search gets at most a quarter of it, the routing what is left, and no restart of the polish begins that
+        would likely end past it
     :param seed: seed of the restarts' relabelling (and of the routing search)
     :param routing_time: seconds for solving the sorties as a vehicle-routing problem
         (:mod:`sb3_ecpp.planners.sortie_routing`, PyVRP) when the robot starts on a charger with a full battery; its
@@ -452,16 +448,13 @@ def plan_tour(free: np.ndarray, chargers: np.ndarray, start: Cell, covered: np.n
     if routing_time > 0 and not no_battery and (split is None or split.length > bound):
         from sb3_ecpp.planners.sortie_routing import chain_routes, solve_sorties
 
-        runs = _QUALITY_ROUTING_RUNS if setting == "quality" else 1
-        seconds = min(routing_time, deadline - time.perf_counter() - _LAYOUT_SECONDS) / runs
-        start_from = order
-        for run in range(runs if seconds > 0 else 0):
-            routes = solve_sorties(problem, seconds, seed + run, start_from=start_from)
-            if routes is not None:
-                routed = chain_routes(problem, routes)
-                routed_split = split_into_sorties(problem, routed)
-                if routed_split is not None and (split is None or routed_split.length < split.length):
-                    order, split = routed, routed_split
+        seconds = min(routing_time, deadline - time.perf_counter() - _LAYOUT_SECONDS)
+        routes = solve_sorties(problem, seconds, seed, start_from=order) if seconds > 0 else None
+        if routes is not None:
+            routed = chain_routes(problem, routes)
+            routed_split = split_into_sorties(problem, routed)
+            if routed_split is not None and (split is None or routed_split.length < split.length):
+                order, split = routed, routed_split
     if split is None:
         raise InfeasibleMapError(f"no safe walk from {start} with {moves - start_moves} moves of charge left")
     restarts = 0
