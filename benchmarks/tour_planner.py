@@ -13,7 +13,7 @@ violations), in a process of its own on one core, so `peak_rss_mb` is that row's
 runs such rows anew; the table shows each row's latest run).
 
 Usage: python benchmarks/tour_planner.py [--sets maps 30 50] [--methods greedy "tour fast" ...] [--quality-seconds 60]
-       [--fast-routing 2] [--again] [--report] [--note TEXT]
+       [--fast-routing 3.3] [--again] [--report] [--note TEXT]
 """
 
 from __future__ import annotations
@@ -190,7 +190,7 @@ def main() -> None:
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS, metavar="METHOD",
                         help=f"methods (default: all of {', '.join(METHODS)})")
     parser.add_argument("--quality-seconds", type=float, default=60.0, help="the quality setting's time limit")
-    parser.add_argument("--fast-routing", type=float, default=2.0, help="routing seconds of 'tour fast + routing'")
+    parser.add_argument("--fast-routing", type=float, default=3.3, help="routing seconds of 'tour fast + routing'")
     parser.add_argument("--again", action="store_true",
                         help="run the rows asked for even where one is on record (the table shows each row's latest "
                              "run; the runs file keeps them all)")
