@@ -41,9 +41,9 @@ def field_problem(i: int):
 
 
 def row_key(row) -> tuple:
-    """What tells one row from another (rows from before the neighbourhood and seed options: 50 and 0)."""
-    return (int(row["field"]), row["start"], int(row["history"]), int(row.get("neighbours") or 50),
-            int(row.get("seed") or 0), float(row["seconds"]))
+    """What tells one row from another."""
+    return (int(row["field"]), row["start"], int(row["history"]), int(row["neighbours"]), int(row["seed"]),
+            float(row["seconds"]))
 
 
 def rows_for(i: int, seconds_list, histories, starts, neighbourhoods, seeds, done_keys):
@@ -102,7 +102,7 @@ def main() -> None:
     if raw.exists():
         with open(raw, newline="") as f:
             done = list(csv.DictReader(f))
-    for row in done:  # rows from before the neighbourhood and seed options
+    for row in done:  # rows from before the neighbourhood and seed options: PyVRP's default 50, seed 0
         row["neighbours"], row["seed"] = row.get("neighbours") or 50, row.get("seed") or 0
     keys = {row_key(r) for r in done}
     for i in [] if args.report else args.fields:
