@@ -90,6 +90,7 @@ def test_classic_benchmark_refuses_lunarlander_without_box2d(monkeypatch, capsys
 @pytest.mark.parametrize("script, arguments, message", [
     ("teacher_routing.py", ["--routing", "0"], "--routing > 0"),
     ("train_learned_planner.py", ["--teacher-routing", "-1"], "--teacher-routing must be >= 0 seconds, got -1"),
+    ("finetune_learned_planner.py", ["--timesteps", "0"], "--timesteps must be > 0, got 0"),
 ])
 def test_teacher_scripts_refuse_bad_routing_times(script, arguments, message):
     result = subprocess.run([sys.executable, script, *arguments], cwd=BENCHMARKS, capture_output=True, text=True,
@@ -193,3 +194,21 @@ def test_stability_benchmark_run_resumes_from_its_checkpoint_set_and_reports(tmp
                         lambda name, *args, **kwargs: (tmp_path / f"{name}.md").write_text("t"))
     stability.report()
     assert (tmp_path / "discrete_sac_stability.png").exists() and (tmp_path / "discrete_sac_stability.md").exists()
+
+
+@pytest.mark.slow
+def test_learned_planner_fine_tuning_keeps_the_best_validation_walk_and_resumes(tmp_path):
+    small = ["--demonstrations", "10", "--demonstrations-dir", str(tmp_path / "demonstrations"), "--eval-freq", "300",
+             "--val-fields", "2", "--learning-starts", "100", "--actor-learning-starts", "200", "--out",
+             str(tmp_path / "run")]
+    first = subprocess.run([sys.executable, "finetune_learned_planner.py", "--timesteps", "300", *small],
+                           cwd=BENCHMARKS, capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    second = subprocess.run([sys.executable, "finetune_learned_planner.py", "--timesteps", "600", *small],
+                            cwd=BENCHMARKS, capture_output=True, text=True, timeout=300)
+    assert second.returncode == 0, second.stderr
+    assert "resuming at step 300" in second.stdout
+    rows = (tmp_path / "run" / "curve.csv").read_text().splitlines()
+    assert rows[0].startswith("step,vs_greedy") and [r.split(",")[0] for r in rows[1:]] == ["0", "300", "600"]
+    assert rows[1].endswith(",1")  # the clone is the first best
+    assert (tmp_path / "run" / "best_model.zip").exists() and (tmp_path / "run" / "best_model.zip.sig").exists()

@@ -554,6 +554,24 @@ def test_the_learned_temperature_is_bounded_below_when_asked():
             small_model(min_ent_coef=bad)
 
 
+def test_the_actor_and_temperature_wait_for_actor_learning_starts_while_the_critics_learn():
+    model = small_model(actor_learning_starts=120, seed=0)
+    actor = [p.detach().clone() for p in model.actor.parameters()]
+    critic = [p.detach().clone() for p in model.critic.parameters()]
+    temperature = float(model.log_ent_coef.detach())
+    model.learn(100)  # 50 updates, all before step 120
+    assert all(th.equal(a, p) for a, p in zip(actor, model.actor.parameters()))
+    assert float(model.log_ent_coef.detach()) == temperature
+    assert not all(th.equal(c, p) for c, p in zip(critic, model.critic.parameters()))
+    assert model.logger.name_to_value.get("train/actor_loss") is None
+    model.learn(60, reset_num_timesteps=False)  # past step 120: the actor learns
+    assert not all(th.equal(a, p) for a, p in zip(actor, model.actor.parameters()))
+    assert float(model.log_ent_coef.detach()) != temperature
+    for bad in (-1, 2.5):
+        with pytest.raises(ValueError, match="actor_learning_starts"):
+            small_model(actor_learning_starts=bad)
+
+
 def test_the_munchausen_term_adds_the_scaled_clipped_log_probability_of_the_replayed_action(tmp_path):
 
     # at a fixed temperature of 1 the near-uniform first actor over CartPole's 2 actions has log pi = log 0.5, so the

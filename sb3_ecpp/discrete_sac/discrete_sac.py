@@ -168,6 +168,10 @@ class DiscreteSAC(OffPolicyAlgorithm):
     :param max_grad_norm: clip the gradient norm of every network to this value (None: no clipping)
     :param bc_coef: weight of a behaviour-cloning term ``-log pi(a_demo | s_demo)`` added to the actor loss, on a
         batch of the demonstrations given to :meth:`add_demonstrations` (0: none)
+    :param actor_learning_starts: how many steps of the model (counted as ``learning_starts`` is) before the actor
+        and the temperature learn; until then the updates train the critics alone, on the policy as it is (a
+        critic warm-up). For a policy that starts from demonstrations (:meth:`pretrain_actor`): untrained critics
+        would otherwise pull it away from what it was taught before they can tell better from worse (0: none)
     :param stats_window_size: Window size for the rollout logging, specifying the number of episodes to average
         the reported success rate, mean episode length, and mean reward over
     :param tensorboard_log: the log location for tensorboard (if None, no logging)
@@ -229,6 +233,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
         use_masking: bool = False,
         max_grad_norm: Optional[float] = None,
         bc_coef: float = 0.0,
+        actor_learning_starts: int = 0,
         stats_window_size: int = 100,
         tensorboard_log: Optional[str] = None,
         policy_kwargs: Optional[Dict[str, Any]] = None,
@@ -324,6 +329,9 @@ class DiscreteSAC(OffPolicyAlgorithm):
                              f"({', '.join(b.__name__ for b in MASKED_BUFFERS)}); {replay_buffer_class.__name__} "
                              f"stores none, so the update would run over every action")
         self.bc_coef = bc_coef
+        if not (isinstance(actor_learning_starts, (int, np.integer)) and actor_learning_starts >= 0):
+            raise ValueError(f"actor_learning_starts must be an integer >= 0, got {actor_learning_starts!r}")
+        self.actor_learning_starts = int(actor_learning_starts)
         self.demonstrations: Optional[Demonstrations] = None
         self.log_ent_coef: Optional[th.Tensor] = None
         self.ent_coef_optimizer: Optional[th.optim.Adam] = None
@@ -440,6 +448,8 @@ class DiscreteSAC(OffPolicyAlgorithm):
         actor_losses, critic_losses, ent_coef_losses, ent_coefs, entropies, bc_losses = [], [], [], [], [], []
         # What the update does to itself, to see instability rather than guess it (docs/discrete_sac.md)
         diagnostics: Dict[str, List[float]] = {key: [] for key in DIAGNOSTIC_KEYS}
+        # the critics' warm-up: the actor and the temperature wait (models saved before it: no warm-up)
+        actor_learns = self.num_timesteps >= getattr(self, "actor_learning_starts", 0)
 
         for _ in range(gradient_steps):
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
@@ -458,7 +468,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
                 diagnostics["masked_action_prob"].append((raw * (~masks.bool()).float()).sum(dim=1).mean().item())
 
             # Temperature: the exact expectation E_a[-log pi(a|s)] is the entropy of the state
-            if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
+            if self.ent_coef_optimizer is not None and self.log_ent_coef is not None and actor_learns:
                 ent_coef = th.exp(self.log_ent_coef.detach())
                 ent_coef_loss = (self.log_ent_coef * (policy_entropy - target).detach()).mean()
                 ent_coef_losses.append(ent_coef_loss.item())
@@ -469,6 +479,8 @@ class DiscreteSAC(OffPolicyAlgorithm):
                     low = getattr(self, "min_ent_coef", 0.0)  # models saved before it: no lower bound
                     self.log_ent_coef.clamp_(min=float(np.log(low)) if low > 0 else None,
                                              max=float(np.log(self.max_ent_coef)))
+            elif self.log_ent_coef is not None:
+                ent_coef = th.exp(self.log_ent_coef.detach())
             else:
                 ent_coef = self.ent_coef_tensor
             ent_coefs.append(ent_coef.item())
@@ -507,6 +519,9 @@ class DiscreteSAC(OffPolicyAlgorithm):
                 diagnostics["critic_disagreement"].append(
                     (current_q[0] - current_q[-1]).abs().mean().item() if len(current_q) > 1 else 0.0)
 
+            if not actor_learns:
+                self._step_targets()
+                continue
             # Actor: E_a~pi [alpha * log pi(a|s) - Q(s, a)], with Q detached
             with th.no_grad():
                 q_values = self._min_q(replay_data.observations)
@@ -521,15 +536,13 @@ class DiscreteSAC(OffPolicyAlgorithm):
             diagnostics["actor_grad_norm"].append(self._clip(self.actor.parameters()))
             self.actor.optimizer.step()
 
-            self._n_target_updates_due += 1
-            if self._n_target_updates_due % self.target_update_interval == 0:
-                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
-                polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
+            self._step_targets()
 
         self._n_updates += gradient_steps
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/ent_coef", float(np.mean(ent_coefs)))
-        self.logger.record("train/actor_loss", float(np.mean(actor_losses)))
+        if actor_losses:
+            self.logger.record("train/actor_loss", float(np.mean(actor_losses)))
         self.logger.record("train/critic_loss", float(np.mean(critic_losses)))
         self.logger.record("train/entropy", float(np.mean(entropies)))
         if callable(self.target_entropy_ratio) and self._fixed_target_entropy is None:
@@ -541,6 +554,14 @@ class DiscreteSAC(OffPolicyAlgorithm):
         for key, values in diagnostics.items():
             if values:
                 self.logger.record(f"train/{key}", float(np.mean(values)))
+
+    def _step_targets(self) -> None:
+        """Count one gradient step towards the next target update; every ``target_update_interval`` of them,
+        move the target critics towards the critics."""
+        self._n_target_updates_due += 1
+        if self._n_target_updates_due % self.target_update_interval == 0:
+            polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+            polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
 
     # ------------------------------------------------------------------ demonstrations
     def add_demonstrations(self, demonstrations: Demonstrations, to_replay_buffer: bool = True) -> None:

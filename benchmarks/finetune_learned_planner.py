@@ -1,0 +1,217 @@
+"""Fine-tune the cloned learned planner with Soft Actor-Critic: can RL make it walk shorter than its clone?
+
+Starts from a cloned policy (default: the shipped `learned-planner-v1`, cloned from the tour guide with one DAgger
+round and 0 RL steps), gives the model the same tour-guide demonstrations again (recorded in chunks under
+``--demonstrations-dir`` with the seeds `train_learned_planner.py` uses, so the shipped run's are reproduced; they
+fill the replay buffer and feed the cloning term ``bc_coef``), and goes on with DiscreteSAC on the target-choice env
+(random 15x15 fields, a battery drawn from [35, 100] per episode, the shortening reward ``new cells - moves``, masks).
+
+Every ``--eval-freq`` decisions the policy's plain walk (no search) is measured on ``--val-fields`` validation fields
+at E_max 40 (generator seeds 20000+: neither training fields nor the 10000+ fields `beat_greedy.py --ablation`
+reports on) as the mean over fields of its path divided by the greedy planner's; the best is kept as
+``OUT/best_model.zip`` and every evaluation is a row of ``OUT/curve.csv``. The first row (step 0) is the clone.
+The run writes a checkpoint set at each evaluation and resumes from the latest (Ctrl-C / SIGTERM save too).
+Then `beat_greedy.py --ablation --maps 50 --e-max 40 --ablation-models cloned=learned-planner-v1
+finetuned=OUT/best_model.zip` compares the two on the unseen test fields.
+
+Changes to try, one flag each: ``--dsac-variant`` (a critic target / exploration of `discrete_sac_classic.py`),
+``--actor-learning-starts`` (the critics warm up on the cloned policy before the actor moves), ``--ent-coef``
+(SAC's ``auto`` starts the temperature at 1, far above the reward's scale here), ``--learning-rate`` (the actor's,
+the critics keep ``--critic-learning-rate``), ``--bc-coef``.
+
+Usage: python finetune_learned_planner.py --timesteps 30000 --out runs/finetune/plain
+       python finetune_learned_planner.py --timesteps 30000 --actor-learning-starts 10000 --ent-coef auto_0.01 \\
+           --out runs/finetune/warmup_low_temperature
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import time
+from pathlib import Path
+from typing import Any, Dict
+
+import numpy as np
+import torch
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from tqdm import tqdm
+
+from _common import provenance
+from discrete_sac_classic import VARIANTS
+from train_learned_planner import RUNS, recorded_in_chunks
+from sb3_ecpp import DiscreteSAC
+from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
+from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
+from sb3_ecpp.files import atomic_write_text
+from sb3_ecpp.planners import LearnedPlanner
+from sb3_ecpp.planners.learned.choice import TargetChoice
+from sb3_ecpp.planners.learned.training import LEARNED_PLANNER_HYPERPARAMETERS, make_target_env
+from sb3_ecpp.trust import write_signed
+
+#: Validation fields: generator seeds from here on (beat_greedy's test fields start at 10 000)
+VALIDATION_SEED = 20_000
+VALIDATION_E_MAX = 40.0
+CURVE_FIELDS = ("step", "vs_greedy", "path", "coverage_pct", "stranded", "seconds", "best")
+
+
+def validation_fields(n: int) -> list:
+    """``n`` random 15x15 fields (seeds 20000+) the validation battery can cover."""
+    maps, seed = [], VALIDATION_SEED
+    while len(maps) < n:
+        grid_map = generate_map(15, seed=seed)
+        seed += 1
+        if not grid_map.energy_infeasible_cells(VALIDATION_E_MAX, 1.0, 10.0):
+            maps.append(grid_map)
+    return maps
+
+
+def plain_walk(grid_map, model: Any = None) -> Dict[str, float]:
+    """One episode of the choice env on ``grid_map`` at the validation battery, driven by ``model``'s greedy
+    choice (None: the first candidate, which is the greedy planner's walk)."""
+    env = TargetChoice(EnergyCoverageEnv(map=grid_map, max_energy=VALIDATION_E_MAX))
+    obs, _ = env.reset(seed=0)
+    done, info = False, {}
+    while not done:
+        mask = env.action_masks()
+        if model is None:
+            action = int(np.flatnonzero(mask)[0])
+        else:
+            action = int(model.predict(obs[None], deterministic=True, action_masks=mask[None])[0][0])
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+    return dict(path=float(info["path_length"]), coverage=100 * float(info["coverage"]),
+                stranded=float(info["stranded"]))
+
+
+class ValidationWalks(BaseCallback):
+    """Every ``every`` steps: the plain walk on the validation fields; the best model (shortest mean ratio to
+    greedy, every field covered, none stranded) is written to ``out/best_model.zip``, each evaluation appended to
+    ``out/curve.csv``."""
+
+    def __init__(self, out: Path, fields: list, every: int):
+        super().__init__()
+        self.out, self.fields, self.every = out, fields, int(every)
+        self.greedy = np.array([plain_walk(f)["path"] for f in fields])
+        self.curve = out / "curve.csv"
+        rows = list(csv.DictReader(self.curve.open())) if self.curve.exists() else []
+        fit = [float(r["vs_greedy"]) for r in rows if r["best"] == "1"]
+        self.best = min(fit) if fit else float("inf")
+        self.done_steps = {int(r["step"]) for r in rows}
+
+    def evaluate(self) -> None:
+        step = int(self.model.num_timesteps)
+        if step in self.done_steps:
+            return
+        begin = time.perf_counter()
+        walks = [plain_walk(f, self.model) for f in self.fields]
+        path = np.array([w["path"] for w in walks])
+        ratio = float(np.mean(path / self.greedy))
+        valid = all(w["coverage"] >= 100.0 for w in walks) and not any(w["stranded"] for w in walks)
+        best = valid and ratio < self.best
+        if best:
+            self.best = ratio
+            write_signed(self.out / "best_model.zip", self.model.save)
+        row = dict(step=step, vs_greedy=f"{ratio:.4f}", path=f"{path.mean():.2f}",
+                   coverage_pct=f"{np.mean([w['coverage'] for w in walks]):.2f}",
+                   stranded=int(sum(w["stranded"] for w in walks)), seconds=f"{time.perf_counter() - begin:.1f}",
+                   best=int(best))
+        new = not self.curve.exists()
+        with self.curve.open("a", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=CURVE_FIELDS)
+            if new:
+                writer.writeheader()
+            writer.writerow(row)
+        self.done_steps.add(step)
+        tqdm.write(f"step {step}: plain walk {ratio:.4f}x greedy{' (best)' if best else ''}")
+
+    def _on_training_start(self) -> None:
+        self.evaluate()
+
+    def _on_step(self) -> bool:
+        if self.model.num_timesteps % self.every == 0:
+            self.evaluate()
+        return True
+
+
+def build(args: argparse.Namespace, env: Any) -> DiscreteSAC:
+    """A new DiscreteSAC with the learned planner's settings and the flags' changes, holding the clone's weights."""
+    settings: Dict[str, Any] = {**LEARNED_PLANNER_HYPERPARAMETERS, **VARIANTS[args.dsac_variant]}
+    for flag in ("actor_learning_starts", "ent_coef", "learning_rate", "critic_learning_rate", "bc_coef",
+                 "learning_starts"):
+        value = getattr(args, flag)
+        if value is not None:
+            settings[flag] = value
+    if settings.get("critic_learning_rate") is None and args.learning_rate is not None:
+        settings["critic_learning_rate"] = LEARNED_PLANNER_HYPERPARAMETERS["learning_rate"]
+    model = DiscreteSAC("MlpPolicy", env, seed=args.seed, **settings)
+    cloned = LearnedPlanner(args.start, EnergyCoverageEnv(map="map1")).model
+    model.policy.load_state_dict(cloned.policy.state_dict())
+    return model
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--start", default="learned-planner-v1",
+                        help="the cloned policy: a shipped name or a model.zip (default learned-planner-v1)")
+    parser.add_argument("--timesteps", type=int, default=30_000, help="RL decisions (default 30000)")
+    parser.add_argument("--demonstrations", type=int, default=800,
+                        help="tour-guide episodes for the replay buffer and the cloning term (default 800)")
+    parser.add_argument("--demonstrations-dir", default=str(RUNS / "learned_planner" / "demonstrations"))
+    parser.add_argument("--dsac-variant", choices=sorted(v for v in VARIANTS if "policy_kwargs" not in VARIANTS[v]),
+                        default="soft", metavar="VARIANT", help="a critic target / exploration of "
+                        "discrete_sac_classic.py (default soft)")
+    parser.add_argument("--actor-learning-starts", type=int, help="DiscreteSAC(actor_learning_starts=...)")
+    parser.add_argument("--ent-coef", help="DiscreteSAC(ent_coef=...), e.g. auto_0.01 or 0.001 (default auto)")
+    parser.add_argument("--learning-rate", type=float, help="the actor's learning rate (the critics keep theirs)")
+    parser.add_argument("--critic-learning-rate", type=float)
+    parser.add_argument("--bc-coef", type=float)
+    parser.add_argument("--learning-starts", type=int)
+    parser.add_argument("--eval-freq", type=int, default=2_500, help="decisions between two validations")
+    parser.add_argument("--val-fields", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default=str(RUNS / "finetune" / "run"))
+    args = parser.parse_args()
+    for flag in ("timesteps", "eval_freq", "val_fields"):
+        if getattr(args, flag) <= 0:
+            parser.error(f"--{flag.replace('_', '-')} must be > 0, got {getattr(args, flag)}")
+    if args.ent_coef is not None:
+        try:
+            args.ent_coef = float(args.ent_coef)
+        except ValueError:
+            pass
+    torch.set_num_threads(1)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    demonstrations = recorded_in_chunks(Path(args.demonstrations_dir), "small", {}, (35.0, 100.0),
+                                        args.demonstrations, 10**6)
+    env = make_target_env()
+    env.reset(seed=args.seed)
+    loaded = load_latest(out / "checkpoints", DiscreteSAC, env, device="cpu")  # this script's own run: trusted
+    if loaded:
+        model, state = loaded
+        model.add_demonstrations(demonstrations, to_replay_buffer=False)
+        print(f"{out.name}: resuming at step {state['step']}")
+    else:
+        model = build(args, env)
+        model.add_demonstrations(demonstrations)
+        atomic_write_text(out / "command.txt", " ".join(f"{k}={v}" for k, v in vars(args).items()) + "\n")
+    validation = ValidationWalks(out, validation_fields(args.val_fields), args.eval_freq)
+    checkpoint = LatestCheckpoint(out / "checkpoints", args.eval_freq)
+    begin = time.perf_counter()
+    with StopOnSignal() as stop:
+        try:
+            model.learn(args.timesteps - model.num_timesteps, callback=CallbackList([validation, checkpoint, stop]),
+                        reset_num_timesteps=not loaded, progress_bar=True)
+        except KeyboardInterrupt:
+            checkpoint.save(time.perf_counter() - begin)
+            print(f"stopped at step {model.num_timesteps}: saved, run again to resume")
+            return
+    validation.evaluate()
+    print(provenance())
+    print(f"done in {time.perf_counter() - begin:.0f} s; best plain walk {validation.best:.4f}x greedy "
+          f"(validation); {out / 'best_model.zip'}")
+
+
+if __name__ == "__main__":
+    main()
