@@ -246,7 +246,7 @@ episode each in `TargetChoice` (K = 8). `vs_greedy`: mean over fields of the pat
 (the greedy planner's walk); `seconds`: one episode on one core. Models: {args.ablation_models}. `tour guide +
 routing`: the guide's plans route their sorties for {GUIDE_ROUTING:g} s (`TourGuide(routing_time=...)`).
 """
-    write_results("learned_planner_ablation", "Which part of the learned planner does the work", rows,
+    write_results(args.name or "learned_planner_ablation", "Which part of the learned planner does the work", rows,
                   ["E_max", "chooser", "fields", "coverage_pct", "success_pct", "stranded", "path", "vs_greedy",
                    "seconds"], notes)
 
@@ -265,7 +265,8 @@ def main() -> None:
     parser.add_argument("--fields", type=int, default=2, help="fields per larger size")
     parser.add_argument("--quality-fields", type=int, default=10,
                         help="unseen 15x15 fields per battery that the tour's quality setting plans (default 10)")
-    parser.add_argument("--name", default="beat_greedy")
+    parser.add_argument("--name", help="results file name (default beat_greedy; with --ablation "
+                        "learned_planner_ablation)")
     parser.add_argument("--plot-only", action="store_true", help="redraw the picture from NAME_runs.csv")
     parser.add_argument("--ablation", action="store_true",
                         help="instead: which part does the work (learned_planner_ablation.md): the choice env driven "
@@ -278,6 +279,7 @@ def main() -> None:
     if args.ablation:
         ablation(args)
         return
+    args.name = args.name or "beat_greedy"
     if args.plot_only:
         with open(RESULTS / f"{args.name}_runs.csv") as f:
             plot_frontier(list(csv.DictReader(f)), RESULTS / f"{args.name}.png")

@@ -17,11 +17,17 @@ finetuned=OUT/best_model.zip` compares the two on the unseen test fields.
 Changes to try, one flag each: ``--dsac-variant`` (a critic target / exploration of `discrete_sac_classic.py`),
 ``--actor-learning-starts`` (the critics warm up on the cloned policy before the actor moves), ``--ent-coef``
 (SAC's ``auto`` starts the temperature at 1, far above the reward's scale here), ``--learning-rate`` (the actor's,
-the critics keep ``--critic-learning-rate``), ``--bc-coef``.
+the critics keep ``--critic-learning-rate``), ``--bc-coef``, ``--train-freq`` (decisions per gradient step: more
+episodes for the same time).
+
+``--self-imitation-rounds R`` replaces SAC by R rounds of self-imitation: the model's best of 1 + 7 tries (its
+greedy walk and 7 sampled at temperature 0.3, the learned planner's search) on ``--search-episodes`` training
+episodes, cloned into the actor with what it was cloned on before (`collect_search_demonstrations`).
 
 Usage: python finetune_learned_planner.py --timesteps 30000 --out runs/finetune/plain
        python finetune_learned_planner.py --timesteps 30000 --actor-learning-starts 10000 --ent-coef auto_0.01 \\
            --out runs/finetune/warmup_low_temperature
+       python finetune_learned_planner.py --self-imitation-rounds 2 --out runs/finetune/self_imitation
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ import argparse
 import csv
 import time
 from pathlib import Path
-from typing import Any, Dict
+from typing import Any, Dict, Optional
 
 import numpy as np
 import torch
@@ -46,7 +52,12 @@ from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
 from sb3_ecpp.files import atomic_write_text
 from sb3_ecpp.planners import LearnedPlanner
 from sb3_ecpp.planners.learned.choice import TargetChoice
-from sb3_ecpp.planners.learned.training import LEARNED_PLANNER_HYPERPARAMETERS, make_target_env
+from sb3_ecpp.planners.learned.training import (
+    LEARNED_PLANNER_HYPERPARAMETERS,
+    collect_search_demonstrations,
+    concatenate_demonstrations,
+    make_target_env,
+)
 from sb3_ecpp.trust import write_signed
 
 #: Validation fields: generator seeds from here on (beat_greedy's test fields start at 10 000)
@@ -99,8 +110,10 @@ class ValidationWalks(BaseCallback):
         self.best = min(fit) if fit else float("inf")
         self.done_steps = {int(r["step"]) for r in rows}
 
-    def evaluate(self) -> None:
-        step = int(self.model.num_timesteps)
+    def evaluate(self, step: Optional[int] = None, model: Any = None) -> None:
+        """Validate ``model`` (default the callback's) as of ``step`` (default its steps so far)."""
+        self.model = model if model is not None else self.model
+        step = int(self.model.num_timesteps) if step is None else int(step)
         if step in self.done_steps:
             return
         begin = time.perf_counter()
@@ -138,7 +151,7 @@ def build(args: argparse.Namespace, env: Any) -> DiscreteSAC:
     """A new DiscreteSAC with the learned planner's settings and the flags' changes, holding the clone's weights."""
     settings: Dict[str, Any] = {**LEARNED_PLANNER_HYPERPARAMETERS, **VARIANTS[args.dsac_variant]}
     for flag in ("actor_learning_starts", "ent_coef", "learning_rate", "critic_learning_rate", "bc_coef",
-                 "learning_starts"):
+                 "learning_starts", "train_freq"):
         value = getattr(args, flag)
         if value is not None:
             settings[flag] = value
@@ -148,6 +161,39 @@ def build(args: argparse.Namespace, env: Any) -> DiscreteSAC:
     cloned = LearnedPlanner(args.start, EnergyCoverageEnv(map="map1")).model
     model.policy.load_state_dict(cloned.policy.state_dict())
     return model
+
+
+def self_imitation(args: argparse.Namespace, model: DiscreteSAC, teacher: Any, out: Path) -> None:
+    """Rounds of self-imitation instead of SAC: each round records the model's best of 1 + ``--search-samples``
+    tries on ``--search-episodes`` training episodes, adds them to what it was cloned on, and clones again for
+    ``--pretrain-steps``. Each round's episodes and model are written as it ends, and a rerun goes on after the last
+    round on disk. The validation's ``step`` is the round (0: the clone)."""
+    from sb3_ecpp.discrete_sac import Demonstrations
+
+    validation = ValidationWalks(out, validation_fields(args.val_fields), args.eval_freq)
+    validation.evaluate(0, model)
+    parts = [teacher]
+    for round_ in range(1, args.self_imitation_rounds + 1):
+        episodes, saved = out / f"search_round{round_}.npz", out / f"round{round_}.zip"
+        if saved.exists() and episodes.exists():
+            model = DiscreteSAC.load(saved, env=model.env, device="cpu")  # this script's own run: trusted
+            parts.append(Demonstrations.load(episodes))
+            print(f"round {round_}: on disk")
+            continue
+        found = collect_search_demonstrations(make_target_env, model, args.search_episodes,
+                                              seed=3 * 10**6 + 10**4 * round_ + 1000 * args.seed,
+                                              samples=args.search_samples, progress_bar=True)
+        found.save(episodes)
+        parts.append(found)
+        mean_path = np.mean([e["path_length"] for e in found.episodes])
+        model.add_demonstrations(concatenate_demonstrations(parts), to_replay_buffer=False)
+        loss = model.pretrain_actor(args.pretrain_steps)
+        write_signed(saved, model.save)
+        print(f"round {round_}: {len(found.episodes)} searched episodes (mean path {mean_path:.1f}), cloning loss "
+              f"{loss:.3f}")
+        validation.evaluate(round_, model)
+    print(provenance())
+    print(f"best plain walk {validation.best:.4f}x greedy (validation); {out / 'best_model.zip'}")
 
 
 def main() -> None:
@@ -167,14 +213,25 @@ def main() -> None:
     parser.add_argument("--critic-learning-rate", type=float)
     parser.add_argument("--bc-coef", type=float)
     parser.add_argument("--learning-starts", type=int)
+    parser.add_argument("--train-freq", type=int, help="decisions per gradient step (default 1)")
     parser.add_argument("--eval-freq", type=int, default=2_500, help="decisions between two validations")
     parser.add_argument("--val-fields", type=int, default=20)
+    parser.add_argument("--self-imitation-rounds", type=int, default=0,
+                        help="instead of SAC: rounds of cloning the model's own best sampled episodes (default 0)")
+    parser.add_argument("--search-episodes", type=int, default=400, help="episodes searched per round")
+    parser.add_argument("--search-samples", type=int, default=7,
+                        help="sampled tries per episode besides the greedy one (temperature 0.3)")
+    parser.add_argument("--pretrain-steps", type=int, default=20_000, help="cloning steps per round")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=str(RUNS / "finetune" / "run"))
     args = parser.parse_args()
-    for flag in ("timesteps", "eval_freq", "val_fields"):
+    for flag in ("timesteps", "eval_freq", "val_fields", "search_episodes", "pretrain_steps"):
         if getattr(args, flag) <= 0:
             parser.error(f"--{flag.replace('_', '-')} must be > 0, got {getattr(args, flag)}")
+    for flag in ("train_freq", "actor_learning_starts", "learning_starts", "search_samples"):
+        value = getattr(args, flag)
+        if value is not None and value < (1 if flag == "train_freq" else 0):
+            parser.error(f"--{flag.replace('_', '-')} must be >= {1 if flag == 'train_freq' else 0}, got {value}")
     if args.ent_coef is not None:
         try:
             args.ent_coef = float(args.ent_coef)
@@ -187,6 +244,12 @@ def main() -> None:
                                         args.demonstrations, 10**6)
     env = make_target_env()
     env.reset(seed=args.seed)
+    if args.self_imitation_rounds:
+        model = build(args, env)
+        model.add_demonstrations(demonstrations, to_replay_buffer=False)
+        atomic_write_text(out / "command.txt", " ".join(f"{k}={v}" for k, v in vars(args).items()) + "\n")
+        self_imitation(args, model, demonstrations, out)
+        return
     loaded = load_latest(out / "checkpoints", DiscreteSAC, env, device="cpu")  # this script's own run: trusted
     if loaded:
         model, state = loaded

@@ -8,7 +8,13 @@ import pytest
 from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
 from sb3_ecpp.planners.learned.choice import TargetChoice
 from sb3_ecpp.evaluation import evaluate
-from sb3_ecpp.planners.learned.training import TourGuide, collect_tour_demonstrations, make_target_env, train_learned_planner
+from sb3_ecpp.planners.learned.training import (
+    TourGuide,
+    collect_search_demonstrations,
+    collect_tour_demonstrations,
+    make_target_env,
+    train_learned_planner,
+)
 from sb3_ecpp.planners import GreedyPlanner, LearnedPlanner
 from sb3_ecpp.planners.tour import plan_tour
 from sb3_ecpp.planners.walks import moves_per_charge
@@ -189,6 +195,21 @@ def test_the_search_keeps_the_shortest_of_its_walks_and_is_seeded(cloned_model):
                 for _ in range(2)]
     assert all(e["success"] == 1.0 and e["violations"] == 0 and e["stranded"] == 0 for e in searched)
     assert searched[0]["path_length"] == searched[1]["path_length"] <= first["path_length"]
+
+
+def test_self_imitation_records_the_shortest_of_the_models_own_tries(cloned_model):
+    model, _ = cloned_model
+    factory = lambda: make_target_env({"max_energy": 40.0})  # noqa: E731
+    greedy_only = collect_search_demonstrations(factory, model, 3, seed=7, samples=0)
+    searched = collect_search_demonstrations(factory, model, 3, seed=7, samples=4)
+    assert all(e["coverage"] == 1.0 and e["stranded"] == 0 for e in searched.episodes)
+    paths = [e["path_length"] for e in searched.episodes]
+    assert all(s <= g for s, g in zip(paths, [e["path_length"] for e in greedy_only.episodes]))
+    # one whole try per episode, every recorded action an allowed one
+    assert searched.dones.sum() == 3
+    assert searched.action_masks[np.arange(len(searched)), searched.actions].all()
+    with pytest.raises(ValueError, match="temperature"):
+        collect_search_demonstrations(factory, model, 1, temperature=0.0)
 
 
 def test_the_time_limit_stops_the_search_after_the_first_walk(cloned_model):

@@ -6,6 +6,7 @@ trained on random fields and batteries, started from the tour planner's walks.
   (:class:`RandomBattery`), the target-choice decision.
 - :class:`TourGuide` acts in that env by following the tour planner's walk (planning again wherever a
   decision leaves it): the demonstrator. :func:`collect_tour_demonstrations` records its transitions.
+- :func:`collect_search_demonstrations` records the model's own best of several sampled episodes (self-imitation).
 - :func:`train_learned_planner` clones the demonstrations into the actor, keeps a cloning term in the actor
   loss, and goes on with Soft Actor-Critic on the shortening reward (``new cells - moves``) with masks.
 - :class:`sb3_ecpp.planners.LearnedPlanner` puts a trained model behind the planners' ``predict()``.
@@ -206,6 +207,68 @@ def collect_tour_demonstrations(env_factory: Callable[[], gym.Env], n_episodes: 
             recorder.add(obs, next_obs, label, reward, terminated, truncated, mask, next_mask)
             obs, mask = next_obs, next_mask
         recorder.end_episode({key: float(info[key]) for key in ("coverage", "path_length", "violations", "stranded")})
+    env.close()
+    return recorder.build()
+
+
+def collect_search_demonstrations(env_factory: Callable[[], gym.Env], model: Any, n_episodes: int, seed: int = 0,
+                                  samples: int = 7, temperature: float = 0.3,
+                                  progress_bar: bool = False) -> Demonstrations:
+    """
+    The policy's own best episodes (self-imitation: Oh et al., 2018): on each of ``n_episodes`` episodes (episode
+    ``i`` resets with ``seed + i``, so every try sees the same field and battery) the model drives once greedily and
+    ``samples`` times sampling its masked policy at ``temperature``, as :class:`~sb3_ecpp.planners.LearnedPlanner`'s
+    search does; the shortest try that covers the field without stranding is recorded. Cloned into the actor
+    (:meth:`~sb3_ecpp.discrete_sac.DiscreteSAC.pretrain_actor`), it makes the search's gain part of the plain walk:
+    a policy improvement step that needs no teacher.
+
+    :param model: a DiscreteSAC (its actor's logits are sampled)
+    """
+    import torch as th
+
+    if n_episodes < 1 or samples < 0 or not temperature > 0:
+        raise ValueError(f"need n_episodes >= 1, samples >= 0 and temperature > 0, got {n_episodes}, {samples}, "
+                         f"{temperature}")
+    env = env_factory()
+    target_env = env
+    while not isinstance(target_env, TargetChoice):
+        if not hasattr(target_env, "env"):
+            raise TypeError(f"search demonstrations need a TargetChoice env, got {type(env).__name__}")
+        target_env = target_env.env
+    rng = np.random.default_rng(seed)
+    recorder = DemonstrationRecorder()
+    for episode in tqdm(range(n_episodes), desc="search demonstrations", disable=not progress_bar):
+        best: Optional[Tuple[float, List[tuple], Dict[str, float]]] = None
+        for attempt in range(1 + samples):
+            obs, _ = env.reset(seed=seed + episode)
+            mask = target_env.action_masks()
+            done, info, steps = False, {}, []
+            while not done:
+                if attempt == 0:
+                    action = int(model.predict(obs[None], deterministic=True, action_masks=mask[None])[0][0])
+                else:
+                    with th.no_grad():
+                        logits = model.actor.logits(th.as_tensor(obs[None], dtype=th.float32, device=model.device))
+                    logits = logits[0].cpu().numpy().astype(np.float64) / temperature
+                    logits[~mask.astype(bool)] = -np.inf
+                    probs = np.exp(logits - logits.max())
+                    action = int(rng.choice(len(probs), p=probs / probs.sum()))
+                next_obs, reward, terminated, truncated, info = env.step(action)
+                done = terminated or truncated
+                if terminated:
+                    next_mask = np.ones_like(mask)
+                else:
+                    next_mask = info["action_masks"] if truncated else target_env.action_masks()
+                steps.append((obs, next_obs, action, reward, terminated, truncated, mask, next_mask))
+                obs, mask = next_obs, next_mask
+            summary = {key: float(info[key]) for key in ("coverage", "path_length", "violations", "stranded")}
+            if summary["coverage"] >= 1.0 and not summary["stranded"] and (
+                    best is None or summary["path_length"] < best[0]):
+                best = (summary["path_length"], steps, summary)
+        if best is not None:
+            for step in best[1]:
+                recorder.add(*step)
+            recorder.end_episode(best[2])
     env.close()
     return recorder.build()
 
