@@ -196,6 +196,46 @@ def self_imitation(args: argparse.Namespace, model: DiscreteSAC, teacher: Any, o
     print(f"best plain walk {validation.best:.4f}x greedy (validation); {out / 'best_model.zip'}")
 
 
+def report(folders: list) -> None:
+    """Every run's validation curve into ``results/learned_planner_finetune_curves.csv`` (with the run's settings)
+    and ``.png`` (plain walk against greedy by step; self-imitation rounds are drawn at the step they end)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from _common import RESULTS
+
+    rows = []
+    for folder in folders:
+        folder = Path(folder)
+        if not (folder / "curve.csv").exists():
+            raise SystemExit(f"--report {folder}: no curve.csv there (is it a run's --out?)")
+        settings = (folder / "command.txt").read_text().strip() if (folder / "command.txt").exists() else ""
+        for row in csv.DictReader((folder / "curve.csv").open()):
+            rows.append(dict(run=folder.name, settings=settings, **{k: row[k] for k in CURVE_FIELDS}))
+    with open(RESULTS / "learned_planner_finetune_curves.csv", "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=["run", *CURVE_FIELDS, "settings"])
+        writer.writeheader()
+        writer.writerows(rows)
+    figure, axes = plt.subplots(figsize=(8, 4.5))
+    for name in dict.fromkeys(r["run"] for r in rows):
+        curve = [r for r in rows if r["run"] == name]
+        settings = curve[0]["settings"]
+        rounds = "self_imitation_rounds=" in settings and "self_imitation_rounds=0 " not in settings
+        steps = [int(r["step"]) * (1 if not rounds else 10_000) for r in curve]
+        axes.plot(steps, [float(r["vs_greedy"]) for r in curve], marker="o", ms=3,
+                  label=name + (" (a round per 10 000)" if rounds else ""))
+    axes.axhline(float(rows[0]["vs_greedy"]), color="grey", ls=":", label="the clone (step 0)")
+    axes.set_xlabel("RL decisions")
+    axes.set_ylabel("plain walk / greedy's, 20 validation fields, E_max 40")
+    axes.set_title("Fine-tuning the cloned learned planner (lower is shorter)")
+    axes.legend(fontsize=8)
+    figure.tight_layout()
+    figure.savefig(RESULTS / "learned_planner_finetune.png", dpi=110)
+    print(f"wrote {RESULTS / 'learned_planner_finetune_curves.csv'} and .png ({len(rows)} evaluations)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--start", default="learned-planner-v1",
@@ -222,9 +262,15 @@ def main() -> None:
     parser.add_argument("--search-samples", type=int, default=7,
                         help="sampled tries per episode besides the greedy one (temperature 0.3)")
     parser.add_argument("--pretrain-steps", type=int, default=20_000, help="cloning steps per round")
+    parser.add_argument("--report", nargs="+", metavar="OUT",
+                        help="instead: these runs' validation curves into results/learned_planner_finetune_curves.csv "
+                             "and .png")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default=str(RUNS / "finetune" / "run"))
     args = parser.parse_args()
+    if args.report:
+        report(args.report)
+        return
     for flag in ("timesteps", "eval_freq", "val_fields", "search_episodes", "pretrain_steps"):
         if getattr(args, flag) <= 0:
             parser.error(f"--{flag.replace('_', '-')} must be > 0, got {getattr(args, flag)}")
