@@ -468,19 +468,18 @@ class DiscreteSAC(OffPolicyAlgorithm):
                 diagnostics["masked_action_prob"].append((raw * (~masks.bool()).float()).sum(dim=1).mean().item())
 
             # Temperature: the exact expectation E_a[-log pi(a|s)] is the entropy of the state
-            if self.ent_coef_optimizer is not None and self.log_ent_coef is not None and actor_learns:
+            if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
                 ent_coef = th.exp(self.log_ent_coef.detach())
-                ent_coef_loss = (self.log_ent_coef * (policy_entropy - target).detach()).mean()
-                ent_coef_losses.append(ent_coef_loss.item())
-                self.ent_coef_optimizer.zero_grad()
-                ent_coef_loss.backward()
-                self.ent_coef_optimizer.step()
-                with th.no_grad():
-                    low = getattr(self, "min_ent_coef", 0.0)  # models saved before it: no lower bound
-                    self.log_ent_coef.clamp_(min=float(np.log(low)) if low > 0 else None,
-                                             max=float(np.log(self.max_ent_coef)))
-            elif self.log_ent_coef is not None:
-                ent_coef = th.exp(self.log_ent_coef.detach())
+                if actor_learns:  # it waits with the actor during the critics' warm-up
+                    ent_coef_loss = (self.log_ent_coef * (policy_entropy - target).detach()).mean()
+                    ent_coef_losses.append(ent_coef_loss.item())
+                    self.ent_coef_optimizer.zero_grad()
+                    ent_coef_loss.backward()
+                    self.ent_coef_optimizer.step()
+                    with th.no_grad():
+                        low = getattr(self, "min_ent_coef", 0.0)  # models saved before it: no lower bound
+                        self.log_ent_coef.clamp_(min=float(np.log(low)) if low > 0 else None,
+                                                 max=float(np.log(self.max_ent_coef)))
             else:
                 ent_coef = self.ent_coef_tensor
             ent_coefs.append(ent_coef.item())
