@@ -171,9 +171,9 @@ def greedy_resplit(grid_map, max_energy: float, greedy: dict) -> dict:
             "episode_s": greedy["episode_s"] + seconds}
 
 
-def ablation_fields(n_maps: int, max_energy: float) -> list:
-    """Unseen 15x15 fields (seeds 10000+) the battery can cover."""
-    maps, seed = [], 10_000
+def ablation_fields(n_maps: int, max_energy: float, first_seed: int = 10_000) -> list:
+    """Unseen 15x15 fields (generator seeds ``first_seed`` on) the battery can cover."""
+    maps, seed = [], first_seed
     while len(maps) < n_maps:
         grid_map = generate_map(15, seed=seed)
         seed += 1

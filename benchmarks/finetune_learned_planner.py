@@ -44,14 +44,14 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from tqdm import tqdm
 
 from _common import provenance
+from beat_greedy import ablation_episode, ablation_fields
 from discrete_sac_classic import VARIANTS
 from train_learned_planner import RUNS, recorded_in_chunks
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
-from sb3_ecpp.envs import EnergyCoverageEnv, generate_map
+from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.files import atomic_write_text
 from sb3_ecpp.planners import LearnedPlanner
-from sb3_ecpp.planners.learned.choice import TargetChoice
 from sb3_ecpp.planners.learned.training import (
     LEARNED_PLANNER_HYPERPARAMETERS,
     collect_search_demonstrations,
@@ -68,31 +68,15 @@ CURVE_FIELDS = ("step", "vs_greedy", "path", "coverage_pct", "stranded", "second
 
 def validation_fields(n: int) -> list:
     """``n`` random 15x15 fields (seeds 20000+) the validation battery can cover."""
-    maps, seed = [], VALIDATION_SEED
-    while len(maps) < n:
-        grid_map = generate_map(15, seed=seed)
-        seed += 1
-        if not grid_map.energy_infeasible_cells(VALIDATION_E_MAX, 1.0, 10.0):
-            maps.append(grid_map)
-    return maps
+    return ablation_fields(n, VALIDATION_E_MAX, first_seed=VALIDATION_SEED)
 
 
 def plain_walk(grid_map, model: Any = None) -> Dict[str, float]:
     """One episode of the choice env on ``grid_map`` at the validation battery, driven by ``model``'s greedy
     choice (None: the first candidate, which is the greedy planner's walk)."""
-    env = TargetChoice(EnergyCoverageEnv(map=grid_map, max_energy=VALIDATION_E_MAX))
-    obs, _ = env.reset(seed=0)
-    done, info = False, {}
-    while not done:
-        mask = env.action_masks()
-        if model is None:
-            action = int(np.flatnonzero(mask)[0])
-        else:
-            action = int(model.predict(obs[None], deterministic=True, action_masks=mask[None])[0][0])
-        obs, _, terminated, truncated, info = env.step(action)
-        done = terminated or truncated
-    return dict(path=float(info["path_length"]), coverage=100 * float(info["coverage"]),
-                stranded=float(info["stranded"]))
+    if model is None:
+        return ablation_episode(grid_map, VALIDATION_E_MAX, "first candidate", {}, seed=0)
+    return ablation_episode(grid_map, VALIDATION_E_MAX, "model", {"model": model}, seed=0)
 
 
 class ValidationWalks(BaseCallback):

@@ -194,17 +194,23 @@ class LearnedPlanner(WalkPlanner):
         return predict
 
     def _sampled_choice(self, logits: Optional[Callable[[np.ndarray], np.ndarray]]) -> Callable[[np.ndarray, np.ndarray], int]:
-        rng, temperature = self.rng, self.temperature
         assert logits is not None  # the constructor refused samples without logits
+        return sampled_choice(logits, self.rng, self.temperature)
 
-        def sample(observation: np.ndarray, mask: np.ndarray) -> int:
-            scaled = np.where(mask, logits(observation) / temperature, -np.inf)
-            cumulative = np.cumsum(np.exp(scaled - scaled.max()))
-            # inverse-CDF draw: Generator.choice(p=...) checks p at a cost several times the network's
-            return min(int(np.searchsorted(cumulative, rng.random() * cumulative[-1], side="right")),
-                       int(np.flatnonzero(mask)[-1]))
 
-        return sample
+def sampled_choice(logits: Callable[[np.ndarray], np.ndarray], rng: np.random.Generator,
+                   temperature: float) -> Callable[[np.ndarray, np.ndarray], int]:
+    """``choose(observation, mask)``: an allowed action drawn from ``softmax(logits(observation) / temperature)``
+    over the ``mask`` (a boolean array), with ``rng``: how the search's sampled walks choose."""
+
+    def sample(observation: np.ndarray, mask: np.ndarray) -> int:
+        scaled = np.where(mask, logits(observation) / temperature, -np.inf)
+        cumulative = np.cumsum(np.exp(scaled - scaled.max()))
+        # inverse-CDF draw: Generator.choice(p=...) checks p at a cost several times the network's
+        return min(int(np.searchsorted(cumulative, rng.random() * cumulative[-1], side="right")),
+                   int(np.flatnonzero(mask)[-1]))
+
+    return sample
 
 
 def numpy_layers(model: Any) -> Optional[List[Tuple[str, Optional[np.ndarray], Optional[np.ndarray]]]]:

@@ -25,6 +25,7 @@ from tqdm import tqdm
 from sb3_ecpp.discrete_sac.demonstrations import DemonstrationRecorder, Demonstrations
 from sb3_ecpp.envs import EnergyCoverageEnv
 from sb3_ecpp.planners.learned.choice import TargetChoice
+from sb3_ecpp.planners.learned.planner import _logits_function, sampled_choice
 from sb3_ecpp.planners.tour import plan_tour
 
 #: Batteries of the training episodes (``max_energy``, drawn uniformly): from binding hard to barely binding.
@@ -159,6 +160,30 @@ class TourGuide:
         return action
 
 
+def _target_choice(env: gym.Env, what: str) -> TargetChoice:
+    """The :class:`TargetChoice` inside ``env``'s wrappers (``what`` needs it)."""
+    target_env = env
+    while not isinstance(target_env, TargetChoice):
+        if not hasattr(target_env, "env"):
+            raise TypeError(f"{what} need a TargetChoice env, got {type(env).__name__}")
+        target_env = target_env.env
+    return target_env
+
+
+def _next_mask(target_env: TargetChoice, mask: np.ndarray, terminated: bool, truncated: bool,
+               info: Dict[str, Any]) -> np.ndarray:
+    """The choices allowed after a step: all after a termination, the final ones the wrapper reports in ``info``
+    after a truncation, else the env's."""
+    if terminated:
+        return np.ones_like(mask)
+    return info["action_masks"] if truncated else target_env.action_masks()
+
+
+def _episode_summary(info: Dict[str, Any]) -> Dict[str, float]:
+    """What a recorded episode keeps of its last step's ``info``."""
+    return {key: float(info[key]) for key in ("coverage", "path_length", "violations", "stranded")}
+
+
 def collect_tour_demonstrations(env_factory: Callable[[], gym.Env], n_episodes: int, seed: int = 0,
                                 setting: str = "fast", progress_bar: bool = False,
                                 learner: Any = None, routing_time: Optional[float] = 0.0) -> Demonstrations:
@@ -182,11 +207,7 @@ def collect_tour_demonstrations(env_factory: Callable[[], gym.Env], n_episodes: 
     if n_episodes < 1:
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
     env = env_factory()
-    target_env = env
-    while not isinstance(target_env, TargetChoice):
-        if not hasattr(target_env, "env"):
-            raise TypeError(f"tour demonstrations need a TargetChoice env, got {type(env).__name__}")
-        target_env = target_env.env
+    target_env = _target_choice(env, "tour demonstrations")
     guide = TourGuide(target_env, setting, routing_time)
     recorder = DemonstrationRecorder()
     for episode in tqdm(range(n_episodes), desc="tour demonstrations", disable=not progress_bar):
@@ -200,13 +221,10 @@ def collect_tour_demonstrations(env_factory: Callable[[], gym.Env], n_episodes: 
                 action = int(learner.predict(obs[None], deterministic=True, action_masks=mask[None])[0][0])
             next_obs, reward, terminated, truncated, info = env.step(action)
             done = terminated or truncated
-            if terminated:
-                next_mask = np.ones_like(mask)
-            else:  # after a truncation the wrapper reports the final choices in info
-                next_mask = info["action_masks"] if truncated else target_env.action_masks()
+            next_mask = _next_mask(target_env, mask, terminated, truncated, info)
             recorder.add(obs, next_obs, label, reward, terminated, truncated, mask, next_mask)
             obs, mask = next_obs, next_mask
-        recorder.end_episode({key: float(info[key]) for key in ("coverage", "path_length", "violations", "stranded")})
+        recorder.end_episode(_episode_summary(info))
     env.close()
     return recorder.build()
 
@@ -222,20 +240,17 @@ def collect_search_demonstrations(env_factory: Callable[[], gym.Env], model: Any
     (:meth:`~sb3_ecpp.discrete_sac.DiscreteSAC.pretrain_actor`), it makes the search's gain part of the plain walk:
     a policy improvement step that needs no teacher.
 
-    :param model: a DiscreteSAC (its actor's logits are sampled)
+    :param model: a DiscreteSAC (its actor's logits are sampled, as the search samples them: :func:`sampled_choice`)
     """
-    import torch as th
-
     if n_episodes < 1 or samples < 0 or not temperature > 0:
         raise ValueError(f"need n_episodes >= 1, samples >= 0 and temperature > 0, got {n_episodes}, {samples}, "
                          f"{temperature}")
     env = env_factory()
-    target_env = env
-    while not isinstance(target_env, TargetChoice):
-        if not hasattr(target_env, "env"):
-            raise TypeError(f"search demonstrations need a TargetChoice env, got {type(env).__name__}")
-        target_env = target_env.env
-    rng = np.random.default_rng(seed)
+    target_env = _target_choice(env, "search demonstrations")
+    logits = _logits_function(model)
+    if logits is None:
+        raise TypeError(f"search demonstrations sample a DiscreteSAC actor's logits; {type(model).__name__} has none")
+    sample = sampled_choice(logits, np.random.default_rng(seed), temperature)
     recorder = DemonstrationRecorder()
     for episode in tqdm(range(n_episodes), desc="search demonstrations", disable=not progress_bar):
         best: Optional[Tuple[float, List[tuple], Dict[str, float]]] = None
@@ -247,21 +262,13 @@ def collect_search_demonstrations(env_factory: Callable[[], gym.Env], model: Any
                 if attempt == 0:
                     action = int(model.predict(obs[None], deterministic=True, action_masks=mask[None])[0][0])
                 else:
-                    with th.no_grad():
-                        logits = model.actor.logits(th.as_tensor(obs[None], dtype=th.float32, device=model.device))
-                    logits = logits[0].cpu().numpy().astype(np.float64) / temperature
-                    logits[~mask.astype(bool)] = -np.inf
-                    probs = np.exp(logits - logits.max())
-                    action = int(rng.choice(len(probs), p=probs / probs.sum()))
+                    action = sample(obs, mask.astype(bool))
                 next_obs, reward, terminated, truncated, info = env.step(action)
                 done = terminated or truncated
-                if terminated:
-                    next_mask = np.ones_like(mask)
-                else:
-                    next_mask = info["action_masks"] if truncated else target_env.action_masks()
+                next_mask = _next_mask(target_env, mask, terminated, truncated, info)
                 steps.append((obs, next_obs, action, reward, terminated, truncated, mask, next_mask))
                 obs, mask = next_obs, next_mask
-            summary = {key: float(info[key]) for key in ("coverage", "path_length", "violations", "stranded")}
+            summary = _episode_summary(info)
             if summary["coverage"] >= 1.0 and not summary["stranded"] and (
                     best is None or summary["path_length"] < best[0]):
                 best = (summary["path_length"], steps, summary)
