@@ -7,7 +7,7 @@ robot's energy as a fifth plane, `--view egocentric` with the planes re-centred 
 `discrete_sac_classic.py`'s critic targets and explorations, each its own labelled run). A run stops after
 `--episodes` training episodes (600) or `--timesteps` env steps (300 000), whichever comes first; a resumed run
 obeys the bounds of the command that resumes it (`--timesteps 100000` ends it at 100 000 steps, a stated smaller
-budget). Everything is on disk as it goes, under
+budget; a run complete at a smaller budget than the command's goes on from its latest checkpoint to the larger one). Everything is on disk as it goes, under
 `runs/paper_system/<run>/`: checkpoints every `--eval-freq` steps (the latest with its replay buffer, the best on 5
 evaluation episodes) and `episodes.csv`, one row per training episode. Stop it at any moment (Ctrl-C, SIGTERM,
 `timeout`) and run the same command again: each run goes on from its latest checkpoint, finished runs are skipped.
@@ -90,14 +90,19 @@ def train(map_name: str, args: argparse.Namespace) -> None:
     out = RUNS / run_name(map_name, args)
     config_file = out / "config.yaml"
     status = (yaml.safe_load(config_file.read_text()) or {}).get("status") if config_file.exists() else None
-    if status == "complete":
+    latest = latest_checkpoint_set(out / CHECKPOINTS) if status is not None else None
+    if status == "complete" and not within_budget(out, latest, args):
         print(f"{out.name}: complete")
         if not (out / EVALUATION).exists():
             evaluate_best(out, peak_rss_gb=None)  # trained by an earlier process: its memory is not known here
         return
     log = EpisodeLogCallback(out / "episodes.csv")
     callbacks = [log, StopAtBudget(log, args.episodes, args.timesteps)]
-    if status in ("running", "interrupted") and latest_checkpoint_set(out / CHECKPOINTS) is not None:
+    if status == "complete":  # stopped by a smaller budget than this command's: it goes on to this one
+        print(f"{out.name}: complete below this command's budget; going on from its latest checkpoint")
+        (out / EVALUATION).unlink(missing_ok=True)  # of the weights that stopped there
+        resume_training(out, progress_bar=True, callbacks=callbacks, timesteps=args.timesteps)
+    elif status in ("running", "interrupted") and latest is not None:
         print(f"{out.name}: resuming from its latest checkpoint")
         resume_training(out, progress_bar=True, callbacks=callbacks)
     else:
@@ -110,6 +115,17 @@ def train(map_name: str, args: argparse.Namespace) -> None:
         print(f"{out.name}: training from scratch")
         train_model(config, out, progress_bar=True, callbacks=callbacks)
     evaluate_best(out, peak_rss_gb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6)
+
+
+def within_budget(out: Path, latest: Optional[Path], args: argparse.Namespace) -> bool:
+    """Whether a complete run stopped below this command's ``--episodes`` and ``--timesteps`` (an earlier command
+    gave it a smaller budget), so that it can go on from its latest checkpoint set."""
+    if latest is None or not (out / "episodes.csv").exists():
+        return False
+    with open(out / "episodes.csv") as f:
+        episodes = max(sum(1 for _ in f) - 1, 0)
+    step = int((yaml.safe_load((latest / "state.yaml").read_text()) or {}).get("step", 0))
+    return episodes < args.episodes and step < args.timesteps
 
 
 def evaluate_best(out: Path, peak_rss_gb: Optional[float]) -> Dict:

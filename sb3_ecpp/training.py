@@ -226,9 +226,11 @@ class TrainingInterrupted(Exception):
 
 def resume_training(out: Path, *, callbacks: Optional[List[BaseCallback]] = None,
                     tensorboard_log: Optional[str] = None, device: str = "auto", progress_bar: bool = False,
-                    trusted: bool = True) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
+                    trusted: bool = True, timesteps: Optional[int] = None) -> Tuple[BaseAlgorithm, Dict[str, Any]]:
     """
-    Continue an interrupted :func:`train_model` run in ``out`` to its total steps, from its latest checkpoint.
+    Continue an interrupted :func:`train_model` run in ``out`` to its total steps, from its latest checkpoint; or,
+    with ``timesteps``, any run (a complete one too) to that many steps in all, as SB3's
+    ``learn(reset_num_timesteps=False)`` goes on.
 
     The weights, optimisers, replay buffer, step count and best checkpoint so far are restored; the random
     generators' states are not (SB3 does not save them), so the continuation is not bit-identical to an
@@ -236,6 +238,8 @@ def resume_training(out: Path, *, callbacks: Optional[List[BaseCallback]] = None
 
     :param trusted: False: unpickle the checkpoint only if this user's sb3-ecpp wrote it (:mod:`sb3_ecpp.trust`),
         else raise :class:`~sb3_ecpp.trust.UntrustedFileError`
+    :param timesteps: the run's new total of env steps (None: the recorded one); the training goes on from the
+        latest checkpoint set, whose step must be below it
     """
     out = Path(out)
     config_file = out / "config.yaml"
@@ -247,18 +251,25 @@ def resume_training(out: Path, *, callbacks: Optional[List[BaseCallback]] = None
         raise ValueError(f"--resume {out}: config.yaml is not valid YAML ({error})") from None
     if not isinstance(recorded, dict) or "arguments" not in recorded:
         raise ValueError(f"--resume {out}: config.yaml holds no run arguments (written by an older version?)")
-    if recorded.get("status") == "complete":
-        raise ValueError(f"--resume {out}: that run is complete ({recorded['arguments']['timesteps']} steps)")
+    if recorded.get("status") == "complete" and timesteps is None:
+        raise ValueError(f"--resume {out}: that run is complete ({recorded['arguments']['timesteps']} steps); "
+                         "give a larger total of timesteps to go on")
     latest = latest_checkpoint_set(out / CHECKPOINTS)
     if latest is None:
         raise FileNotFoundError(f"--resume {out}: no checkpoint yet (the run stopped before its first one); "
                                 "start it again")
+    if timesteps is not None:
+        done = int((yaml.safe_load((latest / "state.yaml").read_text()) or {}).get("step", 0))
+        if int(timesteps) <= done:
+            raise ValueError(f"timesteps={timesteps}: the run in {out} has done {done} steps already; give more")
     for file in (latest / "model.zip", latest / "replay_buffer.pkl", out / CHECKPOINTS / "best_model.zip"):
         if file.exists():
             if file.suffix == ".zip":
                 check_model_zip(file)
             check_trusted(file, trusted, "replay buffer" if file.suffix == ".pkl" else "checkpoint")
     config = TrainConfig.from_arguments(recorded["arguments"])
+    if timesteps is not None:
+        config = config.replace(timesteps=int(timesteps))
     factory = config.make_env()
     loaded = load_latest(out / CHECKPOINTS, ALGORITHMS[config.algo], make_vec_env(factory, n_envs=1, seed=config.seed),
                          device=device, tensorboard_log=tensorboard_log)

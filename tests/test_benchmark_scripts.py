@@ -64,6 +64,24 @@ def test_paper_system_names_each_change_and_keeps_the_old_run_names(monkeypatch)
     assert "munchausen_critic_layer_norm" not in variants
 
 
+def test_paper_system_goes_on_with_a_complete_run_only_below_the_commands_budget(tmp_path, monkeypatch):
+    """A run complete at 3 episodes and 500 steps (an earlier command's budget) goes on under a larger one."""
+    import argparse
+
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import paper_system
+
+    latest = tmp_path / "checkpoints" / "step-000000000500"
+    latest.mkdir(parents=True)
+    (latest / "state.yaml").write_text("step: 500\n")
+    (tmp_path / "episodes.csv").write_text("timestep,episode\n100,1\n300,2\n480,3\n")
+    budget = lambda episodes, timesteps: argparse.Namespace(episodes=episodes, timesteps=timesteps)  # noqa: E731
+    assert paper_system.within_budget(tmp_path, latest, budget(600, 1000))
+    assert not paper_system.within_budget(tmp_path, latest, budget(3, 1000))  # its episodes are done
+    assert not paper_system.within_budget(tmp_path, latest, budget(600, 500))  # its steps are done
+    assert not paper_system.within_budget(tmp_path, None, budget(600, 1000))  # no checkpoint to go on from
+
+
 def test_classic_benchmark_refuses_a_ratio_that_is_neither_a_number_nor_a_schedule():
     result = subprocess.run([sys.executable, "discrete_sac_classic.py", "--target-entropy-ratio", "0.1", "lin_0.5_x"],
                             cwd=BENCHMARKS, capture_output=True, text=True, timeout=120)

@@ -254,3 +254,28 @@ def test_a_plan_killed_while_writing_any_route_file_leaves_the_previous_route(tm
     assert again.returncode == 0, again.stderr[-2000:]
     assert (out / "summary.txt").read_bytes() != before["summary.txt"]  # the new route, whole
     assert sorted(p.name for p in tmp_path.iterdir()) == ["child.py", "plan"]  # and what killed writers left is gone
+
+
+def test_a_complete_run_goes_on_to_a_larger_total_and_refuses_a_smaller_one(tmp_path):
+    import csv
+
+    from sb3_ecpp.callbacks import EpisodeLogCallback
+    from sb3_ecpp.recipe import TrainConfig
+    from sb3_ecpp.training import resume_training, train_model
+
+    log = tmp_path / "episodes.csv"
+    out = tmp_path / "run"
+    env = {"map": "paper_example", "max_steps": 30}
+    train_model(TrainConfig.bare("discrete_sac", env=env, timesteps=200, eval_freq=100), out,
+                callbacks=[EpisodeLogCallback(log)])
+    first = list(csv.DictReader(open(log)))
+    with pytest.raises(ValueError, match="complete"):
+        resume_training(out)  # without a new total there is nothing to do
+    with pytest.raises(ValueError, match="timesteps=150"):
+        resume_training(out, timesteps=150)
+    model, summary = resume_training(out, callbacks=[EpisodeLogCallback(log)], timesteps=400)
+    assert model.num_timesteps == 400 and summary["timesteps"] == 400
+    recorded = yaml.safe_load((out / "config.yaml").read_text())
+    assert recorded["status"] == "complete" and recorded["arguments"]["timesteps"] == 400
+    rows = list(csv.DictReader(open(log)))
+    assert len(rows) > len(first) and int(rows[-1]["timestep"]) > 200
