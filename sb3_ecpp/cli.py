@@ -21,6 +21,8 @@ RECIPE = PRESETS["recipe"]
 #: greedy episode, the recipe's best checkpoint is found by then on Maps 1-3 (the ``best_step`` column of
 #: benchmarks/results/paper_comparison_demonstrations_runs.csv), so a longer run changes nothing in the table.
 COMPARE_TIMESTEPS = 6_000
+#: ``sb3-ecpp train``'s default ``--timesteps``.
+TRAIN_TIMESTEPS = 30_000
 
 
 def _number(kind: type, low: Optional[float] = None, strict: bool = False, name: str = "",
@@ -98,9 +100,11 @@ def _add_env_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=COUNT, default=0, help="random seed (default: 0)")
 
 
-def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int) -> None:
-    parser.add_argument("--timesteps", type=TIMESTEPS, default=timesteps,
-                        help=f"training env steps (default: {timesteps})")
+def _add_training_arguments(parser: argparse.ArgumentParser, timesteps: int, resumable: bool = False) -> None:
+    # a resumable command leaves the default to the command, so that --resume can tell a given --timesteps
+    parser.add_argument("--timesteps", type=TIMESTEPS, default=None if resumable else timesteps,
+                        help=f"training env steps (default: {timesteps}"
+                             + ("; with --resume, the run's new total" if resumable else "") + ")")
     parser.add_argument("--view", choices=["egocentric", "global"], default=None,
                         help="what the policy sees: 'egocentric' a 9x9 window centred on the robot, 'global' the "
                              "whole field as in the paper (default: egocentric; global with --paper-settings)")
@@ -228,11 +232,14 @@ def train(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     _tensorboard_hint(args.tensorboard_log)
+    if args.timesteps is None and not args.resume:
+        args.timesteps = TRAIN_TIMESTEPS
     if args.resume:
         from sb3_ecpp.training import resume_training
 
         model, config = resume_training(out, device=args.device, progress_bar=True,
-                                        tensorboard_log=args.tensorboard_log, trusted=args.trust_model)
+                                        tensorboard_log=args.tensorboard_log, trusted=args.trust_model,
+                                        timesteps=args.timesteps)
         args.algo, args.timesteps = config["algo"], config["timesteps"]
         env_kwargs = config["arguments"]["env_kwargs"]
     else:
@@ -605,12 +612,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--algo", default="discrete_sac", choices=["discrete_sac", "dqn", "qrdqn", "ppo", "maskable_ppo"],
                    help="algorithm (default: discrete_sac); dqn, qrdqn and ppo train behind a SafetyShield")
     _add_env_arguments(p)
-    _add_training_arguments(p, 30_000)
+    _add_training_arguments(p, TRAIN_TIMESTEPS, resumable=True)
     p.add_argument("--eval-episodes", type=EPISODES, default=5, help="evaluation episodes after training (default: 5)")
     p.add_argument("--out", default="ecpp_output/train", help="output folder (default: ecpp_output/train)")
     p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
     p.add_argument("--resume", metavar="DIR", default=None,
-                   help="continue the interrupted run in DIR (its --out) to its total steps, with its own settings")
+                   help="continue the interrupted run in DIR (its --out) to its total steps, with its own settings; "
+                        "with --timesteps N, any run there (a complete one too) to N steps in all")
     _add_trust_argument(p)
     p.set_defaults(func=train)
 

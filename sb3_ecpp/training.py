@@ -253,7 +253,7 @@ def resume_training(out: Path, *, callbacks: Optional[List[BaseCallback]] = None
         raise ValueError(f"--resume {out}: config.yaml holds no run arguments (written by an older version?)")
     if recorded.get("status") == "complete" and timesteps is None:
         raise ValueError(f"--resume {out}: that run is complete ({recorded['arguments']['timesteps']} steps); "
-                         "give a larger total of timesteps to go on")
+                         "give a larger total (--timesteps N, timesteps=N) to go on")
     latest = latest_checkpoint_set(out / CHECKPOINTS)
     if latest is None:
         raise FileNotFoundError(f"--resume {out}: no checkpoint yet (the run stopped before its first one); "
@@ -261,7 +261,7 @@ def resume_training(out: Path, *, callbacks: Optional[List[BaseCallback]] = None
     if timesteps is not None:
         done = int((yaml.safe_load((latest / "state.yaml").read_text()) or {}).get("step", 0))
         if int(timesteps) <= done:
-            raise ValueError(f"timesteps={timesteps}: the run in {out} has done {done} steps already; give more")
+            raise ValueError(f"--timesteps {timesteps}: the run in {out} has done {done} steps already; give more")
     for file in (latest / "model.zip", latest / "replay_buffer.pkl", out / CHECKPOINTS / "best_model.zip"):
         if file.exists():
             if file.suffix == ".zip":

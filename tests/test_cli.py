@@ -294,7 +294,12 @@ def test_train_interrupted_after_its_first_checkpoint_keeps_it_and_resumes(tmp_p
     assert config["status"] == "complete" and (out / "model.zip").exists()
     again = subprocess.run([sys.executable, "-m", "sb3_ecpp.cli", "train", "--resume", str(out)],
                            capture_output=True, text=True, timeout=60)
-    assert again.returncode == 2 and "that run is complete" in again.stderr
+    assert again.returncode == 2 and "that run is complete" in again.stderr and "--timesteps N" in again.stderr
+    longer = subprocess.run([sys.executable, "-m", "sb3_ecpp.cli", "train", "--resume", str(out), "--timesteps", "3500"],
+                            capture_output=True, text=True, timeout=400)
+    assert longer.returncode == 0, longer.stderr[-2000:]
+    assert "Trained discrete_sac for 3500 steps" in longer.stdout
+    assert yaml.safe_load((out / "config.yaml").read_text())["arguments"]["timesteps"] == 3500
 
 
 def test_tune_checks_the_map_and_the_overrides_before_any_trial(tmp_path, capsys):

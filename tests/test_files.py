@@ -271,7 +271,7 @@ def test_a_complete_run_goes_on_to_a_larger_total_and_refuses_a_smaller_one(tmp_
     first = list(csv.DictReader(open(log)))
     with pytest.raises(ValueError, match="complete"):
         resume_training(out)  # without a new total there is nothing to do
-    with pytest.raises(ValueError, match="timesteps=150"):
+    with pytest.raises(ValueError, match="--timesteps 150"):
         resume_training(out, timesteps=150)
     model, summary = resume_training(out, callbacks=[EpisodeLogCallback(log)], timesteps=400)
     assert model.num_timesteps == 400 and summary["timesteps"] == 400
