@@ -8,8 +8,9 @@ robot's energy as a fifth plane, `--view egocentric` with the planes re-centred 
 `--episodes` training episodes (600) or `--timesteps` env steps (300 000), whichever comes first; a resumed run
 obeys the bounds of the command that resumes it (`--timesteps 100000` ends it at 100 000 steps, a stated smaller
 budget; a run complete at a smaller budget than the command's goes on from its latest checkpoint to the larger
-one). Everything is on disk as it goes, under `runs/paper_system/<run>/`: checkpoints every `--eval-freq` steps (the latest with its replay buffer, the best on 5
-evaluation episodes) and `episodes.csv`, one row per training episode. Stop it at any moment (Ctrl-C, SIGTERM,
+one). Everything is on disk as it goes, under `runs/paper_system/<run>/`: checkpoints every `--eval-freq` steps
+(the latest with its replay buffer, the best on 5 evaluation episodes) and `episodes.csv`, one row per training
+episode. Stop it at any moment (Ctrl-C, SIGTERM,
 `timeout`) and run the same command again: each run goes on from its latest checkpoint, finished runs are skipped.
 
 `--report` writes `results/paper_system.{md,csv,png}` from what is on disk: per run the episodes and steps so far,
