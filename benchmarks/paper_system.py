@@ -44,6 +44,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from _common import RESULTS, write_results
 from sb3_ecpp.callbacks import EpisodeLogCallback
+from sb3_ecpp.checkpoints import checkpoint_state
 from sb3_ecpp.paper import TABLE3
 from sb3_ecpp.files import latest_checkpoint_set
 from sb3_ecpp.recipe import PRESETS
@@ -125,7 +126,7 @@ def within_budget(out: Path, latest: Optional[Path], args: argparse.Namespace) -
         return False
     with open(out / "episodes.csv") as f:
         episodes = max(sum(1 for _ in f) - 1, 0)
-    step = int((yaml.safe_load((latest / "state.yaml").read_text()) or {}).get("step", 0))
+    step = int(checkpoint_state(latest).get("step", 0))
     return episodes < args.episodes and step < args.timesteps
 
 
@@ -158,7 +159,7 @@ def run_rows(folder: Path) -> Optional[Tuple[Dict, List[Dict]]]:
     config = yaml.safe_load((folder / "config.yaml").read_text()) or {}
     latest = latest_checkpoint_set(folder / CHECKPOINTS)
     seconds = (config.get("train_seconds") if config.get("status") == "complete" else
-               (yaml.safe_load((latest / "state.yaml").read_text()) or {}).get("train_seconds") if latest else None)
+               checkpoint_state(latest).get("train_seconds") if latest else None)
     arguments = config.get("arguments") or {}
     paper = TABLE3.get((arguments.get("env_kwargs") or {}).get("map", ""), {}).get("discrete_sac", ("", "", "", ""))
     best = yaml.safe_load((folder / EVALUATION).read_text()) if (folder / EVALUATION).exists() else {}

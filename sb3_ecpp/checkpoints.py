@@ -140,6 +140,11 @@ class StopOnSignal(BaseCallback):
         return self.requested is None
 
 
+def checkpoint_state(checkpoint_set: Path) -> Dict[str, Any]:
+    """What a checkpoint set's ``state.yaml`` holds (``step``, ``train_seconds``, ...)."""
+    return yaml.safe_load((Path(checkpoint_set) / "state.yaml").read_text()) or {}
+
+
 def load_latest(folder: Path, algo: Type[BaseAlgorithm], env: Any, device: str = "auto",
                 tensorboard_log: Optional[str] = None) -> Optional[Tuple[BaseAlgorithm, Dict[str, Any]]]:
     """
@@ -155,4 +160,4 @@ def load_latest(folder: Path, algo: Type[BaseAlgorithm], env: Any, device: str =
     model = algo.load(latest / "model.zip", env=env, device=device, tensorboard_log=tensorboard_log)
     if hasattr(model, "load_replay_buffer") and (latest / "replay_buffer.pkl").exists():
         model.load_replay_buffer(latest / "replay_buffer.pkl")
-    return model, yaml.safe_load((latest / "state.yaml").read_text()) or {}
+    return model, checkpoint_state(latest)

@@ -16,7 +16,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 
 from sb3_ecpp.callbacks import CoverageEvalCallback, CoverageMetricsCallback
-from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
+from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, checkpoint_state, load_latest
 from sb3_ecpp.planners.demonstrator import collect_demonstrations
 from sb3_ecpp.discrete_sac import DiscreteSAC
 from sb3_ecpp.files import atomic_write_text, latest_checkpoint_set
@@ -259,7 +259,7 @@ def resume_training(out: Path, *, callbacks: Optional[List[BaseCallback]] = None
         raise FileNotFoundError(f"--resume {out}: no checkpoint yet (the run stopped before its first one); "
                                 "start it again")
     if timesteps is not None:
-        done = int((yaml.safe_load((latest / "state.yaml").read_text()) or {}).get("step", 0))
+        done = int(checkpoint_state(latest).get("step", 0))
         if int(timesteps) <= done:
             raise ValueError(f"--timesteps {timesteps}: the run in {out} has done {done} steps already; give more")
     for file in (latest / "model.zip", latest / "replay_buffer.pkl", out / CHECKPOINTS / "best_model.zip"):

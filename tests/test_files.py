@@ -256,19 +256,13 @@ def test_a_plan_killed_while_writing_any_route_file_leaves_the_previous_route(tm
     assert sorted(p.name for p in tmp_path.iterdir()) == ["child.py", "plan"]  # and what killed writers left is gone
 
 
-def test_a_complete_run_goes_on_to_a_larger_total_and_refuses_a_smaller_one(tmp_path):
+def test_a_complete_run_goes_on_to_a_larger_total_and_refuses_a_smaller_one(logged_run):
     import csv
 
     from sb3_ecpp.callbacks import EpisodeLogCallback
-    from sb3_ecpp.recipe import TrainConfig
-    from sb3_ecpp.training import resume_training, train_model
+    from sb3_ecpp.training import resume_training
 
-    log = tmp_path / "episodes.csv"
-    out = tmp_path / "run"
-    env = {"map": "paper_example", "max_steps": 30}
-    train_model(TrainConfig.bare("discrete_sac", env=env, timesteps=200, eval_freq=100), out,
-                callbacks=[EpisodeLogCallback(log)])
-    first = list(csv.DictReader(open(log)))
+    out, log, first = logged_run
     with pytest.raises(ValueError, match="complete"):
         resume_training(out)  # without a new total there is nothing to do
     with pytest.raises(ValueError, match="--timesteps 150"):

@@ -27,18 +27,13 @@ def test_tensorboard_scalars_of_a_short_run(tmp_path):
     assert all(0.0 < value <= 1.0 for value in coverage)
 
 
-def test_episode_log_appends_each_training_episode_and_goes_on_after_a_resume(tmp_path):
+def test_episode_log_appends_each_training_episode_and_goes_on_after_a_resume(logged_run):
     import csv
 
     from sb3_ecpp.callbacks import EpisodeLogCallback
     from sb3_ecpp.training import resume_training
 
-    log = tmp_path / "episodes.csv"
-    out = tmp_path / "run"
-    env = {"map": "paper_example", "max_steps": 30}
-    train_model(TrainConfig.bare("discrete_sac", env=env, timesteps=200, eval_freq=100), out,
-                callbacks=[EpisodeLogCallback(log)])
-    first = list(csv.DictReader(open(log)))
+    out, log, first = logged_run
     assert len(first) >= 6 and [int(r["episode"]) for r in first] == list(range(1, len(first) + 1))
     assert all(0 < int(r["length"]) <= 30 and 0 <= float(r["coverage"]) <= 1 for r in first)
     import yaml
