@@ -116,6 +116,10 @@ VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centre
             "munchausen_low_start_temperature": dict(munchausen_coef=0.9, ent_coef="auto_0.01"),
             "critic_layer_norm": dict(policy_kwargs=dict(critic_layer_norm=True)),
             "munchausen_critic_layer_norm": dict(munchausen_coef=0.9, policy_kwargs=dict(critic_layer_norm=True)),
+            # and three-step returns: a reward reaches the critics' estimate of the states three steps before it in
+            # one update (LunarLander's slow seeds hover for hundreds of steps before the landing pays)
+            "munchausen_critic_layer_norm_3_step": dict(munchausen_coef=0.9, n_steps=3,
+                                                        policy_kwargs=dict(critic_layer_norm=True)),
             "epsilon_greedy": dict(exploration="epsilon_greedy"),
             "munchausen_epsilon_greedy": dict(munchausen_coef=0.9, exploration="epsilon_greedy"),
             "centred_epsilon_greedy": dict(critic_entropy="centred", exploration="epsilon_greedy"),
