@@ -338,7 +338,8 @@ def summarize(raw: List[Dict[str, str]]) -> List[Dict[str, Any]]:
         dqn = [float(r["final_return"]) for r in raw if r["task"] == task and r["algo"] == "dqn"]
         labels = sorted({method_label(r) for r in raw if r["task"] == task}, key=lambda a: (a == "dqn", a))
         for label in labels:
-            runs = [r for r in raw if r["task"] == task and method_label(r) == label]
+            runs = sorted((r for r in raw if r["task"] == task and method_label(r) == label),
+                          key=lambda r: int(r["seed"]))
             scores = np.array([float(r["final_return"]) for r in runs])
             low, high = SCORE_RANGES[task]
             row = dict(task=task, algo=label, seeds=len(runs), timesteps=runs[0]["timesteps"],
@@ -478,9 +479,9 @@ def main() -> None:
                "best_train_per_seed", "wall_s", "steps_per_s", "target", "no_collapse"]
     notes = f"""
 Per (task, algorithm): mean ± std (the population std, ddof 0) over seeds of the final score (10 deterministic
-evaluation episodes), the seeds' scores, each seed's score with the policy acting stochastically (DiscreteSAC
-sampling from its policy, DQN and QR-DQN epsilon-greedy at their final exploration rate; 10 episodes, env seeded
-20000 + seed), its best training-episode return (`-`: a run from before the benchmark recorded these two; the runs
+evaluation episodes), the seeds' scores (seed 0 first), each seed's score with the policy acting stochastically
+(DiscreteSAC sampling from its policy, DQN and QR-DQN epsilon-greedy at their final exploration rate; 10 episodes,
+env seeded 20000 + seed), its best training-episode return (`-`: a run from before the benchmark recorded these two; the runs
 CSV also has the number of training episodes, the mean of the last 100 and `train_curve`, the mean return of the
 training episodes that ended in each tenth of the steps), wall seconds and env steps per second of training on one
 core (torch on 1 thread; {os.cpu_count()} cores, other jobs may have run beside it). The machine named above is
