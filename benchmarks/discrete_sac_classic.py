@@ -481,12 +481,12 @@ def main() -> None:
 Per (task, algorithm): mean ± std (the population std, ddof 0) over seeds of the final score (10 deterministic
 evaluation episodes), the seeds' scores (seed 0 first), each seed's score with the policy acting stochastically
 (DiscreteSAC sampling from its policy, DQN and QR-DQN epsilon-greedy at their final exploration rate; 10 episodes,
-env seeded 20000 + seed), its best training-episode return (`-`: a run from before the benchmark recorded these two; the runs
-CSV also has the number of training episodes, the mean of the last 100 and `train_curve`, the mean return of the
-training episodes that ended in each tenth of the steps), wall seconds and env steps per second of training on one
-core (torch on 1 thread; {os.cpu_count()} cores, other jobs may have run beside it). The machine named above is
-the one this table was written on: rows run before 2026-12-21 ran on an Intel Xeon @ 2.00GHz, later ones on an AMD
-EPYC, both with 2 cores.
+env seeded 20000 + seed), its best training-episode return (`-`: a run from before the benchmark recorded these
+two; the runs CSV also has the number of training episodes, the mean of the last 100 and `train_curve`, the mean
+return of the training episodes that ended in each tenth of the steps), wall seconds and env steps per second of
+training on one core (torch on 1 thread; {os.cpu_count()} cores, other jobs may have run beside it). The machine
+named above is the one this table was written on: rows run before 2026-12-21 ran on an Intel Xeon @ 2.00GHz,
+later ones on an AMD EPYC, both with 2 cores.
 DQN and QR-DQN: the RL Zoo's hyperparameters of each task (`rl_zoo3/hyperparams/`).
 DiscreteSAC (`zoo_dqn`): the task's DQN Zoo entry for the settings both have, `{SHARED_WITH_DQN}`, its own defaults
 otherwise; (`fixed`): `{DISCRETE_SAC}` with the Zoo's gamma; each with the `target_entropy_ratio` its row names.
