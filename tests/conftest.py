@@ -31,4 +31,5 @@ def logged_run(tmp_path):
     env = {"map": "paper_example", "max_steps": 30}
     train_model(TrainConfig.bare("discrete_sac", env=env, timesteps=200, eval_freq=100), out,
                 callbacks=[EpisodeLogCallback(log)])
-    return out, log, list(csv.DictReader(open(log)))
+    with open(log) as f:
+        return out, log, list(csv.DictReader(f))
