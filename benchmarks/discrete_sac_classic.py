@@ -120,6 +120,10 @@ VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centre
             # one update (LunarLander's slow seeds hover for hundreds of steps before the landing pays)
             "munchausen_critic_layer_norm_3_step": dict(munchausen_coef=0.9, n_steps=3,
                                                         policy_kwargs=dict(critic_layer_norm=True)),
+            # and DQN's exploration instead of the actor's: the critics' greedy action or, with DQN's falling
+            # epsilon, a drawn one (the seeds these critics lose on LunarLander never land: they hover)
+            "munchausen_critic_layer_norm_epsilon_greedy": dict(munchausen_coef=0.9, exploration="epsilon_greedy",
+                                                                policy_kwargs=dict(critic_layer_norm=True)),
             "epsilon_greedy": dict(exploration="epsilon_greedy"),
             "munchausen_epsilon_greedy": dict(munchausen_coef=0.9, exploration="epsilon_greedy"),
             "centred_epsilon_greedy": dict(critic_entropy="centred", exploration="epsilon_greedy"),
