@@ -383,6 +383,46 @@ def targets_by_variant(rows: List[Dict[str, Any]], seeds: int = 5) -> str:
     return "\n".join(lines)
 
 
+def plot_training_curves(raw: List[Dict[str, str]], path: Path) -> Dict[str, List[str]]:
+    """Per task, the training curve (``train_curve``: the mean return of the training episodes that ended in each
+    tenth of the steps) of every seed of the task's :data:`ZOO_CHOICES` entry, and of DQN's seeds that have one;
+    returns the runs drawn per task, as ``algo seed``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tasks = list(ZOO_CHOICES)
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.0 * len(tasks), 3.2), squeeze=False)
+    drawn: Dict[str, List[str]] = {task: [] for task in tasks}
+    for ax, task in zip(axes[0], tasks):
+        chosen = f"zoo_dqn/{ZOO_CHOICES[task]}"
+        for run in sorted((r for r in raw if r["task"] == task and r["train_curve"]), key=lambda r: int(r["seed"])):
+            if run["algo"] == "discrete_sac" and run["settings"] == chosen and run["target_entropy_ratio"] == "0.1":
+                style, label = dict(color="C0", lw=1.2), "DiscreteSAC (the Zoo file's entry)"
+            elif run["algo"] == "dqn":
+                style, label = dict(color="C1", lw=1.2, ls="--"), "DQN (RL Zoo)"
+            else:
+                continue
+            parts = run["train_curve"].split(" / ")
+            steps = (np.arange(len(parts)) + 0.5) * int(run["timesteps"]) / len(parts)
+            values = np.array([float(v) if v != "-" else np.nan for v in parts])
+            ax.plot(steps, values, marker=".", ms=3, label=label, **style)
+            drawn[task].append(f"{run['algo']} {run['seed']}")
+            ax.annotate(f"s{run['seed']}", (steps[-1], values[-1]), fontsize=6, color=style["color"])
+        handles, labels = ax.get_legend_handles_labels()
+        unique = dict(zip(labels, handles))
+        ax.legend(unique.values(), unique.keys(), fontsize=7)
+        ax.set_title(f"{task}\n{ZOO_CHOICES[task]}", fontsize=8)
+        ax.set_xlabel("env steps", fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[0][0].set_ylabel("training episodes' return", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return drawn
+
+
 def read_runs(runs_file: Path) -> List[Dict[str, str]]:
     """The finished runs; a file written before a column was added is rewritten with it (empty in the old rows)."""
     if not runs_file.exists():
@@ -496,7 +536,9 @@ DiscreteSAC (`zoo_dqn`): the task's DQN Zoo entry for the settings both have, `{
 otherwise; (`fixed`): `{DISCRETE_SAC}` with the Zoo's gamma; each with the `target_entropy_ratio` its row names.
 `target`: DiscreteSAC's and QR-DQN's mean against DQN's mean - 5 % of the task's score range `{SCORE_RANGES}`;
 `no_collapse`: their worst seed against DQN's worst seed - 10 % of that range.
-Per-run rows: `discrete_sac_classic_runs.csv`.
+Per-run rows: `discrete_sac_classic_runs.csv`. `discrete_sac_classic.png`: per task, the training curves of the
+entry `zoo_configs/discrete_sac_classic.yml` gives DiscreteSAC (every seed) and of DQN (the seeds run since the
+benchmark records them).
 """
     rows = summarize(raw)
     notes += f"""
@@ -504,6 +546,7 @@ Both targets per DiscreteSAC setting and task (the issue's bar is 5 seeds on eve
 
 {targets_by_variant(rows)}
 """
+    plot_training_curves(raw, RESULTS / "discrete_sac_classic.png")
     print(write_results("discrete_sac_classic", "DiscreteSAC, DQN and QR-DQN on classic discrete tasks",
                         rows, columns, notes))
 

@@ -179,6 +179,22 @@ def test_training_curve_averages_the_episodes_ending_in_each_tenth(monkeypatch):
     assert classic.training_columns([], 100)["train_curve"] == ""
 
 
+def test_classic_curves_draw_the_zoo_files_entry_and_dqn_only(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import discrete_sac_classic as classic
+
+    curve = " / ".join(["-50", "-"] + ["100"] * 8)
+    row = dict(task="Acrobot-v1", algo="discrete_sac", target_entropy_ratio="0.1", timesteps="1000", train_curve=curve)
+    chosen = f"zoo_dqn/{classic.ZOO_CHOICES['Acrobot-v1']}"
+    raw = [dict(row, settings=chosen, seed="1"), dict(row, settings=chosen, seed="0"),
+           dict(row, settings="zoo_dqn/soft", seed="0"),  # not the Zoo file's entry
+           dict(row, settings=chosen, seed="2", train_curve=""),  # a run from before curves were recorded
+           dict(row, algo="dqn", target_entropy_ratio="", settings="zoo", seed="3")]
+    drawn = classic.plot_training_curves(raw, tmp_path / "curves.png")
+    assert drawn["Acrobot-v1"] == ["discrete_sac 0", "discrete_sac 1", "dqn 3"]
+    assert drawn["CartPole-v1"] == [] and (tmp_path / "curves.png").stat().st_size > 0
+
+
 def test_stability_benchmark_run_resumes_from_its_checkpoint_set_and_reports(tmp_path, monkeypatch, capsys):
     monkeypatch.syspath_prepend(str(BENCHMARKS))
     import discrete_sac_stability as stability
