@@ -145,7 +145,7 @@ DQN_EXPLORATION = ("exploration_fraction", "exploration_initial_eps", "explorati
 #: `results/discrete_sac_classic.md` puts closest to DQN's bars: what `--write-zoo-config` writes.
 ZOO_CHOICES = {"CartPole-v1": "centred_epsilon_greedy_buffer_100k", "Acrobot-v1": "centred_epsilon_greedy_buffer_100k",
                "MountainCar-v0": "centred_epsilon_greedy_buffer_100k_mean_q",
-               "LunarLander-v3": "munchausen_critic_layer_norm"}
+               "LunarLander-v3": "munchausen_critic_layer_norm_epsilon_greedy"}
 #: The per-task file `--write-zoo-config` writes, for `python -m sb3_ecpp.zoo train --algo discrete_sac`.
 ZOO_CONFIG = Path(__file__).resolve().parent.parent / "zoo_configs" / "discrete_sac_classic.yml"
 

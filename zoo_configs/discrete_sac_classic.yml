@@ -4,7 +4,7 @@
 #   CartPole-v1: centred_epsilon_greedy_buffer_100k
 #   Acrobot-v1: centred_epsilon_greedy_buffer_100k
 #   MountainCar-v0: centred_epsilon_greedy_buffer_100k_mean_q
-#   LunarLander-v3: munchausen_critic_layer_norm
+#   LunarLander-v3: munchausen_critic_layer_norm_epsilon_greedy
 # ). Written by `python benchmarks/discrete_sac_classic.py --write-zoo-config`; a test fails if it drifts.
 # Run: python -m sb3_ecpp.zoo train --algo discrete_sac --env CartPole-v1 --conf-file zoo_configs/discrete_sac_classic.yml
 
@@ -67,6 +67,9 @@ LunarLander-v3:
   gamma: 0.99
   train_freq: 4
   gradient_steps: -1
+  exploration_fraction: 0.12
+  exploration_final_eps: 0.1
   munchausen_coef: 0.9
+  exploration: epsilon_greedy
   policy_kwargs: dict(net_arch=[256, 256], critic_layer_norm=True)
   target_entropy_ratio: 0.1
