@@ -396,9 +396,10 @@ def plot_training_curves(raw: List[Dict[str, str]], path: Path) -> Dict[str, Lis
     fig, axes = plt.subplots(1, len(tasks), figsize=(4.0 * len(tasks), 3.2), squeeze=False)
     drawn: Dict[str, List[str]] = {task: [] for task in tasks}
     for ax, task in zip(axes[0], tasks):
-        chosen = f"zoo_dqn/{ZOO_CHOICES[task]}"
+        chosen = method_label(dict(algo="discrete_sac", target_entropy_ratio=str(DEFAULT_RATIO),
+                                   settings=f"zoo_dqn/{ZOO_CHOICES[task]}"))  # the ratio zoo_entry writes
         for run in sorted((r for r in raw if r["task"] == task and r["train_curve"]), key=lambda r: int(r["seed"])):
-            if run["algo"] == "discrete_sac" and run["settings"] == chosen and run["target_entropy_ratio"] == "0.1":
+            if method_label(run) == chosen:
                 style, label = dict(color="C0", lw=1.2), "DiscreteSAC (the Zoo file's entry)"
             elif run["algo"] == "dqn":
                 style, label = dict(color="C1", lw=1.2, ls="--"), "DQN (RL Zoo)"
