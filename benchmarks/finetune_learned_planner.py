@@ -60,6 +60,10 @@ from sb3_ecpp.planners.learned.training import (
 )
 from sb3_ecpp.trust import write_signed
 
+#: The network options of a ``--dsac-variant`` that change only the critics, which the clone does not train: the
+#: clone's actor loads into a model with them
+CRITIC_ONLY = {"critic_layer_norm"}
+
 #: Validation fields: generator seeds from here on (beat_greedy's test fields start at 10 000)
 VALIDATION_SEED = 20_000
 VALIDATION_E_MAX = 40.0
@@ -133,7 +137,10 @@ class ValidationWalks(BaseCallback):
 
 def build(args: argparse.Namespace, env: Any) -> DiscreteSAC:
     """A new DiscreteSAC with the learned planner's settings and the flags' changes, holding the clone's weights."""
-    settings: Dict[str, Any] = {**LEARNED_PLANNER_HYPERPARAMETERS, **VARIANTS[args.dsac_variant]}
+    variant = dict(VARIANTS[args.dsac_variant])
+    critic_kwargs = variant.pop("policy_kwargs", {})
+    settings: Dict[str, Any] = {**LEARNED_PLANNER_HYPERPARAMETERS, **variant}
+    settings["policy_kwargs"] = {**LEARNED_PLANNER_HYPERPARAMETERS["policy_kwargs"], **critic_kwargs}
     for flag in ("actor_learning_starts", "ent_coef", "learning_rate", "critic_learning_rate", "bc_coef",
                  "learning_starts", "train_freq"):
         value = getattr(args, flag)
@@ -143,7 +150,10 @@ def build(args: argparse.Namespace, env: Any) -> DiscreteSAC:
         settings["critic_learning_rate"] = LEARNED_PLANNER_HYPERPARAMETERS["learning_rate"]
     model = DiscreteSAC("MlpPolicy", env, seed=args.seed, **settings)
     cloned = LearnedPlanner(args.start, EnergyCoverageEnv(map="map1")).model
-    model.policy.load_state_dict(cloned.policy.state_dict())
+    if critic_kwargs:  # cloning fits the actor only, so the clone's critics are untrained: these start afresh
+        model.actor.load_state_dict(cloned.actor.state_dict())
+    else:
+        model.policy.load_state_dict(cloned.policy.state_dict())
     return model
 
 
@@ -228,7 +238,8 @@ def main() -> None:
     parser.add_argument("--demonstrations", type=int, default=800,
                         help="tour-guide episodes for the replay buffer and the cloning term (default 800)")
     parser.add_argument("--demonstrations-dir", default=str(RUNS / "learned_planner" / "demonstrations"))
-    parser.add_argument("--dsac-variant", choices=sorted(v for v in VARIANTS if "policy_kwargs" not in VARIANTS[v]),
+    parser.add_argument("--dsac-variant", choices=sorted(v for v in VARIANTS
+                                                         if set(VARIANTS[v].get("policy_kwargs", {})) <= CRITIC_ONLY),
                         default="soft", metavar="VARIANT", help="a critic target / exploration of "
                         "discrete_sac_classic.py (default soft)")
     parser.add_argument("--actor-learning-starts", type=int, help="DiscreteSAC(actor_learning_starts=...)")
