@@ -137,6 +137,9 @@ VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centre
                                                               buffer_size=100_000, target_q="mean"),
             "centred_munchausen_epsilon_greedy": dict(critic_entropy="centred", munchausen_coef=0.9,
                                                       exploration="epsilon_greedy")}
+#: The network options of :data:`VARIANTS` that change only the critics: a script whose policy network is its own
+#: (the paper's extractor, a cloned actor) can take a variant with them on top of that network.
+CRITIC_ONLY = {"critic_layer_norm"}
 #: What an ``exploration="epsilon_greedy"`` variant takes from the task's DQN entry of the Zoo: DQN's schedule.
 DQN_EXPLORATION = ("exploration_fraction", "exploration_initial_eps", "exploration_final_eps")
 

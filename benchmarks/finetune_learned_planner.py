@@ -45,7 +45,7 @@ from tqdm import tqdm
 
 from _common import provenance
 from beat_greedy import ablation_episode, ablation_fields
-from discrete_sac_classic import VARIANTS
+from discrete_sac_classic import CRITIC_ONLY, VARIANTS
 from train_learned_planner import RUNS, recorded_in_chunks
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
@@ -59,10 +59,6 @@ from sb3_ecpp.planners.learned.training import (
     make_target_env,
 )
 from sb3_ecpp.trust import write_signed
-
-#: The network options of a ``--dsac-variant`` that change only the critics, which the clone does not train: the
-#: clone's actor loads into a model with them
-CRITIC_ONLY = {"critic_layer_norm"}
 
 #: Validation fields: generator seeds from here on (beat_greedy's test fields start at 10 000)
 VALIDATION_SEED = 20_000

@@ -75,10 +75,11 @@ class StopAtBudget(BaseCallback):
 
 def learner_variants() -> Dict[str, Dict]:
     """``--dsac-variant``: the critic targets and explorations of ``discrete_sac_classic.py`` that leave the
-    policy's network alone (a variant's ``policy_kwargs`` would replace the paper's extractor)."""
-    from discrete_sac_classic import VARIANTS
+    actor's network alone (a variant's critic options, such as layer norm, join the paper's network options)."""
+    from discrete_sac_classic import CRITIC_ONLY, VARIANTS
 
-    return {name: settings for name, settings in VARIANTS.items() if "policy_kwargs" not in settings}
+    return {name: settings for name, settings in VARIANTS.items()
+            if set(settings.get("policy_kwargs", {})) <= CRITIC_ONLY}
 
 
 def run_name(map_name: str, args: argparse.Namespace) -> str:
@@ -108,12 +109,16 @@ def train(map_name: str, args: argparse.Namespace) -> None:
         print(f"{out.name}: resuming from its latest checkpoint")
         resume_training(out, progress_bar=True, callbacks=callbacks)
     else:
+        variant = dict(learner_variants()[args.dsac_variant])
+        critic_options = variant.pop("policy_kwargs", {})
         config = PRESETS["paper"].replace(extractor=args.extractor, view=args.view, eval_freq=args.eval_freq,
                                           eval_episodes=5,
                                           observation_mode="energy" if args.energy else "paper",
-                                          overrides=dict(learner_variants()[args.dsac_variant],
-                                                         train_freq=args.train_freq, use_masking=args.masks),
+                                          overrides=dict(variant, train_freq=args.train_freq, use_masking=args.masks),
                                           env={"map": map_name}, timesteps=args.timesteps, seed=args.seed)
+        if critic_options:
+            network = {**config.hyperparameters()["policy_kwargs"], **critic_options}
+            config = config.replace(overrides={**config.overrides, "policy_kwargs": network})
         print(f"{out.name}: training from scratch")
         train_model(config, out, progress_bar=True, callbacks=callbacks)
     evaluate_best(out, peak_rss_gb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6)
