@@ -200,7 +200,8 @@ def test_sb3s_current_her_performance_test_with_a_remedy(remedy):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="undirected exploration: the right action is never tried in about 13 % of "
-                                       "the states in 2 048 steps (docs/discrete_sac.md); 81 of 90 over 5 seeds")
+                                       "the states in 2 048 steps (docs/discrete_sac.md); 83.1 on this seed, and "
+                                       "MaskablePPO itself meets 90 on 3 seeds of 11")
 def test_sb3_contribs_current_masked_identity_test():
     """sb3-contrib's ``test_identity`` for MaskablePPO as of April 2026 (commit 0ca7fdd), with its settings and its
     bar: InvalidActionEnvDiscrete(dim=70, n_invalid_actions=55), gamma 0.1, seed 32, 2 048 steps, then 20 masked
