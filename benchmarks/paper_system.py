@@ -47,7 +47,7 @@ from sb3_ecpp.callbacks import EpisodeLogCallback
 from sb3_ecpp.checkpoints import checkpoint_state
 from sb3_ecpp.paper import TABLE3
 from sb3_ecpp.files import latest_checkpoint_set
-from sb3_ecpp.recipe import PRESETS
+from sb3_ecpp.recipe import PRESETS, TrainConfig
 from sb3_ecpp.training import CHECKPOINTS, TrainingInterrupted, resume_training, train_model
 
 RUNS = Path(__file__).resolve().parent / "runs" / "paper_system"
@@ -89,6 +89,21 @@ def run_name(map_name: str, args: argparse.Namespace) -> str:
     return f"{map_name}_{args.extractor}{changes}_tf{args.train_freq}_seed{args.seed}{variant}"
 
 
+def new_run_config(map_name: str, args: argparse.Namespace) -> TrainConfig:
+    """The paper's preset with the command's changes, for a run from scratch: a variant's critic options join the
+    paper's network options."""
+    variant = dict(learner_variants()[args.dsac_variant])
+    critic_options = variant.pop("policy_kwargs", {})
+    config = PRESETS["paper"].replace(extractor=args.extractor, view=args.view, eval_freq=args.eval_freq,
+                                      eval_episodes=5, observation_mode="energy" if args.energy else "paper",
+                                      overrides=dict(variant, train_freq=args.train_freq, use_masking=args.masks),
+                                      env={"map": map_name}, timesteps=args.timesteps, seed=args.seed)
+    if critic_options:
+        network = {**config.hyperparameters()["policy_kwargs"], **critic_options}
+        config = config.replace(overrides={**config.overrides, "policy_kwargs": network})
+    return config
+
+
 def train(map_name: str, args: argparse.Namespace) -> None:
     out = RUNS / run_name(map_name, args)
     config_file = out / "config.yaml"
@@ -109,18 +124,8 @@ def train(map_name: str, args: argparse.Namespace) -> None:
         print(f"{out.name}: resuming from its latest checkpoint")
         resume_training(out, progress_bar=True, callbacks=callbacks)
     else:
-        variant = dict(learner_variants()[args.dsac_variant])
-        critic_options = variant.pop("policy_kwargs", {})
-        config = PRESETS["paper"].replace(extractor=args.extractor, view=args.view, eval_freq=args.eval_freq,
-                                          eval_episodes=5,
-                                          observation_mode="energy" if args.energy else "paper",
-                                          overrides=dict(variant, train_freq=args.train_freq, use_masking=args.masks),
-                                          env={"map": map_name}, timesteps=args.timesteps, seed=args.seed)
-        if critic_options:
-            network = {**config.hyperparameters()["policy_kwargs"], **critic_options}
-            config = config.replace(overrides={**config.overrides, "policy_kwargs": network})
         print(f"{out.name}: training from scratch")
-        train_model(config, out, progress_bar=True, callbacks=callbacks)
+        train_model(new_run_config(map_name, args), out, progress_bar=True, callbacks=callbacks)
     evaluate_best(out, peak_rss_gb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6)
 
 

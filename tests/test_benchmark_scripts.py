@@ -59,9 +59,27 @@ def test_paper_system_names_each_change_and_keeps_the_old_run_names(monkeypatch)
     egocentric = argparse.Namespace(**{**plain, "view": "egocentric"})
     assert paper_system.run_name("map1", egocentric) == "map1_fast_egocentric_tf4_seed0"
     variants = paper_system.learner_variants()
-    assert "centred_epsilon_greedy" in variants and "soft" in variants
-    assert all("policy_kwargs" not in v for v in variants.values())  # the paper's extractor is never replaced
-    assert "munchausen_critic_layer_norm" not in variants
+    assert "centred_epsilon_greedy" in variants and "soft" in variants and "munchausen_critic_layer_norm" in variants
+    # only critic options: the paper's extractor is never replaced
+    assert all(set(v.get("policy_kwargs", {})) <= {"critic_layer_norm"} for v in variants.values())
+
+
+def test_paper_system_adds_a_variants_critic_options_to_the_papers_network(monkeypatch):
+    import argparse
+
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import paper_system
+
+    args = argparse.Namespace(extractor="fast", masks=True, energy=False, view="egocentric", train_freq=4, seed=0,
+                              dsac_variant="munchausen_critic_layer_norm_epsilon_greedy", eval_freq=5000,
+                              timesteps=1000)
+    settings = paper_system.new_run_config("map1", args).hyperparameters()
+    plain = paper_system.new_run_config("map1", argparse.Namespace(**{**vars(args), "dsac_variant": "soft"}))
+    paper_network = plain.hyperparameters()["policy_kwargs"]
+    assert "critic_layer_norm" not in paper_network
+    assert settings["policy_kwargs"] == {**paper_network, "critic_layer_norm": True}
+    assert settings["munchausen_coef"] == 0.9 and settings["exploration"] == "epsilon_greedy"
+    assert settings["use_masking"] is True and settings["train_freq"] == 4
 
 
 def test_paper_system_goes_on_with_a_complete_run_only_below_the_commands_budget(tmp_path, monkeypatch):
@@ -246,3 +264,28 @@ def test_learned_planner_fine_tuning_keeps_the_best_validation_walk_and_resumes(
     assert rows[0].startswith("step,vs_greedy") and [r.split(",")[0] for r in rows[1:]] == ["0", "300", "600"]
     assert rows[1].endswith(",1")  # the clone is the first best
     assert (tmp_path / "run" / "best_model.zip").exists() and (tmp_path / "run" / "best_model.zip.sig").exists()
+
+
+@pytest.mark.parametrize("variant", ["munchausen", "munchausen_critic_layer_norm"])
+def test_fine_tuning_starts_from_the_clones_actor_with_a_variants_critics(variant, monkeypatch):
+    """A variant that changes only the critics (layer norm) still starts from the clone's actor."""
+    import argparse
+
+    import torch as th
+
+    from sb3_ecpp.envs import EnergyCoverageEnv
+    from sb3_ecpp.planners import LearnedPlanner
+    from sb3_ecpp.planners.learned.training import make_target_env
+
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import finetune_learned_planner
+
+    flags = ("actor_learning_starts", "ent_coef", "learning_rate", "critic_learning_rate", "bc_coef",
+             "learning_starts", "train_freq")
+    args = argparse.Namespace(dsac_variant=variant, seed=0, start="learned-planner-v1", **dict.fromkeys(flags))
+    model = finetune_learned_planner.build(args, make_target_env())
+    clone = LearnedPlanner("learned-planner-v1", EnergyCoverageEnv(map="map1")).model
+    ours, theirs = model.actor.state_dict(), clone.actor.state_dict()
+    assert ours.keys() == theirs.keys() and all(th.equal(ours[k], theirs[k]) for k in ours)
+    assert model.policy.critic_layer_norm == variant.endswith("layer_norm")
+    assert model.munchausen_coef == 0.9
