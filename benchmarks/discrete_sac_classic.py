@@ -140,6 +140,15 @@ VARIANTS = {"soft": {}, "no_critic_entropy": dict(critic_entropy=False), "centre
 #: The network options of :data:`VARIANTS` that change only the critics: a script whose policy network is its own
 #: (the paper's extractor, a cloned actor) can take a variant with them on top of that network.
 CRITIC_ONLY = {"critic_layer_norm"}
+
+
+def variants_on_own_network() -> Dict[str, Dict[str, Any]]:
+    """The :data:`VARIANTS` a script whose policy network is its own can take: those whose network options (if any)
+    are all :data:`CRITIC_ONLY`."""
+    return {name: options for name, options in VARIANTS.items()
+            if set(options.get("policy_kwargs", {})) <= CRITIC_ONLY}
+
+
 #: What an ``exploration="epsilon_greedy"`` variant takes from the task's DQN entry of the Zoo: DQN's schedule.
 DQN_EXPLORATION = ("exploration_fraction", "exploration_initial_eps", "exploration_final_eps")
 

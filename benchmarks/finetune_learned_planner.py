@@ -45,7 +45,7 @@ from tqdm import tqdm
 
 from _common import provenance
 from beat_greedy import ablation_episode, ablation_fields
-from discrete_sac_classic import CRITIC_ONLY, VARIANTS
+from discrete_sac_classic import VARIANTS, variants_on_own_network
 from train_learned_planner import RUNS, recorded_in_chunks
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
@@ -234,8 +234,7 @@ def main() -> None:
     parser.add_argument("--demonstrations", type=int, default=800,
                         help="tour-guide episodes for the replay buffer and the cloning term (default 800)")
     parser.add_argument("--demonstrations-dir", default=str(RUNS / "learned_planner" / "demonstrations"))
-    parser.add_argument("--dsac-variant", choices=sorted(v for v in VARIANTS
-                                                         if set(VARIANTS[v].get("policy_kwargs", {})) <= CRITIC_ONLY),
+    parser.add_argument("--dsac-variant", choices=sorted(variants_on_own_network()),
                         default="soft", metavar="VARIANT", help="a critic target / exploration of "
                         "discrete_sac_classic.py (default soft)")
     parser.add_argument("--actor-learning-starts", type=int, help="DiscreteSAC(actor_learning_starts=...)")

@@ -27,7 +27,7 @@ from typing import Dict, List, Tuple
 import numpy as np
 
 from _common import RESULTS, write_results
-from discrete_sac_classic import CRITIC_ONLY, VARIANTS
+from discrete_sac_classic import VARIANTS
 
 DIM, INVALID, GAMMA, STEPS, EPISODES, BAR = 70, 55, 0.1, 2_048, 20, 90.0
 RUNS_CSV = RESULTS / "masked_identity_seeds_runs.csv"
@@ -118,8 +118,7 @@ def main() -> None:
     parser.add_argument("--algos", nargs="+", choices=ALGOS, default=list(ALGOS))
     parser.add_argument("--seeds", nargs="+", type=int, default=[32] + list(range(10)),
                         help="seeds to run (default 32, the test's, and 0-9)")
-    parser.add_argument("--dsac-variant", choices=sorted(v for v in VARIANTS
-                                                         if set(VARIANTS[v].get("policy_kwargs", {})) <= CRITIC_ONLY),
+    parser.add_argument("--dsac-variant", choices=sorted(VARIANTS),
                         default="soft", metavar="VARIANT",
                         help="DiscreteSAC's variant, one of discrete_sac_classic.py's (default soft: its defaults)")
     parser.add_argument("--summary-only", action="store_true", help="only rewrite the table from the CSV")

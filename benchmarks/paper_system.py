@@ -76,10 +76,9 @@ class StopAtBudget(BaseCallback):
 def learner_variants() -> Dict[str, Dict]:
     """``--dsac-variant``: the critic targets and explorations of ``discrete_sac_classic.py`` that leave the
     actor's network alone (a variant's critic options, such as layer norm, join the paper's network options)."""
-    from discrete_sac_classic import CRITIC_ONLY, VARIANTS
+    from discrete_sac_classic import variants_on_own_network
 
-    return {name: settings for name, settings in VARIANTS.items()
-            if set(settings.get("policy_kwargs", {})) <= CRITIC_ONLY}
+    return variants_on_own_network()
 
 
 def run_name(map_name: str, args: argparse.Namespace) -> str:
