@@ -289,3 +289,24 @@ def test_fine_tuning_starts_from_the_clones_actor_with_a_variants_critics(varian
     assert ours.keys() == theirs.keys() and all(th.equal(ours[k], theirs[k]) for k in ours)
     assert model.policy.critic_layer_norm == variant.endswith("layer_norm")
     assert model.munchausen_coef == 0.9
+
+
+def test_masked_identity_seeds_counts_states_whose_right_action_was_tried_and_summarises(tmp_path, monkeypatch):
+    import numpy as np
+
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import masked_identity_seeds as mis
+
+    states = np.array([0, 0, 1, 2, 2, 69])
+    actions = np.array([1, 0, 3, 2, 2, 0])  # right in states 0 and 2 (twice): 2 of 70 states
+    assert mis.right_tried_pct(states.reshape(-1, 1, 1), actions.reshape(-1, 1, 1)) == pytest.approx(200 / 70)
+    monkeypatch.setattr(mis, "RUNS_CSV", tmp_path / "runs.csv")
+    for seed, score in ((1, "80.0"), (32, "95.0"), (0, "90.0")):
+        mis.append_run(dict(algo="maskable_ppo", variant="default", seed=seed, score=score, tried_pct="85.0",
+                            seconds="1.0"))
+    written = {}
+    monkeypatch.setattr(mis, "write_results", lambda name, title, rows, columns, notes: written.update(rows=rows))
+    mis.summarise()
+    (row,) = written["rows"]
+    assert row["seed_32"] == "95.0" and row["other_seeds"] == 2 and row["other_mean"] == "85.0"
+    assert row["reach_90"] == "2 of 3" and row["per_seed"] == "95.0 / 90.0 / 80.0"
