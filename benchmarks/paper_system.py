@@ -4,7 +4,8 @@ Each run is `train_model(PRESETS["paper"], ...)`: the whole field in four planes
 LSTM extractor, Table 1's settings, no masks (`--masks` for the same with action masks, `--energy` with the
 robot's energy as a fifth plane, `--view egocentric` with the planes re-centred on the robot in a 9x9 window
 (the package's recipe's view), `--extractor fast` for the pooled variant, `--dsac-variant` for one of
-`discrete_sac_classic.py`'s critic targets and explorations, each its own labelled run). A run stops after
+`discrete_sac_classic.py`'s critic targets and explorations, each its own labelled run; a variant's layer-normed
+critics join the paper's network). A run stops after
 `--episodes` training episodes (600) or `--timesteps` env steps (300 000), whichever comes first; a resumed run
 obeys the bounds of the command that resumes it (`--timesteps 100000` ends it at 100 000 steps, a stated smaller
 budget; a run complete at a smaller budget than the command's goes on from its latest checkpoint to the larger
