@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import datetime
 import os
 import platform
@@ -47,6 +48,25 @@ def provenance() -> str:
     command = "python " + " ".join([os.path.relpath(sys.argv[0])] + sys.argv[1:])
     today = datetime.datetime.now().strftime("%Y-%m-%d %H:%M")
     return f"Command: `{command}`  \nMachine: {machine()}  \nDate: {today}"
+
+
+def read_rows(path: Path) -> List[Dict[str, str]]:
+    """The rows of a benchmark's runs CSV (none while it does not exist)."""
+    if not path.exists():
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def append_row(path: Path, row: Dict, fields: Sequence[str]) -> None:
+    """Append ``row`` (its ``fields``) to a benchmark's runs CSV as a run ends, writing the header first if new."""
+    new = not path.exists()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(fields))
+        if new:
+            writer.writeheader()
+        writer.writerow({k: row[k] for k in fields})
 
 
 def write_results(name: str, title: str, rows: List[Dict], columns: Sequence[str], notes: str = "") -> Path:

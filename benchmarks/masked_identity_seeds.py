@@ -20,13 +20,12 @@ Usage: python masked_identity_seeds.py                      # seeds 32 and 0-9, 
 from __future__ import annotations
 
 import argparse
-import csv
 import time
 from typing import Dict, List, Tuple
 
 import numpy as np
 
-from _common import RESULTS, write_results
+from _common import RESULTS, append_row, read_rows, write_results
 from discrete_sac_classic import VARIANTS
 
 DIM, INVALID, GAMMA, STEPS, EPISODES, BAR = 70, 55, 0.1, 2_048, 20, 90.0
@@ -66,20 +65,11 @@ def run(algo: str, variant: str, seed: int) -> Tuple[float, float]:
 
 
 def done_runs() -> List[Dict[str, str]]:
-    if not RUNS_CSV.exists():
-        return []
-    with open(RUNS_CSV, newline="") as f:
-        return list(csv.DictReader(f))
+    return read_rows(RUNS_CSV)
 
 
 def append_run(row: Dict) -> None:
-    new = not RUNS_CSV.exists()
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    with open(RUNS_CSV, "a", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=FIELDS)
-        if new:
-            writer.writeheader()
-        writer.writerow(row)
+    append_row(RUNS_CSV, row, FIELDS)
 
 
 def summarise() -> None:

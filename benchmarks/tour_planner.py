@@ -19,7 +19,6 @@ Usage: python benchmarks/tour_planner.py [--sets maps 30 50] [--methods greedy "
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import resource
 from concurrent.futures import ProcessPoolExecutor
@@ -27,7 +26,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from _common import RESULTS, ROUTING_WALKS, binding_battery, machine, write_results
+from _common import RESULTS, ROUTING_WALKS, append_row, binding_battery, machine, read_rows, write_results
 
 #: The best verified walks of the issue that asked for the tour planner (LKH-3 + sorties + OR-Tools polishing).
 BEST_KNOWN = {("map1", 100): 201, ("map2", 100): 182, ("map3", 100): 192,
@@ -115,19 +114,11 @@ def run_row(set_name: str, label: str, e_max: float, method: str, quality_second
 
 
 def read_runs() -> List[Dict]:
-    if not RUNS_FILE.exists():
-        return []
-    with open(RUNS_FILE, newline="") as f:
-        return list(csv.DictReader(f))
+    return read_rows(RUNS_FILE)
 
 
 def append_run(row: Dict) -> None:
-    new = not RUNS_FILE.exists()
-    with open(RUNS_FILE, "a", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=[c for c in COLUMNS if c != "x_greedy"])
-        if new:
-            writer.writeheader()
-        writer.writerow({k: row[k] for k in writer.fieldnames})
+    append_row(RUNS_FILE, row, [c for c in COLUMNS if c != "x_greedy"])
 
 
 def with_greedy(rows: List[Dict]) -> List[Dict]:
