@@ -31,7 +31,7 @@ import os
 import shutil
 import time
 from pathlib import Path
-from typing import Any, Dict, List
+from typing import Any, Dict, List, Tuple
 
 import numpy as np
 import torch as th
@@ -147,6 +147,13 @@ def variants_on_own_network() -> Dict[str, Dict[str, Any]]:
     are all :data:`CRITIC_ONLY`."""
     return {name: options for name, options in VARIANTS.items()
             if set(options.get("policy_kwargs", {})) <= CRITIC_ONLY}
+
+
+def options_and_critic_options(variant: str) -> Tuple[Dict[str, Any], Dict[str, Any]]:
+    """A variant of :func:`variants_on_own_network` as (its constructor options without ``policy_kwargs``, its critic
+    options, which join the script's own ``policy_kwargs``)."""
+    options = dict(variants_on_own_network()[variant])
+    return options, options.pop("policy_kwargs", {})
 
 
 #: What an ``exploration="epsilon_greedy"`` variant takes from the task's DQN entry of the Zoo: DQN's schedule.

@@ -45,7 +45,7 @@ from tqdm import tqdm
 
 from _common import provenance
 from beat_greedy import ablation_episode, ablation_fields
-from discrete_sac_classic import VARIANTS, variants_on_own_network
+from discrete_sac_classic import options_and_critic_options, variants_on_own_network
 from train_learned_planner import RUNS, recorded_in_chunks
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
@@ -133,8 +133,7 @@ class ValidationWalks(BaseCallback):
 
 def build(args: argparse.Namespace, env: Any) -> DiscreteSAC:
     """A new DiscreteSAC with the learned planner's settings and the flags' changes, holding the clone's weights."""
-    variant = dict(VARIANTS[args.dsac_variant])
-    critic_kwargs = variant.pop("policy_kwargs", {})
+    variant, critic_kwargs = options_and_critic_options(args.dsac_variant)
     settings: Dict[str, Any] = {**LEARNED_PLANNER_HYPERPARAMETERS, **variant}
     settings["policy_kwargs"] = {**LEARNED_PLANNER_HYPERPARAMETERS["policy_kwargs"], **critic_kwargs}
     for flag in ("actor_learning_starts", "ent_coef", "learning_rate", "critic_learning_rate", "bc_coef",

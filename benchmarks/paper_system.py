@@ -92,8 +92,9 @@ def run_name(map_name: str, args: argparse.Namespace) -> str:
 def new_run_config(map_name: str, args: argparse.Namespace) -> TrainConfig:
     """The paper's preset with the command's changes, for a run from scratch: a variant's critic options join the
     paper's network options."""
-    variant = dict(learner_variants()[args.dsac_variant])
-    critic_options = variant.pop("policy_kwargs", {})
+    from discrete_sac_classic import options_and_critic_options
+
+    variant, critic_options = options_and_critic_options(args.dsac_variant)
     config = PRESETS["paper"].replace(extractor=args.extractor, view=args.view, eval_freq=args.eval_freq,
                                       eval_episodes=5, observation_mode="energy" if args.energy else "paper",
                                       overrides=dict(variant, train_freq=args.train_freq, use_masking=args.masks),
