@@ -577,7 +577,8 @@ def test_the_munchausen_term_adds_the_scaled_clipped_log_probability_of_the_repl
     # at a fixed temperature of 1 the near-uniform first actor over CartPole's 2 actions has log pi = log 0.5, so the
     # term is about 0.9 * -0.69; a clip at -0.5 caps it at 0.9 * -0.5
     for clip, low, high in ((-1.0, -0.9 * 0.8, -0.9 * 0.6), (-0.5, -0.9 * 0.5 - 1e-6, -0.9 * 0.45)):
-        model = small_model(ent_coef=1.0, munchausen_coef=0.9, munchausen_clip=clip)
+        model = small_model(ent_coef=1.0, munchausen_coef=0.9, munchausen_clip=clip, seed=0)  # unseeded, a CI
+        # run once logged no training key in its last row
         model.set_logger(configure(str(tmp_path / str(clip)), ["csv"]))
         model.learn(model.learning_starts + 60, log_interval=1)
         rows = (tmp_path / str(clip) / "progress.csv").read_text().splitlines()
