@@ -31,8 +31,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", type=int, default=20, help="seeded runs per planner and map (default 20)")
     parser.add_argument("--maps", type=int, default=50, help="generated 15x15 maps (default 50)")
-    parser.add_argument("--max-energy", type=float, nargs="+", default=[100.0, 40.0])
-    parser.add_argument("--planners", nargs="+", default=list(HEURISTIC_PLANNERS))
+    parser.add_argument("--max-energy", type=float, nargs="+", default=[100.0, 40.0],
+                        help="batteries E_max, in energy units of one per move, to run every planner at (default 100 40)")
+    parser.add_argument("--planners", nargs="+", default=list(HEURISTIC_PLANNERS),
+                        help="the heuristic planners to run (default all)")
     args = parser.parse_args()
     generated = [generate_map(15, layout="strategic", seed=10_000 + i) for i in range(args.maps)]
     rows = []

@@ -257,11 +257,13 @@ def main() -> None:
     parser.add_argument("--model", help="the learned planner's model.zip (required unless --plot-only)")
     parser.add_argument("--previous", default=str(RUNS / "generalization"),
                         help="run folder of the previous random-map recipe (trained there if missing)")
-    parser.add_argument("--previous-timesteps", type=int, default=60_000)
+    parser.add_argument("--previous-timesteps", type=int, default=60_000,
+                        help="training steps of the previous recipe where it is trained here (default 60000)")
     parser.add_argument("--no-previous", action="store_true", help="leave the previous recipe out")
-    parser.add_argument("--maps", type=int, default=50)
+    parser.add_argument("--maps", type=int, default=50, help="unseen 15x15 fields per battery (default 50)")
     parser.add_argument("--large", type=int, default=10, help="unseen 30x30 fields")
-    parser.add_argument("--sizes", type=int, nargs="*", default=[50, 100])
+    parser.add_argument("--sizes", type=int, nargs="*", default=[50, 100],
+                        help="sides of the larger square fields (default 50 100; none: leave them out)")
     parser.add_argument("--fields", type=int, default=2, help="fields per larger size")
     parser.add_argument("--quality-fields", type=int, default=10,
                         help="unseen 15x15 fields per battery that the tour's quality setting plans (default 10)")

@@ -54,8 +54,9 @@ def run_compare(threads: int, busy: bool, folder: Path) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2])
-    parser.add_argument("--conditions", nargs="+", choices=["alone", "busy"], default=["alone", "busy"])
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="torch thread counts to time (default 1 2)")
+    parser.add_argument("--conditions", nargs="+", choices=["alone", "busy"], default=["alone", "busy"],
+                        help="time with the machine otherwise idle, or with a busy process on the other core (default both)")
     args = parser.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as folder:

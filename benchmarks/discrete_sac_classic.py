@@ -461,9 +461,11 @@ def read_runs(runs_file: Path) -> List[Dict[str, str]]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--algos", nargs="+", default=list(ALGOS), choices=list(ALGOS))
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS),
+                        help="the tasks to run (default all: %(choices)s)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds (default 0 1 2)")
+    parser.add_argument("--algos", nargs="+", default=list(ALGOS), choices=list(ALGOS),
+                        help="the algorithms to run (default all: %(choices)s)")
     parser.add_argument("--target-entropy-ratio", nargs="+", default=[str(DEFAULT_RATIO)],
                         help=f"DiscreteSAC's target_entropy_ratio, one run per value: a number, or lin_0.9_0.1_0.2 "
                              f"for a linear schedule from 0.9 to 0.1 over the first 20 %% of steps "

@@ -308,8 +308,10 @@ in the table was stopped part-way (its curves so far were kept; the run itself s
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--cases", nargs="+", choices=sorted(CASES), default=list(CASES))
-    parser.add_argument("--variants", nargs="+", choices=sorted(VARIANTS), default=["default"])
+    parser.add_argument("--cases", nargs="+", choices=sorted(CASES), default=list(CASES),
+                        help="the failing cases to run (default all: %(choices)s)")
+    parser.add_argument("--variants", nargs="+", choices=sorted(VARIANTS), default=["default"],
+                        help="DiscreteSAC settings to run each case with (default: default)")
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads (1: robust on a busy machine)")
     parser.add_argument("--report", action="store_true", help="only write the results from the runs on disk")
     args = parser.parse_args()

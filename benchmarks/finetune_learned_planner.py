@@ -232,19 +232,21 @@ def main() -> None:
     parser.add_argument("--timesteps", type=int, default=30_000, help="RL decisions (default 30000)")
     parser.add_argument("--demonstrations", type=int, default=800,
                         help="tour-guide episodes for the replay buffer and the cloning term (default 800)")
-    parser.add_argument("--demonstrations-dir", default=str(RUNS / "learned_planner" / "demonstrations"))
+    parser.add_argument("--demonstrations-dir", default=str(RUNS / "learned_planner" / "demonstrations"),
+                        help="where the tour-guide episodes are recorded, or read from where recorded before")
     parser.add_argument("--dsac-variant", choices=sorted(variants_on_own_network()),
                         default="soft", metavar="VARIANT", help="a critic target / exploration of "
                         "discrete_sac_classic.py (default soft)")
     parser.add_argument("--actor-learning-starts", type=int, help="DiscreteSAC(actor_learning_starts=...)")
     parser.add_argument("--ent-coef", help="DiscreteSAC(ent_coef=...), e.g. auto_0.01 or 0.001 (default auto)")
     parser.add_argument("--learning-rate", type=float, help="the actor's learning rate (the critics keep theirs)")
-    parser.add_argument("--critic-learning-rate", type=float)
-    parser.add_argument("--bc-coef", type=float)
-    parser.add_argument("--learning-starts", type=int)
+    parser.add_argument("--critic-learning-rate", type=float, help="DiscreteSAC(critic_learning_rate=...)")
+    parser.add_argument("--bc-coef", type=float, help="DiscreteSAC(bc_coef=...): the cloning term's weight")
+    parser.add_argument("--learning-starts", type=int, help="DiscreteSAC(learning_starts=...)")
     parser.add_argument("--train-freq", type=int, help="decisions per gradient step (default 1)")
     parser.add_argument("--eval-freq", type=int, default=2_500, help="decisions between two validations")
-    parser.add_argument("--val-fields", type=int, default=20)
+    parser.add_argument("--val-fields", type=int, default=20,
+                        help="unseen 15x15 validation fields at E_max 40 (default 20)")
     parser.add_argument("--self-imitation-rounds", type=int, default=0,
                         help="instead of SAC: rounds of cloning the model's own best sampled episodes (default 0)")
     parser.add_argument("--search-episodes", type=int, default=400, help="episodes searched per round")
@@ -254,8 +256,9 @@ def main() -> None:
     parser.add_argument("--report", nargs="+", metavar="OUT",
                         help="instead: these runs' validation curves into results/learned_planner_finetune_curves.csv "
                              "and .png")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default=str(RUNS / "finetune" / "run"))
+    parser.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    parser.add_argument("--out", default=str(RUNS / "finetune" / "run"),
+                        help="run folder: checkpoints, best_model.zip and curve.csv (default runs/finetune/run)")
     args = parser.parse_args()
     if args.report:
         report(args.report)

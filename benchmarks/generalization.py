@@ -53,7 +53,7 @@ def main() -> None:
     parser.add_argument("--timesteps", type=int, default=60_000, help="training steps on random maps (default 60000)")
     parser.add_argument("--maps", type=int, default=50, help="unseen 15x15 test maps (default 50)")
     parser.add_argument("--large-maps", type=int, default=10, help="unseen 30x30 test maps (default 10)")
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     parser.add_argument("--demonstrations", type=int, default=0,
                         help="greedy-planner episodes on random training maps to start from (cloned for 2 000 steps, "
                              "bc_coef 1; default 0: none)")

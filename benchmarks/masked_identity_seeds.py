@@ -105,7 +105,8 @@ Every run: `masked_identity_seeds_runs.csv`.
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--algos", nargs="+", choices=ALGOS, default=list(ALGOS))
+    parser.add_argument("--algos", nargs="+", choices=ALGOS, default=list(ALGOS),
+                        help="the algorithms to run (default all: %(choices)s)")
     parser.add_argument("--seeds", nargs="+", type=int, default=[32] + list(range(10)),
                         help="seeds to run (default 32, the test's, and 0-9)")
     parser.add_argument("--dsac-variant", choices=sorted(VARIANTS),

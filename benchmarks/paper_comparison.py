@@ -222,7 +222,7 @@ length (decisions only, no env time). The paper does not say what its inference 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"])
+    parser.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"], help="the paper's maps (default all three)")
     parser.add_argument("--seeds", type=int, default=5, help="DiscreteSAC training seeds per map (default 5)")
     parser.add_argument("--timesteps", type=int, default=12_000, help="DiscreteSAC steps per run (default 12000)")
     parser.add_argument("--other-seeds", type=int, default=5, help="MaskablePPO and DQN seeds per map (default 5)")

@@ -29,7 +29,8 @@ MODEL_DIR = Path(__file__).resolve().parent / "runs" / "generalization"
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--maps", type=int, default=20, help="generated maps per layout (default 20)")
-    parser.add_argument("--max-energy", type=float, nargs="+", default=[100.0, 40.0])
+    parser.add_argument("--max-energy", type=float, nargs="+", default=[100.0, 40.0],
+                        help="batteries E_max, in energy units of one per move, to plan at (default 100 40)")
     parser.add_argument("--model", default=str(MODEL_DIR), help="run folder of the random-map policy")
     args = parser.parse_args()
     import torch

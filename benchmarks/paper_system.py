@@ -265,17 +265,22 @@ def check_arguments(parser: argparse.ArgumentParser, args: argparse.Namespace) -
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"])
-    parser.add_argument("--episodes", type=int, default=600)
-    parser.add_argument("--timesteps", type=int, default=300_000)
+    parser.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"],
+                        help="the paper's maps to train on, one run each (default map1 map2 map3)")
+    parser.add_argument("--episodes", type=int, default=600, help="training episodes per run (default 600, the paper's)")
+    parser.add_argument("--timesteps", type=int, default=300_000,
+                        help="env steps per run at most, whichever bound comes first (default 300000)")
     parser.add_argument("--train-freq", type=int, default=1, help="env steps per gradient step (the paper: 1)")
-    parser.add_argument("--extractor", choices=["paper", "fast"], default="paper")
+    parser.add_argument("--extractor", choices=["paper", "fast"], default="paper",
+                        help="paper: conv + full self-attention + conv + LSTM (default); fast: the same with attention "
+                             "over pooled cells")
     parser.add_argument("--masks", action="store_true", help="the same system with action masks")
     parser.add_argument("--energy", action="store_true",
                         help="the same system with the robot's energy as a fifth input plane (the paper's four "
                              "planes do not show it)")
-    parser.add_argument("--eval-freq", type=int, default=5_000)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--eval-freq", type=int, default=5_000,
+                        help="env steps between two checkpoints and 5-episode evaluations (default 5000)")
+    parser.add_argument("--seed", type=int, default=0, help="training seed, part of the run's name (default 0)")
     parser.add_argument("--view", choices=["global", "egocentric"], default="global",
                         help="what the policy sees: the whole field (the paper's, default) or a 9x9 window centred "
                              "on the robot (the package's recipe's view; the extractor's kernel is then 3)")

@@ -22,11 +22,11 @@ RECIPE = dict(view="egocentric", extractor="mlp", eval_freq=2_000, eval_episodes
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"])
+    parser.add_argument("--maps", nargs="+", default=["map1", "map2", "map3"], help="the paper's maps (default all three)")
     parser.add_argument("--timesteps", type=int, default=8_000, help="training steps per run (default 8000)")
     parser.add_argument("--seeds", type=int, default=1, help="training seeds per setting and map (default 1)")
     parser.add_argument("--episodes", type=int, default=10, help="evaluation episodes per run (default 10)")
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--workers", type=int, default=2, help="runs at a time, one process each (default 2)")
     args = parser.parse_args()
     jobs = []
     for psi in TABLE2:

@@ -207,7 +207,8 @@ def plot(rows: List[Dict], filename: Path) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=PLANNERS)
+    parser.add_argument("--planners", nargs="+", default=list(PLANNERS), choices=PLANNERS,
+                        help="the planners to run (default all: %(choices)s)")
     parser.add_argument("--fields", nargs="+", default=None, help="field names (default: all)")
     parser.add_argument("--time-limit", type=float, default=300.0, help="seconds per run (default 300)")
     parser.add_argument("--make-fields", action="store_true", help="write benchmarks/fields/*.geojson and stop")

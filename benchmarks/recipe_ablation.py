@@ -66,7 +66,7 @@ def main() -> None:
     parser.add_argument("--timesteps", type=int, default=6_000, help="training steps per run (default 6000)")
     parser.add_argument("--seeds", type=int, default=2, help="seeds per variant (default 2)")
     parser.add_argument("--episodes", type=int, default=10, help="evaluation episodes per run (default 10)")
-    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--workers", type=int, default=2, help="runs at a time, one process each (default 2)")
     parser.add_argument("--variants", nargs="+", type=int, default=[i for i, n in enumerate(VARIANTS) if n != PAPER],
                         help="indices of the variants to run, in the order of VARIANTS (default all but the paper's "
                              f"system, index {list(VARIANTS).index(PAPER)}, which needs about 3.5 minutes per 1 000 "

@@ -62,7 +62,8 @@ def rows_for(i: int, fast_routing: float, quality_seconds: float, quality_routin
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--fields", type=int, nargs="+", default=list(range(10)), choices=range(10))
+    parser.add_argument("--fields", type=int, nargs="+", default=list(range(10)), choices=range(10),
+                        help="which of the ten 30x30 fields, 0-9 (default all)")
     parser.add_argument("--fast-routing", type=float, default=5.0, help="routing seconds of the fast setting")
     parser.add_argument("--quality-seconds", type=float, default=60.0, help="time limit of the quality setting")
     parser.add_argument("--quality-routing", type=float, default=60.0,

@@ -81,11 +81,13 @@ def rows_for(i: int, seconds_list, histories, starts, neighbourhoods, seeds, don
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--fields", type=int, nargs="+", default=list(range(10)), choices=range(10))
+    parser.add_argument("--fields", type=int, nargs="+", default=list(range(10)), choices=range(10),
+                        help="which of the ten 30x30 fields, 0-9 (default all)")
     parser.add_argument("--seconds", type=float, nargs="+", default=[2.0, 4.0], help="routing seconds per search")
     parser.add_argument("--history", type=int, nargs="+", default=[300, 30],
                         help="late-acceptance history lengths (300: PyVRP's default)")
-    parser.add_argument("--starts", nargs="+", default=list(STARTS), choices=STARTS)
+    parser.add_argument("--starts", nargs="+", default=list(STARTS), choices=STARTS,
+                        help="the search's starts to compare (default all: %(choices)s)")
     parser.add_argument("--neighbours", type=int, nargs="+", default=[50],
                         help="granular neighbourhood sizes of the local search (50: PyVRP's default)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="seeds of the search")

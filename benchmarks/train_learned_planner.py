@@ -74,19 +74,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--demonstrations", type=int, default=800, help="tour-guide episodes (default 800)")
     parser.add_argument("--pretrain-steps", type=int, default=20_000, help="cloning steps per round (default 20000)")
-    parser.add_argument("--dagger-rounds", type=int, default=1)
-    parser.add_argument("--dagger-episodes", type=int, default=40)
+    parser.add_argument("--dagger-rounds", type=int, default=1,
+                        help="rounds of DAgger after the cloning: the model drives, the tour guide labels (default 1)")
+    parser.add_argument("--dagger-episodes", type=int, default=40, help="episodes the model drives per DAgger round (default 40)")
     parser.add_argument("--timesteps", type=int, default=0, help="RL decisions after the cloning (default 0)")
     parser.add_argument("--large-demonstrations", type=int, default=0,
                         help="tour-guide episodes on larger fields added to the cloning (default 0)")
-    parser.add_argument("--large-size", type=int, default=30)
-    parser.add_argument("--large-chargers", type=int, default=3)
-    parser.add_argument("--large-battery", type=float, nargs=2, default=[50.0, 120.0])
+    parser.add_argument("--large-size", type=int, default=30, help="side of the larger fields in cells (default 30)")
+    parser.add_argument("--large-chargers", type=int, default=3, help="chargers on each larger field (default 3)")
+    parser.add_argument("--large-battery", type=float, nargs=2, default=[50.0, 120.0], metavar=("LOW", "HIGH"),
+                        help="the larger fields' battery E_max is drawn from LOW to HIGH, in energy units of one per move (default 50 120)")
     parser.add_argument("--teacher-routing", type=float, default=0.0, metavar="SECONDS",
                         help="the tour guide routes its sorties (PyVRP) for this long in each plan it makes from a "
                              "charger with a full battery (default 0: the covering walk cut into sorties)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default=str(RUNS / "learned_planner"))
+    parser.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    parser.add_argument("--out", default=str(RUNS / "learned_planner"), help="run folder (default runs/learned_planner)")
     parser.add_argument("--ship", metavar="NAME", help="then copy the run into sb3_ecpp/pretrained/NAME.pt (weights) and NAME.yaml")
     parser.add_argument("--ship-only", action="store_true", help="copy the run in --out without training")
     args = parser.parse_args()

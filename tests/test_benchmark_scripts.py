@@ -310,3 +310,16 @@ def test_masked_identity_seeds_counts_states_whose_right_action_was_tried_and_su
     (row,) = written["rows"]
     assert row["seed_32"] == "95.0" and row["other_seeds"] == 2 and row["other_mean"] == "85.0"
     assert row["reach_90"] == "2 of 3" and row["per_seed"] == "95.0 / 90.0 / 80.0"
+
+
+def test_every_flag_of_every_benchmark_script_says_what_it_does_in_its_help():
+    import ast
+
+    silent = []
+    for script in sorted(BENCHMARKS.glob("*.py")):
+        for node in ast.walk(ast.parse(script.read_text())):
+            if (isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "add_argument"
+                    and not any(keyword.arg == "help" for keyword in node.keywords)):
+                silent.append(f"{script.name}:{node.lineno} {ast.unparse(node.args[0]) if node.args else '?'}")
+    assert len(list(BENCHMARKS.glob("*.py"))) > 10  # the scripts were found
+    assert silent == [], f"flags without help: {silent}"
