@@ -223,28 +223,46 @@ episode: `{EPISODES_FILE}`; picture: `paper_system.png`.
         writer.writeheader()
         for run in rows:
             writer.writerows(episodes.get(run, []))
-    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4))
-    for name in rows:
-        if not episodes.get(name):
-            continue
-        coverage = np.array([float(e["coverage"]) for e in episodes[name]]) * 100
-        returns = np.array([float(e["return"]) for e in episodes[name]])
-        window = min(20, len(coverage))
-        smooth = lambda v: np.convolve(v, np.ones(window) / window, mode="valid")  # noqa: E731
-        left.plot(np.arange(window, len(coverage) + 1), smooth(coverage), label=name)
-        right.plot(np.arange(window, len(returns) + 1), smooth(returns), label=name)
-    maps = sorted({name.split("_")[0] for name in rows if episodes.get(name)})
-    for map_name, style in zip(maps, ["--", ":", "-.", (0, (5, 1, 1, 1))]):
+    plot_curves(plt, {name: episodes[name] for name in rows if episodes.get(name)})
+
+
+def plot_curves(plt, episodes: Dict[str, List[Dict]]) -> None:
+    """``results/paper_system.png``: one column per map, coverage above and return below (20-episode means), one
+    colour per setting (the run's name without its map) in every column, beside the paper's Table 3 coverage."""
+    maps = sorted({name.split("_")[0] for name in episodes})
+    settings = sorted({name.split("_", 1)[1] for name in episodes})
+    colours = {setting: plt.get_cmap("tab20")(i % 20) for i, setting in enumerate(settings)}
+    legend_rows = -(-(len(settings) + 2) // 2)
+    height = 6.5 + 0.17 * legend_rows
+    fig, axes = plt.subplots(2, len(maps), figsize=(4.6 * len(maps), height), sharex=True, squeeze=False)
+    for column, map_name in enumerate(maps):
+        coverage_axes, return_axes = axes[0, column], axes[1, column]
+        for name in (n for n in episodes if n.split("_")[0] == map_name):
+            coverage = np.array([float(e["coverage"]) for e in episodes[name]]) * 100
+            returns = np.array([float(e["return"]) for e in episodes[name]])
+            window = min(20, len(coverage))
+            smooth = lambda v: np.convolve(v, np.ones(window) / window, mode="valid")  # noqa: E731
+            steps = np.arange(window, len(coverage) + 1)
+            colour = colours[name.split("_", 1)[1]]
+            coverage_axes.plot(steps, smooth(coverage), color=colour, linewidth=1)
+            return_axes.plot(steps, smooth(returns), color=colour, linewidth=1)
         reported = TABLE3.get(map_name, {}).get("discrete_sac")
         if reported:
-            left.axhline(float(reported[0]), color="black", linestyle=style, linewidth=0.9,
-                         label=f"paper, {map_name}: {reported[0]} % (Table 3)")
-    for axes, label in ((left, "coverage % (20-episode mean)"), (right, "episode return (20-episode mean)")):
-        axes.axvspan(400, 600, color="grey", alpha=0.2, label="paper: converged by 400-600 episodes")
-        axes.set_xlabel("training episode")
-        axes.set_ylabel(label)
-    left.legend(fontsize=7)
-    fig.tight_layout()
+            coverage_axes.axhline(float(reported[0]), color="black", linestyle="--", linewidth=0.9)
+            coverage_axes.text(5, float(reported[0]) + 1, f"paper: {reported[0]} % (Table 3)", fontsize=7)
+        coverage_axes.set_title(map_name)
+        coverage_axes.set_ylim(0, 102)
+        for panel in (coverage_axes, return_axes):
+            panel.axvspan(400, 600, color="grey", alpha=0.15)
+        return_axes.set_xlabel("training episode")
+    axes[0, 0].set_ylabel("coverage % (20-episode mean)")
+    axes[1, 0].set_ylabel("episode return (20-episode mean)")
+    handles = [plt.Line2D([], [], color=colours[setting], linewidth=2) for setting in settings]
+    handles += [plt.Line2D([], [], color="black", linestyle="--", linewidth=0.9),
+                plt.Rectangle((0, 0), 1, 1, color="grey", alpha=0.15)]
+    labels = settings + ["the paper's coverage on the map (Table 3)", "the paper: converged by 400-600 episodes"]
+    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, (0.17 * legend_rows + 0.1) / height, 1, 1))
     fig.savefig(RESULTS / "paper_system.png", dpi=90)
 
 

@@ -323,3 +323,46 @@ def test_every_flag_of_every_benchmark_script_says_what_it_does_in_its_help():
                 silent.append(f"{script.name}:{node.lineno} {ast.unparse(node.args[0]) if node.args else '?'}")
     assert len(list(BENCHMARKS.glob("*.py"))) > 10  # the scripts were found
     assert silent == [], f"flags without help: {silent}"
+
+
+def test_paper_system_report_draws_one_column_per_map_and_keeps_every_episode(tmp_path, monkeypatch):
+    import csv
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import _common
+    import paper_system
+
+    results, runs = tmp_path / "results", tmp_path / "runs"
+    results.mkdir()
+    for run in ("map1_fast_tf4_seed0", "map2_fast_tf4_seed0", "map2_fast_masks_tf4_seed0"):
+        (runs / run).mkdir(parents=True)
+        (runs / run / "config.yaml").write_text("status: running\n")
+        with open(runs / run / "episodes.csv", "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=paper_system.EPISODE_COLUMNS)
+            writer.writeheader()
+            for episode in range(30):
+                writer.writerow({**{k: 0 for k in paper_system.EPISODE_COLUMNS}, "episode": episode,
+                                 "timestep": 100 * (episode + 1), "coverage": 0.5, "return": -1.0})
+    monkeypatch.setattr(paper_system, "RESULTS", results)
+    monkeypatch.setattr(_common, "RESULTS", results)
+    monkeypatch.setattr(paper_system, "RUNS", runs)
+    drawn = {}
+    real_subplots = plt.subplots
+
+    def subplots(*args, **kwargs):
+        drawn["shape"] = args
+        return real_subplots(*args, **kwargs)
+
+    monkeypatch.setattr(plt, "subplots", subplots)
+    paper_system.report()
+    assert drawn["shape"] == (2, 2)  # coverage and return rows, one column per map (map1, map2)
+    assert (results / "paper_system.png").stat().st_size > 0
+    with open(results / paper_system.EPISODES_FILE) as f:
+        assert len(list(csv.DictReader(f))) == 90
+    table = (results / "paper_system.md").read_text()
+    assert "map2_fast_masks_tf4_seed0 | running | 30 | 3000" in table
