@@ -22,8 +22,8 @@ Long runs save their model and replay buffer every 5 000 steps (and at Ctrl-C / 
 `runs/discrete_sac_stability/`, and a run started again goes on from there; finished runs are recorded in
 `results/discrete_sac_stability_runs.csv` and skipped.
 
-`--report` writes `results/discrete_sac_stability.{md,csv,png}` from the runs on disk: per case and variant the score
-and, for the curves, the logged keys against env steps.
+`--report` writes `results/discrete_sac_stability.{md,csv,png}` and `discrete_sac_stability_variants.png` from the
+runs on disk: per case and variant the score and, for the curves, the logged keys against env steps.
 
 Usage: python discrete_sac_stability.py [--cases her masked_identity acrobot lunarlander mountaincar paper_map1]
                                         [--variants default ...] [--threads 1]
@@ -258,6 +258,79 @@ PANELS = (("return", ("rollout/ep_rew_mean",)), ("reward and entropy bonus", ("t
           ("gradient norms", ("train/critic_grad_norm", "train/actor_grad_norm")))
 
 
+def series(rows: List[Dict[str, str]], key: str) -> Tuple[np.ndarray, np.ndarray]:
+    """The logged values of ``key`` in ``rows`` against their steps, where logged."""
+    steps = np.array([number(r["step"]) for r in rows])
+    values = np.array([number(r[key]) for r in rows])
+    ok = np.isfinite(values)
+    return steps[ok], values[ok]
+
+
+def plot_default_diagnostics(plt, curves: List[Dict[str, str]]) -> None:
+    """``discrete_sac_stability.png``: every diagnostic of :data:`PANELS` for each run at the default setting, one
+    row per run, so the cause is seen where the learner fails."""
+    runs = sorted({r["run"] for r in curves})
+    if not runs:
+        return
+    fig, axes = plt.subplots(len(runs), len(PANELS), figsize=(3.2 * len(PANELS), 2.3 * len(runs)), squeeze=False)
+    for i, run in enumerate(runs):
+        rows = [r for r in curves if r["run"] == run]
+        for j, (title, panel_keys) in enumerate(PANELS):
+            ax = axes[i][j]
+            for key in panel_keys:
+                ax.plot(*series(rows, key), label=key.split("/")[-1], lw=1)
+            if title == "temperature":
+                ax.set_yscale("log")
+            ax.set_title(f"{run} (default)\n{title}" if j == 0 else title, fontsize=8)
+            ax.tick_params(labelsize=7)
+            if len(panel_keys) > 1:
+                ax.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(RESULTS / "discrete_sac_stability.png", dpi=80)
+    plt.close(fig)
+
+
+#: The panels of the comparison of settings: one value each, a line per setting.
+VARIANT_PANELS = (("return", "rollout/ep_rew_mean"), ("entropy", "train/entropy"), ("temperature", "train/ent_coef"),
+                  ("critics' estimate", "diagnostics/q_estimate"))
+
+
+def plot_variants(plt, curves: List[Dict[str, str]]) -> None:
+    """``discrete_sac_stability_variants.png``: per case, its first seed that was run at more than one setting, a
+    line per setting in each of :data:`VARIANT_PANELS`, one colour per setting in every row."""
+    chosen = {}
+    for run in sorted({r["run"] for r in curves}):
+        case = run.rsplit("_seed", 1)[0]
+        variants = {r["variant"] for r in curves if r["run"] == run}
+        if case not in chosen and len(variants) > 1:
+            chosen[case] = run
+    if not chosen:
+        return
+    variants = sorted({r["variant"] for r in curves if r["run"] in chosen.values()}, key=lambda v: (v != "default", v))
+    colours = {v: plt.get_cmap("tab20")(i % 20) for i, v in enumerate(variants)}
+    legend_rows = -(-len(variants) // 4)
+    height = 2.4 * len(chosen) + 0.17 * legend_rows + 0.3
+    fig, axes = plt.subplots(len(chosen), len(VARIANT_PANELS), figsize=(3.4 * len(VARIANT_PANELS), height),
+                             squeeze=False)
+    for i, run in enumerate(chosen.values()):
+        for variant in variants:
+            rows = [r for r in curves if r["run"] == run and r["variant"] == variant]
+            for j, (title, key) in enumerate(VARIANT_PANELS):
+                if rows:
+                    axes[i][j].plot(*series(rows, key), color=colours[variant], lw=1)
+        for j, (title, key) in enumerate(VARIANT_PANELS):
+            axes[i][j].set_title(f"{run}\n{title}" if j == 0 else title, fontsize=8)
+            axes[i][j].tick_params(labelsize=7)
+            if title == "temperature":
+                axes[i][j].set_yscale("log")
+        axes[i][0].set_xlabel("env step", fontsize=7)
+    handles = [plt.Line2D([], [], color=colours[v], lw=2) for v in variants]
+    fig.legend(handles, variants, loc="lower center", ncol=4, fontsize=7, frameon=False)
+    fig.tight_layout(rect=(0, (0.17 * legend_rows + 0.2) / height, 1, 1))
+    fig.savefig(RESULTS / "discrete_sac_stability_variants.png", dpi=80)
+    plt.close(fig)
+
+
 def report() -> None:
     import matplotlib
 
@@ -266,27 +339,9 @@ def report() -> None:
 
     runs = read_csv(RUNS_FILE)
     curves = read_csv(CURVES_FILE)
-    keys = sorted({(r["run"], r["variant"]) for r in curves})
-    if keys:
-        fig, axes = plt.subplots(len(keys), len(PANELS), figsize=(3.2 * len(PANELS), 2.3 * len(keys)), squeeze=False)
-        for i, (run, variant) in enumerate(keys):
-            rows = [r for r in curves if r["run"] == run and r["variant"] == variant]
-            steps = np.array([number(r["step"]) for r in rows])
-            for j, (title, panel_keys) in enumerate(PANELS):
-                ax = axes[i][j]
-                for key in panel_keys:
-                    values = np.array([number(r[key]) for r in rows])
-                    ok = np.isfinite(values)
-                    ax.plot(steps[ok], values[ok], label=key.split("/")[-1], lw=1)
-                if title == "temperature":
-                    ax.set_yscale("log")
-                ax.set_title(f"{run} [{variant}]\n{title}" if j == 0 else title, fontsize=8)
-                ax.tick_params(labelsize=7)
-                if len(panel_keys) > 1:
-                    ax.legend(fontsize=6)
-        fig.tight_layout()
-        fig.savefig(RESULTS / "discrete_sac_stability.png", dpi=80)
-        plt.close(fig)
+    if curves:
+        plot_default_diagnostics(plt, [r for r in curves if r["variant"] == "default"])
+        plot_variants(plt, curves)
     table_rows = [dict(case=r["case"], run=r["run"], variant=r["variant"], timesteps=r["timesteps"],
                        score=f"{number(r['score']):.3g}", wall_s=r["wall_s"])
                   for r in sorted(runs, key=lambda r: (r["case"], r["run"], r["variant"] != "default", r["variant"]))]
@@ -296,13 +351,16 @@ def report() -> None:
 
 NOTES = """
 `score`: `her` the success rate of the last 50 training episodes (SB3's criterion, bar 0.9); `masked_identity` the
-mean reward of 20 masked evaluation episodes (bar 90); `acrobot` / `lunarlander` / `mountaincar` the mean return of 10 deterministic
-evaluation episodes; `paper_map1` the coverage % of 5 deterministic episodes. Curves (png, and every logged value in
-`discrete_sac_stability_curves.csv`): per run, the training return, the entropy against its target, the temperature,
-the critics' estimate against the soft return that followed (`diagnostics/`), the critics' estimate and target of
-the replayed actions (`train/`), and the gradient norms. One core per run; `wall_s` is not comparable between runs:
-the runs of 2026-12-18 shared the 2 cores with two to three other processes. A run drawn in the png without a row
-in the table was stopped part-way (its curves so far were kept; the run itself starts again when the script runs).
+mean reward of 20 masked evaluation episodes (bar 90); `acrobot` / `lunarlander` / `mountaincar` the mean return of
+10 deterministic evaluation episodes; `paper_map1` the coverage % of 5 deterministic episodes. Curves (every logged
+value in `discrete_sac_stability_curves.csv`): `discrete_sac_stability.png` draws the runs at the default setting,
+per run the training return, the entropy against its target, the temperature, the critics' estimate against the
+soft return that followed (`diagnostics/`), the critics' estimate and target of the replayed actions (`train/`),
+and the gradient norms; `discrete_sac_stability_variants.png` draws, per case, the first seed run at several
+settings: its return, entropy, temperature and critics' estimate, a line per setting. One core per run; `wall_s` is
+not comparable between runs: the runs of 2026-12-18 shared the 2 cores with two to three other processes. A run
+drawn in a png without a row in the table was stopped part-way (its curves so far were kept; the run itself starts
+again when the script runs).
 """
 
 

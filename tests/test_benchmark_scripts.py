@@ -366,3 +366,32 @@ def test_paper_system_report_draws_one_column_per_map_and_keeps_every_episode(tm
         assert len(list(csv.DictReader(f))) == 90
     table = (results / "paper_system.md").read_text()
     assert "map2_fast_masks_tf4_seed0 | running | 30 | 3000" in table
+
+
+def test_stability_variants_picture_draws_a_row_per_case_run_at_several_settings(tmp_path, monkeypatch):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import discrete_sac_stability as stability
+
+    monkeypatch.setattr(stability, "RESULTS", tmp_path)
+    keys = [key for _, key in stability.VARIANT_PANELS]
+    curves = [dict(run=run, variant=variant, step=str(step), **{key: str(step * 0.1) for key in keys})
+              for run, variant in (("her_seed0", "default"), ("her_seed0", "munchausen"), ("her_seed1", "default"),
+                                   ("her_seed1", "munchausen"), ("acrobot_seed1", "default"))
+              for step in range(1, 4)]
+    drawn = {}
+    real_subplots = plt.subplots
+
+    def subplots(*args, **kwargs):
+        drawn["shape"] = args
+        return real_subplots(*args, **kwargs)
+
+    monkeypatch.setattr(plt, "subplots", subplots)
+    stability.plot_variants(plt, curves)
+    # her's first seed alone (acrobot was run at one setting), a panel per value
+    assert drawn["shape"] == (1, len(stability.VARIANT_PANELS))
+    assert (tmp_path / "discrete_sac_stability_variants.png").stat().st_size > 0
