@@ -369,7 +369,7 @@ def plot_frontier(raw: List[dict], filename: Path) -> None:
     labels = list(dict.fromkeys(r["set"] for r in raw))
     columns = min(4, len(labels))
     rows = (len(labels) + columns - 1) // columns
-    figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.8 * rows), squeeze=False)
+    figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.8 * rows + 0.5), squeeze=False)
     for ax in axes.flat[len(labels):]:
         ax.set_visible(False)
     colours = {"learned": "tab:red", "learned_search": "darkred", "learned_budget": "orangered",
@@ -378,6 +378,8 @@ def plot_frontier(raw: List[dict], filename: Path) -> None:
                "learned_own_sorties": "salmon", "greedy": "tab:blue",
                "greedy_resplit": "lightskyblue", "tour": "tab:green", "tour_quality": "darkgreen",
                "previous_recipe": "tab:gray"}
+    markers = dict(zip(colours, "os^Dv<>pPX*"))
+    drawn = []
     for ax, label in zip(axes.flat, labels):
         for method, colour in colours.items():
             mine = [r for r in raw if r["set"] == label and r["method"] == method]
@@ -385,15 +387,21 @@ def plot_frontier(raw: List[dict], filename: Path) -> None:
                 continue
             ratio = np.mean([float(r["path_length"]) / float(r["lower_bound"]) for r in mine])
             seconds = np.mean([float(r["plan_s"]) for r in mine])
-            ax.scatter(seconds, ratio, color=colour, s=40, label=method)
-            ax.annotate(method, (seconds, ratio), fontsize=7, xytext=(3, 3), textcoords="offset points")
+            ax.scatter(seconds, ratio, color=colour, marker=markers[method], s=45, edgecolors="black",
+                       linewidths=0.4)
+            if method not in drawn:
+                drawn.append(method)
         ax.set_xscale("log")
         ax.xaxis.set_minor_formatter(NullFormatter())
         ax.margins(x=0.3, y=0.15)
         ax.set_title(label, fontsize=8)
         ax.set_xlabel("planning seconds per field (one core)")
         ax.set_ylabel("path / lower bound")
-    figure.tight_layout()
+    # a legend rather than a label at each point: points of similar methods sit on top of each other
+    handles = [plt.Line2D([], [], color=colours[m], marker=markers[m], linestyle="", markeredgecolor="black",
+                          markeredgewidth=0.4, markersize=7) for m in drawn]
+    figure.legend(handles, drawn, loc="lower center", ncol=min(6, len(drawn)), fontsize=8, frameon=False)
+    figure.tight_layout(rect=(0, 0.5 / (3.8 * rows + 0.5) * (1 + (len(drawn) - 1) // 6), 1, 1))
     figure.savefig(filename, dpi=110)
     plt.close(figure)
 
