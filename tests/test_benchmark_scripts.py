@@ -395,3 +395,21 @@ def test_stability_variants_picture_draws_a_row_per_case_run_at_several_settings
     # her's first seed alone (acrobot was run at one setting), a panel per value
     assert drawn["shape"] == (1, len(stability.VARIANT_PANELS))
     assert (tmp_path / "discrete_sac_stability_variants.png").stat().st_size > 0
+
+
+def test_beat_greedy_frontier_has_a_legend_entry_per_method_drawn(tmp_path, monkeypatch):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import beat_greedy
+
+    raw = [dict(set=s, method=m, path_length="110", lower_bound="100", plan_s="0.5")
+           for s in ("15x15, E_max 40", "30x30") for m in ("greedy", "tour", "learned")]
+    legends = []
+    monkeypatch.setattr(plt.Figure, "legend", lambda self, handles, labels, **kw: legends.append(list(labels)))
+    beat_greedy.plot_frontier(raw, tmp_path / "frontier.png")
+    assert legends == [["learned", "greedy", "tour"]]  # each method once, in the picture's colour order
+    assert (tmp_path / "frontier.png").stat().st_size > 0
