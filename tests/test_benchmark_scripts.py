@@ -325,6 +325,19 @@ def test_every_flag_of_every_benchmark_script_says_what_it_does_in_its_help():
     assert silent == [], f"flags without help: {silent}"
 
 
+def grid_of_subplots_drawn(plt, monkeypatch) -> dict:
+    """A dict that holds, once a picture is drawn, the rows and columns its ``plt.subplots`` call asked for."""
+    drawn = {}
+    real_subplots = plt.subplots
+
+    def subplots(*args, **kwargs):
+        drawn["shape"] = args
+        return real_subplots(*args, **kwargs)
+
+    monkeypatch.setattr(plt, "subplots", subplots)
+    return drawn
+
+
 def test_paper_system_report_draws_one_column_per_map_and_keeps_every_episode(tmp_path, monkeypatch):
     import csv
 
@@ -351,14 +364,7 @@ def test_paper_system_report_draws_one_column_per_map_and_keeps_every_episode(tm
     monkeypatch.setattr(paper_system, "RESULTS", results)
     monkeypatch.setattr(_common, "RESULTS", results)
     monkeypatch.setattr(paper_system, "RUNS", runs)
-    drawn = {}
-    real_subplots = plt.subplots
-
-    def subplots(*args, **kwargs):
-        drawn["shape"] = args
-        return real_subplots(*args, **kwargs)
-
-    monkeypatch.setattr(plt, "subplots", subplots)
+    drawn = grid_of_subplots_drawn(plt, monkeypatch)
     paper_system.report()
     assert drawn["shape"] == (2, 2)  # coverage and return rows, one column per map (map1, map2)
     assert (results / "paper_system.png").stat().st_size > 0
@@ -383,14 +389,7 @@ def test_stability_variants_picture_draws_a_row_per_case_run_at_several_settings
               for run, variant in (("her_seed0", "default"), ("her_seed0", "munchausen"), ("her_seed1", "default"),
                                    ("her_seed1", "munchausen"), ("acrobot_seed1", "default"))
               for step in range(1, 4)]
-    drawn = {}
-    real_subplots = plt.subplots
-
-    def subplots(*args, **kwargs):
-        drawn["shape"] = args
-        return real_subplots(*args, **kwargs)
-
-    monkeypatch.setattr(plt, "subplots", subplots)
+    drawn = grid_of_subplots_drawn(plt, monkeypatch)
     stability.plot_variants(plt, curves)
     # her's first seed alone (acrobot was run at one setting), a panel per value
     assert drawn["shape"] == (1, len(stability.VARIANT_PANELS))
