@@ -1,5 +1,6 @@
 """DiscreteSAC: the SB3 contract (save/load, predict, determinism, callbacks, schedules) and the update math."""
 
+import csv
 import math
 
 import gymnasium as gym
@@ -577,12 +578,15 @@ def test_the_munchausen_term_adds_the_scaled_clipped_log_probability_of_the_repl
     # at a fixed temperature of 1 the near-uniform first actor over CartPole's 2 actions has log pi = log 0.5, so the
     # term is about 0.9 * -0.69; a clip at -0.5 caps it at 0.9 * -0.5
     for clip, low, high in ((-1.0, -0.9 * 0.8, -0.9 * 0.6), (-0.5, -0.9 * 0.5 - 1e-6, -0.9 * 0.45)):
-        model = small_model(ent_coef=1.0, munchausen_coef=0.9, munchausen_clip=clip, seed=0)  # unseeded, a CI
-        # run once logged no training key in its last row
+        model = small_model(ent_coef=1.0, munchausen_coef=0.9, munchausen_clip=clip, seed=0)
         model.set_logger(configure(str(tmp_path / str(clip)), ["csv"]))
         model.learn(model.learning_starts + 60, log_interval=1)
-        rows = (tmp_path / str(clip) / "progress.csv").read_text().splitlines()
-        term = float(dict(zip(rows[0].split(","), rows[-1].split(",")))["train/munchausen_term"])
+        # rows are written as episodes end: where none ends after the updates start, the last updates' values are
+        # still unwritten (an unseeded CI run once found no training key), so write them
+        model.logger.dump(model.num_timesteps)
+        with open(tmp_path / str(clip) / "progress.csv", newline="") as f:
+            logged = [row["train/munchausen_term"] for row in csv.DictReader(f) if row.get("train/munchausen_term")]
+        term = float(logged[-1])
         assert low <= term <= high, (clip, term)
     for bad in (dict(munchausen_coef=-0.1), dict(munchausen_coef=1.5), dict(munchausen_clip=0.0)):
         with pytest.raises(ValueError, match=next(iter(bad))):
