@@ -46,7 +46,7 @@ from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 
-from _common import RESULTS, require_box2d, write_results
+from _common import RESULTS, append_row, read_rows, require_box2d, write_results
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.discrete_sac.diagnostics import CriticBiasCallback
 from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
@@ -200,11 +200,7 @@ def run_one(case: str, run: str, variant: str, build: Callable[[Dict[str, Any]],
     result = dict(case=case, run=run, variant=variant, timesteps=int(model.num_timesteps), score=score(model),
                   wall_s=round(time.time() - checkpoint.started, 1))
     keep_curves(folder, run, variant)
-    with open(RUNS_FILE, "a", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=RUN_COLUMNS)
-        if handle.tell() == 0:
-            writer.writeheader()
-        writer.writerow(result)
+    append_row(RUNS_FILE, result, RUN_COLUMNS)
     print(result)
     return result
 
@@ -216,7 +212,7 @@ def keep_curves(folder: Path, run: str, variant: str) -> None:
         with open(log / "progress.csv") as handle:
             rows.extend(csv.DictReader(handle))
     columns = ["run", "variant", "step", *CURVE_KEYS]
-    kept = [r for r in read_csv(CURVES_FILE) if (r["run"], r["variant"]) != (run, variant)]
+    kept = [r for r in read_rows(CURVES_FILE) if (r["run"], r["variant"]) != (run, variant)]
     kept += [dict(run=run, variant=variant, step=row.get("time/total_timesteps", ""),
                   **{k: row.get(k, "") for k in CURVE_KEYS}) for row in rows]
 
@@ -230,20 +226,11 @@ def keep_curves(folder: Path, run: str, variant: str) -> None:
 
 
 def finished_runs() -> set:
-    if not RUNS_FILE.exists():
-        return set()
-    with open(RUNS_FILE) as handle:
-        return {(row["run"], row["variant"]) for row in csv.DictReader(handle)}
+    """The (run, variant) pairs the runs file records as finished."""
+    return {(row["run"], row["variant"]) for row in read_rows(RUNS_FILE)}
 
 
 # ---------------------------------------------------------------- the report
-def read_csv(path: Path) -> List[Dict[str, str]]:
-    if not path.exists():
-        return []
-    with open(path) as handle:
-        return list(csv.DictReader(handle))
-
-
 def number(value: str) -> float:
     try:
         return float(value)
@@ -337,8 +324,8 @@ def report() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    runs = read_csv(RUNS_FILE)
-    curves = read_csv(CURVES_FILE)
+    runs = read_rows(RUNS_FILE)
+    curves = read_rows(CURVES_FILE)
     if curves:
         plot_default_diagnostics(plt, [r for r in curves if r["variant"] == "default"])
         plot_variants(plt, curves)

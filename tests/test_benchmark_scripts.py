@@ -239,7 +239,7 @@ def test_stability_benchmark_run_resumes_from_its_checkpoint_set_and_reports(tmp
     row = stability.run_one("tiny", "tiny_seed0", "default", tiny)
     assert "resuming at step 150" in capsys.readouterr().out
     assert row["timesteps"] >= 300 and ("tiny_seed0", "default") in stability.finished_runs()
-    curves = stability.read_csv(tmp_path / "curves.csv")
+    curves = stability.read_rows(tmp_path / "curves.csv")
     steps = [int(r["step"]) for r in curves if r["step"]]
     assert steps == sorted(steps) and min(steps) < 150 < max(steps)  # both segments, in step order
     monkeypatch.setattr(stability, "write_results",
