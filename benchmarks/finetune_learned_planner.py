@@ -43,7 +43,7 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from tqdm import tqdm
 
-from _common import provenance
+from _common import append_row, provenance, read_rows
 from beat_greedy import ablation_episode, ablation_fields
 from discrete_sac_classic import options_and_critic_options, variants_on_own_network
 from train_learned_planner import RUNS, recorded_in_chunks
@@ -89,7 +89,7 @@ class ValidationWalks(BaseCallback):
         self.out, self.fields, self.every = out, fields, int(every)
         self.greedy = np.array([plain_walk(f)["path"] for f in fields])
         self.curve = out / "curve.csv"
-        rows = list(csv.DictReader(self.curve.open())) if self.curve.exists() else []
+        rows = read_rows(self.curve)
         fit = [float(r["vs_greedy"]) for r in rows if r["best"] == "1"]
         self.best = min(fit) if fit else float("inf")
         self.done_steps = {int(r["step"]) for r in rows}
@@ -113,12 +113,7 @@ class ValidationWalks(BaseCallback):
                    coverage_pct=f"{np.mean([w['coverage'] for w in walks]):.2f}",
                    stranded=int(sum(w["stranded"] for w in walks)), seconds=f"{time.perf_counter() - begin:.1f}",
                    best=int(best))
-        new = not self.curve.exists()
-        with self.curve.open("a", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=CURVE_FIELDS)
-            if new:
-                writer.writeheader()
-            writer.writerow(row)
+        append_row(self.curve, row, CURVE_FIELDS)
         self.done_steps.add(step)
         tqdm.write(f"step {step}: plain walk {ratio:.4f}x greedy{' (best)' if best else ''}")
 
@@ -201,7 +196,7 @@ def report(folders: list) -> None:
         if not (folder / "curve.csv").exists():
             raise SystemExit(f"--report {folder}: no curve.csv there (is it a run's --out?)")
         settings = (folder / "command.txt").read_text().strip() if (folder / "command.txt").exists() else ""
-        for row in csv.DictReader((folder / "curve.csv").open()):
+        for row in read_rows(folder / "curve.csv"):
             rows.append(dict(run=folder.name, settings=settings, **{k: row[k] for k in CURVE_FIELDS}))
     with open(RESULTS / "learned_planner_finetune_curves.csv", "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=["run", *CURVE_FIELDS, "settings"])
