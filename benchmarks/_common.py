@@ -69,6 +69,17 @@ def append_row(path: Path, row: Dict, fields: Sequence[str]) -> None:
         writer.writerow({k: row[k] for k in fields})
 
 
+def legend_below(figure, handles: Sequence, labels: Sequence[str], columns: int, fontsize: float = 7) -> None:
+    """One legend for the whole ``figure`` below its panels: the figure grows by the legend's rows, and the panels
+    are laid out above it (``tight_layout``), so no panel's curves are hidden under a legend."""
+    rows = -(-len(labels) // columns)
+    extra = rows * fontsize / 72 * 1.7 + 0.25  # inches: the rows of text with their spacing, and a margin
+    height = figure.get_figheight() + extra
+    figure.set_figheight(height)
+    figure.legend(handles, labels, loc="lower center", ncol=columns, fontsize=fontsize, frameon=False)
+    figure.tight_layout(rect=(0, extra / height, 1, 1))
+
+
 def write_results(name: str, title: str, rows: List[Dict], columns: Sequence[str], notes: str = "") -> Path:
     """Write ``results/<name>.csv`` and ``results/<name>.md`` (a table plus provenance and notes)."""
     from sb3_ecpp.comparison import write_table

@@ -40,7 +40,7 @@ from typing import Dict, List
 import numpy as np
 from tqdm import tqdm
 
-from _common import RESULTS, binding_battery, write_results
+from _common import RESULTS, binding_battery, legend_below, write_results
 from sb3_ecpp.envs import EnergyCoverageEnv, builtin_map, generate_map
 from sb3_ecpp.evaluation import evaluate, record_episode
 from sb3_ecpp.planners import PLANNERS, GreedyPlanner, LearnedPlanner, lower_bound
@@ -369,7 +369,7 @@ def plot_frontier(raw: List[dict], filename: Path) -> None:
     labels = list(dict.fromkeys(r["set"] for r in raw))
     columns = min(4, len(labels))
     rows = (len(labels) + columns - 1) // columns
-    figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.8 * rows + 0.5), squeeze=False)
+    figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.8 * rows), squeeze=False)
     for ax in axes.flat[len(labels):]:
         ax.set_visible(False)
     colours = {"learned": "tab:red", "learned_search": "darkred", "learned_budget": "orangered",
@@ -400,8 +400,7 @@ def plot_frontier(raw: List[dict], filename: Path) -> None:
     # a legend rather than a label at each point: points of similar methods sit on top of each other
     handles = [plt.Line2D([], [], color=colours[m], marker=markers[m], linestyle="", markeredgecolor="black",
                           markeredgewidth=0.4, markersize=7) for m in drawn]
-    figure.legend(handles, drawn, loc="lower center", ncol=min(6, len(drawn)), fontsize=8, frameon=False)
-    figure.tight_layout(rect=(0, 0.5 / (3.8 * rows + 0.5) * (1 + (len(drawn) - 1) // 6), 1, 1))
+    legend_below(figure, handles, drawn, columns=min(6, len(drawn)), fontsize=8)
     figure.savefig(filename, dpi=110)
     plt.close(figure)
 

@@ -46,7 +46,7 @@ from stable_baselines3.common.callbacks import CallbackList
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import configure
 
-from _common import RESULTS, append_row, read_rows, require_box2d, write_results
+from _common import RESULTS, append_row, legend_below, read_rows, require_box2d, write_results
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.discrete_sac.diagnostics import CriticBiasCallback
 from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
@@ -295,16 +295,15 @@ def plot_variants(plt, curves: List[Dict[str, str]]) -> None:
         return
     variants = sorted({r["variant"] for r in curves if r["run"] in chosen.values()}, key=lambda v: (v != "default", v))
     colours = {v: plt.get_cmap("tab20")(i % 20) for i, v in enumerate(variants)}
-    legend_rows = -(-len(variants) // 4)
-    height = 2.4 * len(chosen) + 0.17 * legend_rows + 0.3
-    fig, axes = plt.subplots(len(chosen), len(VARIANT_PANELS), figsize=(3.4 * len(VARIANT_PANELS), height),
-                             squeeze=False)
+    fig, axes = plt.subplots(len(chosen), len(VARIANT_PANELS), squeeze=False,
+                             figsize=(3.4 * len(VARIANT_PANELS), 2.4 * len(chosen)))
     for i, run in enumerate(chosen.values()):
         for variant in variants:
             rows = [r for r in curves if r["run"] == run and r["variant"] == variant]
-            for j, (title, key) in enumerate(VARIANT_PANELS):
-                if rows:
-                    axes[i][j].plot(*series(rows, key), color=colours[variant], lw=1)
+            if not rows:  # a setting run on another case only
+                continue
+            for j, (_, key) in enumerate(VARIANT_PANELS):
+                axes[i][j].plot(*series(rows, key), color=colours[variant], lw=1)
         for j, (title, key) in enumerate(VARIANT_PANELS):
             axes[i][j].set_title(f"{run}\n{title}" if j == 0 else title, fontsize=8)
             axes[i][j].tick_params(labelsize=7)
@@ -312,8 +311,7 @@ def plot_variants(plt, curves: List[Dict[str, str]]) -> None:
                 axes[i][j].set_yscale("log")
         axes[i][0].set_xlabel("env step", fontsize=7)
     handles = [plt.Line2D([], [], color=colours[v], lw=2) for v in variants]
-    fig.legend(handles, variants, loc="lower center", ncol=4, fontsize=7, frameon=False)
-    fig.tight_layout(rect=(0, (0.17 * legend_rows + 0.2) / height, 1, 1))
+    legend_below(fig, handles, variants, columns=4)
     fig.savefig(RESULTS / "discrete_sac_stability_variants.png", dpi=80)
     plt.close(fig)
 

@@ -43,7 +43,7 @@ import torch
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
-from _common import RESULTS, write_results
+from _common import RESULTS, legend_below, write_results
 from sb3_ecpp.callbacks import EpisodeLogCallback
 from sb3_ecpp.checkpoints import checkpoint_state
 from sb3_ecpp.paper import TABLE3
@@ -232,9 +232,7 @@ def plot_curves(plt, episodes: Dict[str, List[Dict]]) -> None:
     maps = sorted({name.split("_")[0] for name in episodes})
     settings = sorted({name.split("_", 1)[1] for name in episodes})
     colours = {setting: plt.get_cmap("tab20")(i % 20) for i, setting in enumerate(settings)}
-    legend_rows = -(-(len(settings) + 2) // 2)
-    height = 6.5 + 0.17 * legend_rows
-    fig, axes = plt.subplots(2, len(maps), figsize=(4.6 * len(maps), height), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(2, len(maps), figsize=(4.6 * len(maps), 6.5), sharex=True, squeeze=False)
     for column, map_name in enumerate(maps):
         coverage_axes, return_axes = axes[0, column], axes[1, column]
         for name in (n for n in episodes if n.split("_")[0] == map_name):
@@ -261,8 +259,7 @@ def plot_curves(plt, episodes: Dict[str, List[Dict]]) -> None:
     handles += [plt.Line2D([], [], color="black", linestyle="--", linewidth=0.9),
                 plt.Rectangle((0, 0), 1, 1, color="grey", alpha=0.15)]
     labels = settings + ["the paper's coverage on the map (Table 3)", "the paper: converged by 400-600 episodes"]
-    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=7, frameon=False)
-    fig.tight_layout(rect=(0, (0.17 * legend_rows + 0.1) / height, 1, 1))
+    legend_below(fig, handles, labels, columns=2)
     fig.savefig(RESULTS / "paper_system.png", dpi=90)
 
 
