@@ -97,16 +97,13 @@ def fmt(values, digits: int = 1) -> str:
 
 def parse_ratio(spec: str):
     """A ``target_entropy_ratio`` on a command line: a number, or ``lin_START_END_FRACTION`` for SB3's
-    ``LinearSchedule(START, END, FRACTION)`` (from START at the first step to END once FRACTION of the steps are done).
+    ``LinearSchedule(START, END, FRACTION)`` (:func:`sb3_ecpp.recipe.target_entropy_ratio_setting`).
     Raises ``argparse.ArgumentTypeError`` naming the value otherwise."""
     import argparse
 
-    from stable_baselines3.common.utils import LinearSchedule
+    from sb3_ecpp.recipe import target_entropy_ratio_setting
 
     try:
-        if spec.startswith("lin_"):
-            start, end, fraction = (float(v) for v in spec[4:].split("_"))
-            return LinearSchedule(start, end, fraction)
-        return float(spec)
+        return target_entropy_ratio_setting(spec)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{spec!r} is neither a number nor lin_START_END_FRACTION") from None

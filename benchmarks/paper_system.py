@@ -4,8 +4,9 @@ Each run is `train_model(PRESETS["paper"], ...)`: the whole field in four planes
 LSTM extractor, Table 1's settings, no masks (`--masks` for the same with action masks, `--energy` with the
 robot's energy as a fifth plane, `--view egocentric` with the planes re-centred on the robot in a 9x9 window
 (the package's recipe's view), `--extractor fast` for the pooled variant, `--dsac-variant` for one of
-`discrete_sac_classic.py`'s critic targets and explorations, each its own labelled run; a variant's layer-normed
-critics join the paper's network). A run stops after
+`discrete_sac_classic.py`'s critic targets and explorations, `--target-entropy-ratio` for another entropy target
+than the preset's 0.5 (a number, or a schedule: `lin_0.5_0.1_0.5` anneals it to 0.1 over half of `--timesteps`),
+each its own labelled run; a variant's layer-normed critics join the paper's network). A run stops after
 `--episodes` training episodes (600) or `--timesteps` env steps (300 000), whichever comes first; a resumed run
 obeys the bounds of the command that resumes it (`--timesteps 100000` ends it at 100 000 steps, a stated smaller
 budget; a run complete at a smaller budget than the command's goes on from its latest checkpoint to the larger
@@ -86,7 +87,8 @@ def run_name(map_name: str, args: argparse.Namespace) -> str:
     changes = (("_masks" if args.masks else "") + ("_energy" if args.energy else "")
                + ("_egocentric" if args.view == "egocentric" else ""))
     variant = f"_{args.dsac_variant}" if args.dsac_variant != "soft" else ""
-    return f"{map_name}_{args.extractor}{changes}_tf{args.train_freq}_seed{args.seed}{variant}"
+    ratio = f"_ratio-{args.target_entropy_ratio}" if args.target_entropy_ratio else ""
+    return f"{map_name}_{args.extractor}{changes}_tf{args.train_freq}_seed{args.seed}{variant}{ratio}"
 
 
 def new_run_config(map_name: str, args: argparse.Namespace) -> TrainConfig:
@@ -95,6 +97,8 @@ def new_run_config(map_name: str, args: argparse.Namespace) -> TrainConfig:
     from discrete_sac_classic import options_and_critic_options
 
     variant, critic_options = options_and_critic_options(args.dsac_variant)
+    if args.target_entropy_ratio:
+        variant["target_entropy_ratio"] = args.target_entropy_ratio  # kept as written: config.yaml holds it
     config = PRESETS["paper"].replace(extractor=args.extractor, view=args.view, eval_freq=args.eval_freq,
                                       eval_episodes=5, observation_mode="energy" if args.energy else "paper",
                                       overrides=dict(variant, train_freq=args.train_freq, use_masking=args.masks),
@@ -273,6 +277,16 @@ def check_arguments(parser: argparse.ArgumentParser, args: argparse.Namespace) -
             load_map(map_name)
         except MapError as error:
             parser.error(f"--maps {map_name}: {error}")
+    if args.target_entropy_ratio is not None:
+        from sb3_ecpp.recipe import target_entropy_ratio_setting
+
+        try:
+            ratio = target_entropy_ratio_setting(args.target_entropy_ratio)
+            values = [ratio(p) for p in (1.0, 0.0)] if callable(ratio) else [ratio]
+        except ValueError as error:
+            parser.error(f"--target-entropy-ratio: {error}")
+        if not all(0 < v <= 1 for v in values):
+            parser.error(f"--target-entropy-ratio must stay in (0, 1], got {args.target_entropy_ratio}")
     for flag in ("episodes", "timesteps", "train_freq", "eval_freq"):
         if getattr(args, flag) < 1:
             parser.error(f"--{flag.replace('_', '-')} must be a whole number >= 1, got {getattr(args, flag)}")
@@ -302,6 +316,10 @@ def main() -> None:
     parser.add_argument("--dsac-variant", choices=sorted(learner_variants()), default="soft", metavar="VARIANT",
                         help="DiscreteSAC's critic target and exploration, as in discrete_sac_classic.py "
                              "(default soft: the paper's SAC; one of %(choices)s); a run of its own, named after it")
+    parser.add_argument("--target-entropy-ratio", default=None, metavar="RATIO",
+                        help="DiscreteSAC's target_entropy_ratio instead of the paper preset's 0.5: a number, or "
+                             "lin_START_END_FRACTION to anneal it linearly from START to END over that fraction of "
+                             "--timesteps (e.g. lin_0.5_0.1_0.5); a run of its own, named after it")
     parser.add_argument("--report", action="store_true", help="write the results from the runs on disk")
     args = parser.parse_args()
     if args.report:

@@ -16,10 +16,11 @@ from __future__ import annotations
 import copy
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, Callable, Dict, List, Optional
+from typing import Any, Callable, Dict, List, Optional, Union
 
 import gymnasium as gym
 from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.utils import LinearSchedule
 
 from sb3_ecpp.envs import EgocentricView, EnergyCoverageEnv, FrameHistory, SafetyShield
 from sb3_ecpp.extractors import CoverageAttentionLSTMExtractor
@@ -48,6 +49,26 @@ OBSERVATION_KEYS = ("observation_mode",)
 DEMONSTRATION_DEFAULTS: Dict[str, Any] = dict(demonstrations=1, pretrain_steps=2_000, bc_coef=1.0)
 #: Planner episodes on ``map="random"``, one map each (benchmarks/results/generalization_demonstrations.md).
 RANDOM_MAP_DEMONSTRATIONS = 50
+
+
+def target_entropy_ratio_setting(spec: Union[str, float, Callable[[float], float]]) -> Union[float, Callable[[float], float]]:
+    """
+    A ``target_entropy_ratio`` as DiscreteSAC takes it, from a config, a YAML file or a command line: a number, a
+    schedule, or ``"lin_START_END_FRACTION"`` for SB3's ``LinearSchedule(START, END, FRACTION)`` (START at the first
+    step, END once FRACTION of the steps are done), the spelling that keeps a schedule in ``config.yaml``.
+
+    :raises ValueError: naming the value, when it is a string of neither form
+    """
+    if not isinstance(spec, str):
+        return spec
+    try:
+        if spec.startswith("lin_"):
+            start, end, fraction = (float(v) for v in spec[4:].split("_"))
+            return LinearSchedule(start, end, fraction)
+        return float(spec)
+    except ValueError:
+        raise ValueError(f"target_entropy_ratio {spec!r} is neither a number nor lin_START_END_FRACTION "
+                         "(e.g. lin_0.5_0.1_0.5)") from None
 
 
 def demonstration_kwargs(demonstrations: int = DEMONSTRATION_DEFAULTS["demonstrations"],
@@ -211,7 +232,10 @@ class TrainConfig:
         settings = hyperparameters(self.algo, self.extractor, self.history, self.paper, self.view)
         if self.demonstrations and self.bc_coef:
             settings["bc_coef"] = self.bc_coef
-        return {**settings, **self.overrides}
+        settings = {**settings, **self.overrides}
+        if "target_entropy_ratio" in settings:  # "lin_..." in a config (and config.yaml) is a schedule
+            settings["target_entropy_ratio"] = target_entropy_ratio_setting(settings["target_entropy_ratio"])
+        return settings
 
     @property
     def shielded(self) -> bool:

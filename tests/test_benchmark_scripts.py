@@ -30,6 +30,8 @@ BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
     (["--maps", "map1", "no_such_map"], "--maps no_such_map: 'no_such_map' is neither a built-in map"),
     (["--maps", "map1", "--timesteps", "0"], "--timesteps must be a whole number >= 1, got 0"),
     (["--train-freq", "-1"], "--train-freq must be a whole number >= 1, got -1"),
+    (["--target-entropy-ratio", "lin_0.5_0.1"], "--target-entropy-ratio: target_entropy_ratio 'lin_0.5_0.1' is neither"),
+    (["--target-entropy-ratio", "lin_0.5_0_0.5"], "--target-entropy-ratio must stay in (0, 1], got lin_0.5_0_0.5"),
 ])
 def test_paper_system_refuses_bad_arguments(arguments, message, monkeypatch, capsys):
     monkeypatch.syspath_prepend(str(BENCHMARKS))
@@ -51,13 +53,15 @@ def test_paper_system_names_each_change_and_keeps_the_old_run_names(monkeypatch)
     import paper_system
 
     plain = dict(extractor="fast", masks=False, energy=False, view="global", train_freq=4, seed=0,
-                 dsac_variant="soft")
+                 dsac_variant="soft", target_entropy_ratio=None)
     assert paper_system.run_name("map1", argparse.Namespace(**plain)) == "map1_fast_tf4_seed0"
     assert paper_system.run_name("map1", argparse.Namespace(**{**plain, "masks": True})) == "map1_fast_masks_tf4_seed0"
     changed = argparse.Namespace(**{**plain, "energy": True, "dsac_variant": "centred_epsilon_greedy"})
     assert paper_system.run_name("map2", changed) == "map2_fast_energy_tf4_seed0_centred_epsilon_greedy"
     egocentric = argparse.Namespace(**{**plain, "view": "egocentric"})
     assert paper_system.run_name("map1", egocentric) == "map1_fast_egocentric_tf4_seed0"
+    annealed = argparse.Namespace(**{**plain, "target_entropy_ratio": "lin_0.5_0.1_0.5"})
+    assert paper_system.run_name("map3", annealed) == "map3_fast_tf4_seed0_ratio-lin_0.5_0.1_0.5"
     variants = paper_system.learner_variants()
     assert "centred_epsilon_greedy" in variants and "soft" in variants and "munchausen_critic_layer_norm" in variants
     # only critic options: the paper's extractor is never replaced
@@ -72,7 +76,7 @@ def test_paper_system_adds_a_variants_critic_options_to_the_papers_network(monke
 
     args = argparse.Namespace(extractor="fast", masks=True, energy=False, view="egocentric", train_freq=4, seed=0,
                               dsac_variant="munchausen_critic_layer_norm_epsilon_greedy", eval_freq=5000,
-                              timesteps=1000)
+                              timesteps=1000, target_entropy_ratio=None)
     settings = paper_system.new_run_config("map1", args).hyperparameters()
     plain = paper_system.new_run_config("map1", argparse.Namespace(**{**vars(args), "dsac_variant": "soft"}))
     paper_network = plain.hyperparameters()["policy_kwargs"]
@@ -80,6 +84,27 @@ def test_paper_system_adds_a_variants_critic_options_to_the_papers_network(monke
     assert settings["policy_kwargs"] == {**paper_network, "critic_layer_norm": True}
     assert settings["munchausen_coef"] == 0.9 and settings["exploration"] == "epsilon_greedy"
     assert settings["use_masking"] is True and settings["train_freq"] == 4
+
+
+def test_paper_system_keeps_an_annealed_entropy_target_as_written_and_builds_its_schedule(monkeypatch):
+    """config.yaml (safe YAML) holds the ratio as the command wrote it; the constructor gets SB3's LinearSchedule."""
+    import argparse
+
+    import yaml
+    from stable_baselines3.common.utils import LinearSchedule
+
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    import paper_system
+
+    args = argparse.Namespace(extractor="fast", masks=True, energy=False, view="egocentric", train_freq=4, seed=0,
+                              dsac_variant="soft", eval_freq=5000, timesteps=1000, target_entropy_ratio="lin_0.5_0.1_0.5")
+    config = paper_system.new_run_config("map1", args)
+    assert yaml.safe_load(yaml.safe_dump(config.to_dict()))["overrides"]["target_entropy_ratio"] == "lin_0.5_0.1_0.5"
+    ratio = config.hyperparameters()["target_entropy_ratio"]
+    assert isinstance(ratio, LinearSchedule)
+    assert [round(ratio(p), 6) for p in (1.0, 0.75, 0.5, 0.0)] == [0.5, 0.3, 0.1, 0.1]
+    plain = paper_system.new_run_config("map1", argparse.Namespace(**{**vars(args), "target_entropy_ratio": None}))
+    assert plain.hyperparameters()["target_entropy_ratio"] == 0.5  # the paper preset's
 
 
 def test_paper_system_goes_on_with_a_complete_run_only_below_the_commands_budget(tmp_path, monkeypatch):
