@@ -9,8 +9,9 @@ its whole training is one rollout of its initial, nearly uniform policy and ten 
 
 This script runs the test's settings on ``--seeds`` for MaskablePPO and for DiscreteSAC (``--dsac-variant``, the
 variants of `discrete_sac_classic.py`), and records per run the score and ``tried_pct``: the share of the 70 states
-in whose collected data the right action appears at least once. One run per process call at a time; every run is
-a row of the CSV as it ends, and a rerun skips the rows on disk.
+in whose collected data the right action appears at least once, beside ``uniform_pct``: the share a learner whose
+actions are drawn uniformly from the valid ones would be expected to reach on the same visits to each state. One run
+per process call at a time; every run is a row of the CSV as it ends, and a rerun skips the rows on disk.
 
 Usage: python masked_identity_seeds.py                      # seeds 32 and 0-9, MaskablePPO and DiscreteSAC
        python masked_identity_seeds.py --algos maskable_ppo --seeds 32 0 1
@@ -30,7 +31,7 @@ from discrete_sac_classic import VARIANTS
 
 DIM, INVALID, GAMMA, STEPS, EPISODES, BAR = 70, 55, 0.1, 2_048, 20, 90.0
 RUNS_CSV = RESULTS / "masked_identity_seeds_runs.csv"
-FIELDS = ("algo", "variant", "seed", "score", "tried_pct", "seconds")
+FIELDS = ("algo", "variant", "seed", "score", "tried_pct", "uniform_pct", "seconds")
 ALGOS = ("maskable_ppo", "discrete_sac")
 
 
@@ -40,8 +41,16 @@ def right_tried_pct(states: np.ndarray, actions: np.ndarray) -> float:
     return 100.0 * len(np.unique(states[states == actions])) / DIM
 
 
-def run(algo: str, variant: str, seed: int) -> Tuple[float, float]:
-    """The test's training and evaluation for one algorithm and seed: (score, tried_pct)."""
+def uniform_tried_pct(states: np.ndarray) -> float:
+    """The share (%) of the env's states whose right action a learner drawing uniformly from the valid actions would
+    be expected to try at least once in these visits: a state visited ``n`` times is missed with probability
+    ``(1 - 1 / valid) ** n``."""
+    visits = np.bincount(np.asarray(states).reshape(-1).astype(int), minlength=DIM)
+    return 100.0 * float(np.mean(1.0 - (1.0 - 1.0 / (DIM - INVALID)) ** visits))
+
+
+def run(algo: str, variant: str, seed: int) -> Tuple[float, float, float]:
+    """The test's training and evaluation for one algorithm and seed: (score, tried_pct, uniform_pct)."""
     from sb3_contrib.common.envs import InvalidActionEnvDiscrete
     from sb3_contrib.common.maskable.evaluation import evaluate_policy
 
@@ -53,6 +62,7 @@ def run(algo: str, variant: str, seed: int) -> Tuple[float, float]:
         model.learn(STEPS)
         buffer = model.rollout_buffer
         tried = right_tried_pct(buffer.observations, buffer.actions)
+        uniform = uniform_tried_pct(buffer.observations)
     else:
         from sb3_ecpp import DiscreteSAC
 
@@ -60,8 +70,9 @@ def run(algo: str, variant: str, seed: int) -> Tuple[float, float]:
         model.learn(STEPS)
         n = model.replay_buffer.buffer_size if model.replay_buffer.full else model.replay_buffer.pos
         tried = right_tried_pct(model.replay_buffer.observations[:n], model.replay_buffer.actions[:n])
+        uniform = uniform_tried_pct(model.replay_buffer.observations[:n])
     score = float(evaluate_policy(model, env, n_eval_episodes=EPISODES, warn=False)[0])
-    return score, tried
+    return score, tried, uniform
 
 
 def done_runs() -> List[Dict[str, str]]:
@@ -69,6 +80,12 @@ def done_runs() -> List[Dict[str, str]]:
 
 
 def append_run(row: Dict) -> None:
+    """Append a run; a runs file written before ``uniform_pct`` existed gets the column (empty for its rows)."""
+    rows = read_rows(RUNS_CSV)
+    if rows and list(rows[0]) != list(FIELDS):
+        RUNS_CSV.unlink()
+        for old in rows:
+            append_row(RUNS_CSV, {k: old.get(k, "") for k in FIELDS}, FIELDS)
     append_row(RUNS_CSV, row, FIELDS)
 
 
@@ -87,18 +104,22 @@ def summarise() -> None:
                          other_seeds=len(others), other_mean=f"{np.mean(others):.1f}" if others else "",
                          reach_90=f"{int(np.sum(scores >= BAR))} of {len(scores)}",
                          per_seed=" / ".join(f"{float(r['score']):.1f}" for r in members),
-                         tried_pct=" / ".join(f"{float(r['tried_pct']):.0f}" for r in members)))
+                         tried_pct=" / ".join(f"{float(r['tried_pct']):.0f}" for r in members),
+                         uniform_pct=" / ".join(f"{float(r['uniform_pct']):.1f}" if r.get("uniform_pct") else "?"
+                                                for r in members)))
     notes = f"""
 The test's settings: `InvalidActionEnvDiscrete(dim={DIM}, n_invalid_actions={INVALID})`, gamma {GAMMA}, {STEPS} steps,
 {EPISODES} masked deterministic evaluation episodes, bar {BAR:g} (sb3-contrib asks it of MaskablePPO at seed 32).
 `seed_32`: the test's seed; `other_mean`: the mean over the other seeds; `per_seed`: seed 32 first, then the others
 in order; `tried_pct`: the share of the 70 states in whose collected data the right action appears (MaskablePPO's
-rollout, DiscreteSAC's replay buffer), same order. DiscreteSAC's `variant` is one of `discrete_sac_classic.py`'s
-(`default`: the constructor's defaults). MaskablePPO's other settings are its defaults (`n_steps` 2 048: one rollout).
+rollout, DiscreteSAC's replay buffer), same order; `uniform_pct`: the share a learner drawing its actions uniformly
+from the 15 valid ones would be expected to reach on the same visits (`?`: a run recorded before the column).
+DiscreteSAC's `variant` is one of `discrete_sac_classic.py`'s (`default`: the constructor's defaults). MaskablePPO's other settings are its defaults (`n_steps` 2 048: one rollout).
 Every run: `masked_identity_seeds_runs.csv`.
 """
     write_results("masked_identity_seeds", "sb3-contrib's current masked identity test, seed by seed", rows,
-                  ["algo", "variant", "seed_32", "other_seeds", "other_mean", "reach_90", "per_seed", "tried_pct"],
+                  ["algo", "variant", "seed_32", "other_seeds", "other_mean", "reach_90", "per_seed", "tried_pct",
+                   "uniform_pct"],
                   notes)
     print(f"wrote {RESULTS / 'masked_identity_seeds.md'}")
 
@@ -125,11 +146,11 @@ def main() -> None:
                 if (algo, variant, seed) in done:
                     continue
                 begin = time.perf_counter()
-                score, tried = run(algo, args.dsac_variant, seed)
+                score, tried, uniform = run(algo, args.dsac_variant, seed)
                 append_run(dict(algo=algo, variant=variant, seed=seed, score=f"{score:.1f}", tried_pct=f"{tried:.1f}",
-                                seconds=f"{time.perf_counter() - begin:.1f}"))
-                print(f"{algo} {variant} seed {seed}: {score:.1f} (right action tried in {tried:.0f} % of the states)",
-                      flush=True)
+                                uniform_pct=f"{uniform:.1f}", seconds=f"{time.perf_counter() - begin:.1f}"))
+                print(f"{algo} {variant} seed {seed}: {score:.1f} (right action tried in {tried:.0f} % of the states; "
+                      f"uniform choices: {uniform:.0f} % expected)", flush=True)
     summarise()
 
 

@@ -325,16 +325,25 @@ def test_masked_identity_seeds_counts_states_whose_right_action_was_tried_and_su
     states = np.array([0, 0, 1, 2, 2, 69])
     actions = np.array([1, 0, 3, 2, 2, 0])  # right in states 0 and 2 (twice): 2 of 70 states
     assert mis.right_tried_pct(states.reshape(-1, 1, 1), actions.reshape(-1, 1, 1)) == pytest.approx(200 / 70)
+    # visits 2, 1, 2 and 1 (states 0, 1, 2, 69), none elsewhere: each is missed with probability (14 / 15) ** n
+    expected = 100 * (2 * (1 - (14 / 15) ** 2) + 2 * (1 - 14 / 15)) / 70
+    assert mis.uniform_tried_pct(states.reshape(-1, 1, 1)) == pytest.approx(expected)
+    assert mis.uniform_tried_pct(np.repeat(np.arange(70), 10_000)) == pytest.approx(100.0)
     monkeypatch.setattr(mis, "RUNS_CSV", tmp_path / "runs.csv")
-    for seed, score in ((1, "80.0"), (32, "95.0"), (0, "90.0")):
+    old_fields = [f for f in mis.FIELDS if f != "uniform_pct"]  # a runs file from before the column
+    mis.append_row(mis.RUNS_CSV, dict(algo="maskable_ppo", variant="default", seed=1, score="80.0", tried_pct="85.0",
+                                      seconds="1.0"), old_fields)
+    for seed, score in ((32, "95.0"), (0, "90.0")):
         mis.append_run(dict(algo="maskable_ppo", variant="default", seed=seed, score=score, tried_pct="85.0",
-                            seconds="1.0"))
+                            uniform_pct="86.0", seconds="1.0"))
+    assert [r["uniform_pct"] for r in mis.read_rows(mis.RUNS_CSV)] == ["", "86.0", "86.0"]
     written = {}
     monkeypatch.setattr(mis, "write_results", lambda name, title, rows, columns, notes: written.update(rows=rows))
     mis.summarise()
     (row,) = written["rows"]
     assert row["seed_32"] == "95.0" and row["other_seeds"] == 2 and row["other_mean"] == "85.0"
     assert row["reach_90"] == "2 of 3" and row["per_seed"] == "95.0 / 90.0 / 80.0"
+    assert row["uniform_pct"] == "86.0 / 86.0 / ?"
 
 
 def test_every_flag_of_every_benchmark_script_says_what_it_does_in_its_help():
