@@ -58,8 +58,31 @@ def read_rows(path: Path) -> List[Dict[str, str]]:
         return list(csv.DictReader(f))
 
 
+def widen_header(path: Path, fields: Sequence[str]) -> None:
+    """Rewrite (atomically) a runs CSV whose header is not ``fields`` -- one written before a column was added --
+    with that header: the new columns empty in the old rows, columns no longer in ``fields`` dropped."""
+    import io
+
+    from sb3_ecpp.files import atomic_write_text
+
+    if not path.exists():
+        return
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        if reader.fieldnames == list(fields):
+            return
+        rows = [{k: row.get(k) or "" for k in fields} for row in reader]
+    text = io.StringIO()
+    writer = csv.DictWriter(text, fieldnames=list(fields))
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(path, text.getvalue())
+
+
 def append_row(path: Path, row: Dict, fields: Sequence[str]) -> None:
-    """Append ``row`` (its ``fields``) to a benchmark's runs CSV as a run ends, writing the header first if new."""
+    """Append ``row`` (its ``fields``) to a benchmark's runs CSV as a run ends, writing the header first if new (and
+    :func:`widen_header` first if the file's header is an older one)."""
+    widen_header(path, fields)
     new = not path.exists()
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "a", newline="") as f:

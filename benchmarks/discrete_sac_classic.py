@@ -41,7 +41,7 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 
-from _common import RESULTS, parse_ratio, require_box2d, write_results
+from _common import RESULTS, parse_ratio, read_rows, require_box2d, widen_header, write_results
 from sb3_ecpp import DiscreteSAC
 from sb3_ecpp.checkpoints import LatestCheckpoint, StopOnSignal, load_latest
 from sb3_ecpp.files import atomic_write_text, latest_checkpoint_set
@@ -445,18 +445,8 @@ def plot_training_curves(raw: List[Dict[str, str]], path: Path) -> Dict[str, Lis
 
 def read_runs(runs_file: Path) -> List[Dict[str, str]]:
     """The finished runs; a file written before a column was added is rewritten with it (empty in the old rows)."""
-    if not runs_file.exists():
-        return []
-    with open(runs_file, newline="") as f:
-        reader = csv.DictReader(f)
-        raw = [{column: row.get(column) or "" for column in RUN_COLUMNS} for row in reader]
-        header = reader.fieldnames
-    if header != RUN_COLUMNS:
-        with open(runs_file, "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=RUN_COLUMNS)
-            writer.writeheader()
-            writer.writerows(raw)
-    return raw
+    widen_header(runs_file, RUN_COLUMNS)
+    return read_rows(runs_file)
 
 
 def main() -> None:

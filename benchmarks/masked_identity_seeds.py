@@ -80,12 +80,7 @@ def done_runs() -> List[Dict[str, str]]:
 
 
 def append_run(row: Dict) -> None:
-    """Append a run; a runs file written before ``uniform_pct`` existed gets the column (empty for its rows)."""
-    rows = read_rows(RUNS_CSV)
-    if rows and list(rows[0]) != list(FIELDS):
-        RUNS_CSV.unlink()
-        for old in rows:
-            append_row(RUNS_CSV, {k: old.get(k, "") for k in FIELDS}, FIELDS)
+    """Append a run (a runs file written before ``uniform_pct`` existed gets the column, empty in its rows)."""
     append_row(RUNS_CSV, row, FIELDS)
 
 
