@@ -278,14 +278,16 @@ def check_arguments(parser: argparse.ArgumentParser, args: argparse.Namespace) -
         except MapError as error:
             parser.error(f"--maps {map_name}: {error}")
     if args.target_entropy_ratio is not None:
+        from sb3_ecpp.discrete_sac.discrete_sac import check_settings
         from sb3_ecpp.recipe import target_entropy_ratio_setting
 
         try:
             ratio = target_entropy_ratio_setting(args.target_entropy_ratio)
-            values = [ratio(p) for p in (1.0, 0.0)] if callable(ratio) else [ratio]
         except ValueError as error:
             parser.error(f"--target-entropy-ratio: {error}")
-        if not all(0 < v <= 1 for v in values):
+        try:
+            check_settings(target_entropy_ratio=ratio)  # the constructor's range, before any run folder is made
+        except ValueError:
             parser.error(f"--target-entropy-ratio must stay in (0, 1], got {args.target_entropy_ratio}")
     for flag in ("episodes", "timesteps", "train_freq", "eval_freq"):
         if getattr(args, flag) < 1:

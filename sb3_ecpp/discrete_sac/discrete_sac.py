@@ -80,6 +80,12 @@ def check_settings(**settings: Any) -> None:
         value = settings.get(name)
         if value is not None and not callable(value) and not value > 0:
             raise ValueError(f"{name} must be > 0 (or a schedule), got {value!r}")
+    if "target_entropy_ratio" in settings:
+        ratio = settings["target_entropy_ratio"]
+        ratios = [ratio(p) for p in (1.0, 0.5, 0.0)] if callable(ratio) else [ratio]
+        if not all(isinstance(r, (int, float)) and 0.0 < r <= 1.0 for r in ratios):
+            raise ValueError(f"target_entropy_ratio must lie in (0, 1] (a schedule: at every progress), got "
+                             f"{ratio!r}" + (f" giving {ratios}" if callable(ratio) else ""))
 
 
 class DiscreteSAC(OffPolicyAlgorithm):
@@ -245,7 +251,7 @@ class DiscreteSAC(OffPolicyAlgorithm):
         check_settings(gamma=gamma, tau=tau, batch_size=batch_size, buffer_size=buffer_size,
                        learning_starts=learning_starts, n_steps=n_steps, target_update_interval=target_update_interval,
                        learning_rate=learning_rate, critic_learning_rate=critic_learning_rate,
-                       ent_coef_learning_rate=ent_coef_learning_rate)
+                       ent_coef_learning_rate=ent_coef_learning_rate, target_entropy_ratio=target_entropy_ratio)
         super().__init__(
             policy,
             env,
@@ -272,11 +278,6 @@ class DiscreteSAC(OffPolicyAlgorithm):
             supported_action_spaces=(spaces.Discrete,),
             support_multi_env=True,
         )
-        ratios = [target_entropy_ratio(p) for p in (1.0, 0.5, 0.0)] if callable(target_entropy_ratio) else [
-            target_entropy_ratio]
-        if not all(isinstance(r, (int, float)) and 0.0 < r <= 1.0 for r in ratios):
-            raise ValueError(f"target_entropy_ratio must lie in (0, 1] (a schedule: at every progress), got "
-                             f"{target_entropy_ratio!r}" + (f" giving {ratios}" if callable(target_entropy_ratio) else ""))
         if not (np.isfinite(max_ent_coef) and max_ent_coef > 0):
             raise ValueError(f"max_ent_coef must be a finite number > 0, got {max_ent_coef}")
         if not (np.isfinite(min_ent_coef) and 0 <= min_ent_coef < max_ent_coef):
